@@ -1,0 +1,152 @@
+"""PI-BB: black-box policy improvement with path-integral (soft-max) weights.
+
+Each update samples ``R`` parameter vectors from ``N(mean, Σ)``, weights them by
+``exp(−h (J − min J)/(max J − min J))`` (eliteness ``h``), and moves the mean to the weighted
+average.  The exploration either decays (``Σ ← λ Σ``) or, with ``adapt_covariance``, is
+re-estimated from the weighted samples around the previous mean (reward-weighted covariance
+matrix adaptation), with its eigenvalues kept above ``sigma_floor²`` so that exploration never
+collapses.
+
+References: F. Stulp, O. Sigaud, "Path integral policy improvement with covariance matrix
+adaptation", ICML 2012; F. Stulp, O. Sigaud, "Robot skill learning: from reinforcement learning
+to evolution strategies", Paladyn 2013.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mcexp.optim._common import initial, told
+
+__all__ = ["PIBB", "pibb_weights"]
+
+
+def pibb_weights(costs: np.ndarray, eliteness: float) -> np.ndarray:
+    """Normalised weights ``exp(−h (J − min J)/(max J − min J))``; uniform if all J are equal."""
+    costs = np.asarray(costs, dtype=float)
+    spread = costs.max() - costs.min()
+    if spread <= 0:
+        return np.full(costs.shape, 1.0 / costs.size)
+    w = np.exp(-eliteness * (costs - costs.min()) / spread)
+    return w / w.sum()
+
+
+class PIBB:
+    """PI-BB with an ask/tell interface over a flat parameter vector.
+
+    Args:
+        mean: initial mean ``(D,)``.
+        sigma: initial exploration standard deviation, scalar or ``(D,)``.
+        popsize: ``R``, samples per update.
+        eliteness: ``h`` in the soft-max weights.
+        covariance_decay: ``λ``, the factor applied to ``Σ`` after each update without
+            adaptation.
+        adapt_covariance: re-estimate ``Σ`` from the weighted samples.
+        adaptation_rate: ``c`` in ``Σ ← (1 − c) Σ + c Σ_w`` when adapting; 1 replaces ``Σ``
+            by the weighted estimate ``Σ_w``, smaller values keep the sharply peaked soft-max
+            weights from collapsing the exploration in one update.
+        sigma_floor: lower bound on the exploration standard deviation (on ``Σ``'s
+            eigenvalues), scalar.
+    """
+
+    name = "pibb"
+
+    def __init__(
+        self,
+        mean,
+        sigma,
+        *,
+        popsize: int = 15,
+        eliteness: float = 10.0,
+        covariance_decay: float = 0.95,
+        adapt_covariance: bool = False,
+        adaptation_rate: float = 0.1,
+        sigma_floor: float = 0.0,
+    ):
+        self._mean, sigma, self.popsize = initial(mean, sigma, popsize)
+        if not eliteness > 0:
+            raise ValueError(f"eliteness must be > 0, got {eliteness!r}")
+        if not 0 < covariance_decay <= 1:
+            raise ValueError(f"covariance_decay must be in (0, 1], got {covariance_decay!r}")
+        if not 0 < adaptation_rate <= 1:
+            raise ValueError(f"adaptation_rate must be in (0, 1], got {adaptation_rate!r}")
+        if not sigma_floor >= 0:
+            raise ValueError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
+        self.eliteness = float(eliteness)
+        self.covariance_decay = float(covariance_decay)
+        self.adapt_covariance = bool(adapt_covariance)
+        self.adaptation_rate = float(adaptation_rate)
+        self.sigma_floor = float(sigma_floor)
+        self.covariance = np.diag(sigma**2)
+        self.updates = 0
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Current mean ``(D,)``."""
+        return self._mean.copy()
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """Current per-dimension exploration standard deviation ``(D,)``."""
+        return np.sqrt(np.diag(self.covariance))
+
+    def ask(self, rng: np.random.Generator) -> np.ndarray:
+        """``R`` samples from ``N(mean, Σ)``, shape ``(R, D)``."""
+        vals, vecs = np.linalg.eigh(self.covariance)
+        root = vecs * np.sqrt(np.maximum(vals, 0.0))
+        eps = rng.standard_normal((self.popsize, self._mean.size))
+        return self._mean + eps @ root.T
+
+    def tell(self, samples, costs) -> None:
+        """Update mean and covariance from ``samples (R, D)`` and their ``costs (R,)``."""
+        samples, costs = told(samples, costs, self.popsize, self._mean.size)
+        w = pibb_weights(costs, self.eliteness)
+        if self.adapt_covariance:
+            diff = samples - self._mean
+            weighted = (w[:, None] * diff).T @ diff
+            cov = (1 - self.adaptation_rate) * self.covariance + self.adaptation_rate * weighted
+        else:
+            cov = self.covariance_decay * self.covariance
+        self._mean = w @ samples
+        self.covariance = self._floor(0.5 * (cov + cov.T))
+        self.updates += 1
+
+    def _floor(self, cov: np.ndarray) -> np.ndarray:
+        if self.sigma_floor == 0:
+            return cov
+        vals, vecs = np.linalg.eigh(cov)
+        return (vecs * np.maximum(vals, self.sigma_floor**2)) @ vecs.T
+
+    def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """``(meta, arrays)``: JSON-serialisable settings and the arrays of the distribution."""
+        meta = {
+            "type": self.name,
+            "popsize": self.popsize,
+            "eliteness": self.eliteness,
+            "covariance_decay": self.covariance_decay,
+            "adapt_covariance": self.adapt_covariance,
+            "adaptation_rate": self.adaptation_rate,
+            "sigma_floor": self.sigma_floor,
+            "updates": self.updates,
+        }
+        return meta, {"mean": self._mean.copy(), "covariance": self.covariance.copy()}
+
+    @classmethod
+    def from_state(cls, meta: dict, arrays: dict) -> PIBB:
+        """Rebuild from :meth:`get_state` output."""
+        opts = {
+            k: meta[k]
+            for k in (
+                "popsize",
+                "eliteness",
+                "covariance_decay",
+                "adapt_covariance",
+                "adaptation_rate",
+                "sigma_floor",
+            )
+        }
+        cov = np.asarray(arrays["covariance"], dtype=float)
+        opt = cls(arrays["mean"], np.sqrt(np.diag(cov)), **opts)
+        opt.covariance = cov.copy()
+        opt.updates = int(meta["updates"])
+        return opt

@@ -1,0 +1,167 @@
+"""PI-BB and CMA-ES: convergence, their update rules, randomness and exact checkpoints."""
+
+import numpy as np
+import pytest
+
+from mcexp import checkpoint, optim
+from mcexp.optim import CMAES, PIBB
+from mcexp.optim.pibb import pibb_weights
+
+FACTORIES = {
+    "pibb": lambda mean, sigma: PIBB(mean, sigma, covariance_decay=0.97),
+    "pibb-adapt": lambda mean, sigma: PIBB(mean, sigma, adapt_covariance=True, sigma_floor=1e-4),
+    "cmaes": lambda mean, sigma: CMAES(mean, sigma),
+}
+
+
+def sphere(x):
+    return np.sum((x - 1.5) ** 2, axis=-1)
+
+
+def rosenbrock(x):
+    return np.sum(100 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1 - x[..., :-1]) ** 2, axis=-1)
+
+
+def run(opt, fun, updates, seed=0):
+    rng = np.random.default_rng(seed)
+    for _ in range(updates):
+        samples = opt.ask(rng)
+        opt.tell(samples, fun(samples))
+    return opt
+
+
+@pytest.mark.parametrize("name", FACTORIES)
+def test_reaches_the_minimum_of_a_quadratic_in_300_updates(name):
+    opt = run(FACTORIES[name](np.zeros(5), 1.0), sphere, 300)
+    assert sphere(opt.mean) < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("name", "fraction"), [("pibb", 0.75), ("pibb-adapt", 0.4), ("cmaes", 0.05)]
+)
+def test_progresses_on_rosenbrock_10d_in_300_updates(name, fraction):
+    """From the origin (f = 9) each optimiser cuts f(mean) to the stated fraction.
+
+    PI-BB with decaying exploration is the slowest on this curved valley; covariance
+    adaptation helps, CMA-ES is close to the minimum by then.
+    """
+    start = np.zeros(10)
+    opt = run(FACTORIES[name](start, 0.3), rosenbrock, 300)
+    assert rosenbrock(opt.mean) < fraction * rosenbrock(start)
+
+
+def test_pibb_weights_closed_form():
+    costs = np.array([3.0, 1.0, 2.0])
+    expected = np.exp(-10 * (costs - 1.0) / 2.0)
+    np.testing.assert_allclose(pibb_weights(costs, 10.0), expected / expected.sum())
+    np.testing.assert_allclose(pibb_weights(np.full(4, 7.0), 10.0), 0.25)
+
+
+def test_pibb_update_rules(rng):
+    opt = PIBB(np.zeros(3), [0.1, 0.2, 0.3], popsize=6, eliteness=5.0, covariance_decay=0.8)
+    samples = opt.ask(rng)
+    costs = rng.uniform(size=6)
+    cov0 = opt.covariance.copy()
+    opt.tell(samples, costs)
+    w = pibb_weights(costs, 5.0)
+    np.testing.assert_allclose(opt.mean, w @ samples)
+    np.testing.assert_allclose(opt.covariance, 0.8 * cov0)
+
+    adapt = PIBB(
+        np.ones(3), 0.5, popsize=6, adapt_covariance=True, adaptation_rate=0.4, sigma_floor=0.05
+    )
+    samples = adapt.ask(rng)
+    adapt.tell(samples, costs)
+    diff = samples - 1.0
+    weighted = sum(
+        wi * np.outer(d, d) for wi, d in zip(pibb_weights(costs, 10.0), diff, strict=True)
+    )
+    manual = 0.6 * 0.25 * np.eye(3) + 0.4 * weighted
+    vals, vecs = np.linalg.eigh(manual)
+    np.testing.assert_allclose(
+        adapt.covariance, (vecs * np.maximum(vals, 0.05**2)) @ vecs.T, atol=1e-12
+    )
+    assert np.linalg.eigvalsh(adapt.covariance).min() >= 0.05**2 * (1 - 1e-9)
+
+
+def test_pibb_samples_follow_the_distribution(rng):
+    cov = np.array([[0.04, 0.01], [0.01, 0.09]])
+    opt = PIBB(np.array([1.0, -2.0]), 1.0, popsize=20000)
+    opt.covariance = cov
+    samples = opt.ask(rng)
+    np.testing.assert_allclose(samples.mean(axis=0), [1.0, -2.0], atol=0.01)
+    np.testing.assert_allclose(np.cov(samples.T), cov, atol=0.004)
+
+
+@pytest.mark.parametrize("name", FACTORIES)
+def test_randomness_comes_only_from_the_generator(name):
+    np.random.seed(7)  # noqa: NPY002 (the legacy global state must stay untouched)
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
+    a = FACTORIES[name](np.zeros(4), 0.5).ask(np.random.default_rng(3))
+    b = FACTORIES[name](np.zeros(4), 0.5).ask(np.random.default_rng(3))
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.random.get_state()[1], before)  # noqa: NPY002
+
+
+@pytest.mark.parametrize("name", FACTORIES)
+def test_checkpoint_round_trip_gives_identical_next_samples(name, tmp_path):
+    opt = FACTORIES[name](np.linspace(-1, 1, 6), 0.4)
+    rng = np.random.default_rng(11)
+    for _ in range(7):
+        s = opt.ask(rng)
+        opt.tell(s, rosenbrock(s))
+    checkpoint.save_optimizer(tmp_path / "opt", opt, rng, extra={"update": 7})
+    restored, rng2, extra = checkpoint.load_optimizer(tmp_path / "opt")
+    assert extra == {"update": 7}
+    assert type(restored) is type(opt) and restored.updates == opt.updates == 7
+    np.testing.assert_array_equal(restored.mean, opt.mean)
+    for _ in range(3):
+        a, b = opt.ask(rng), restored.ask(rng2)
+        np.testing.assert_array_equal(a, b)
+        opt.tell(a, rosenbrock(a))
+        restored.tell(b, rosenbrock(b))
+    np.testing.assert_array_equal(restored.mean, opt.mean)
+    with np.load(tmp_path / "opt.npz", allow_pickle=False) as data:
+        assert all(data[k].dtype != object for k in data.files)
+
+
+def test_corrupt_checkpoint_is_detected(tmp_path):
+    opt = PIBB(np.zeros(3), 0.1)
+    checkpoint.save_optimizer(tmp_path / "opt", opt)
+    (tmp_path / "opt.npz").write_bytes(b"not a zip file")
+    with pytest.raises(checkpoint.CheckpointError, match="cannot read NPZ"):
+        checkpoint.load_optimizer(tmp_path / "opt")
+    checkpoint.save_optimizer(tmp_path / "opt", opt)
+    (tmp_path / "opt.json").write_text('{"optimizer": {"type": "pib')
+    with pytest.raises(checkpoint.CheckpointError, match="cannot read JSON"):
+        checkpoint.load_optimizer(tmp_path / "opt")
+    checkpoint.save_optimizer(tmp_path / "opt", opt)
+    (tmp_path / "opt.json").write_text('{"optimizer": {"type": "pibb"}}')
+    with pytest.raises(checkpoint.CheckpointError, match="inconsistent"):
+        checkpoint.load_optimizer(tmp_path / "opt")
+
+
+@pytest.mark.parametrize("cls", [PIBB, CMAES])
+def test_bad_input_is_rejected(cls, rng):
+    with pytest.raises(ValueError, match="popsize"):
+        cls(np.zeros(3), 0.1, popsize=1)
+    with pytest.raises(ValueError, match="sigma must be > 0"):
+        cls(np.zeros(3), [0.1, 0.0, 0.1])
+    opt = cls(np.zeros(3), 0.1, popsize=4)
+    samples = opt.ask(rng)
+    with pytest.raises(ValueError, match=r"samples must have shape \(4, 3\)"):
+        opt.tell(samples[:3], np.zeros(3))
+    with pytest.raises(ValueError, match="costs must be finite"):
+        opt.tell(samples, [0.0, np.nan, 1.0, 2.0])
+
+
+def test_make_optimizer_names():
+    assert isinstance(optim.make_optimizer("cmaes", np.zeros(2), 0.1), CMAES)
+    with pytest.raises(ValueError, match=r"unknown optimizer 'nes'; accepted: \['cmaes', 'pibb'\]"):
+        optim.make_optimizer("nes", np.zeros(2), 0.1)
+
+
+def test_cmaes_per_dimension_sigma(rng):
+    opt = CMAES(np.zeros(2), [1.0, 0.01], popsize=4000)
+    samples = opt.ask(rng)
+    np.testing.assert_allclose(samples.std(axis=0), [1.0, 0.01], rtol=0.05)
