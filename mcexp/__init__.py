@@ -6,4 +6,26 @@ the quasi-static model (:mod:`mcexp.model`), the paper's cost (:mod:`mcexp.costs
 I/O lives at the edge (:mod:`mcexp.checkpoint`).
 """
 
+import ctypes.util
+import os
+
 __version__ = "0.1.0"
+
+
+def _choose_gl_backend() -> None:
+    """Offscreen rendering: EGL by default, OSMesa where EGL is missing (Debian libosmesa6).
+
+    MuJoCo reads ``MUJOCO_GL`` when it is first imported, so this runs before any mcexp module
+    imports it; a backend the user chose is kept.
+    """
+    if "MUJOCO_GL" in os.environ:
+        return
+    if ctypes.util.find_library("EGL") is None and ctypes.util.find_library("OSMesa"):
+        os.environ["MUJOCO_GL"] = "osmesa"
+        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    else:
+        os.environ["MUJOCO_GL"] = "egl"
+        os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+
+_choose_gl_backend()

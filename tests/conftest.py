@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+import mcexp  # noqa: F401  (chooses the offscreen GL backend before mujoco is imported)
+
 
 @pytest.fixture
 def rng():

@@ -1,0 +1,108 @@
+"""Offscreen frames and videos of rollouts from the scene's side camera.
+
+The control targets ``u_i`` are drawn as red spheres joined to their pad pivots by thin lines
+(the virtual springs).  Rendering uses ``MUJOCO_GL=egl`` unless the environment already chose a
+backend (``osmesa`` needs Debian's ``libosmesa6``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mcexp.rollout import Trajectories
+from mcexp.scene import Scene
+
+__all__ = ["render_frames", "save_video"]
+
+_FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+_TARGET_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
+
+
+def _marker_y(scene: Scene) -> float:
+    """Draw markers just in front of the object, toward the camera (−y)."""
+    return -0.5 * scene.params.thickness - 0.005
+
+
+def _add_targets(mjv_scene, scene: Scene, controls: np.ndarray, pivots: np.ndarray) -> None:
+    y = _marker_y(scene)
+    for u, pivot in zip(controls, pivots, strict=True):
+        if mjv_scene.ngeom + 2 > mjv_scene.maxgeom:
+            return
+        a = np.array([u[0], y, u[1]])
+        b = np.array([pivot[0], y, pivot[1]])
+        g = mjv_scene.geoms[mjv_scene.ngeom]
+        mujoco.mjv_initGeom(
+            g,
+            int(mujoco.mjtGeom.mjGEOM_SPHERE),
+            np.array([0.004, 0, 0]),
+            a,
+            np.eye(3).ravel(),
+            _TARGET_RGBA,
+        )
+        mjv_scene.ngeom += 1
+        g = mjv_scene.geoms[mjv_scene.ngeom]
+        mujoco.mjv_initGeom(
+            g,
+            int(mujoco.mjtGeom.mjGEOM_LINE),
+            np.zeros(3),
+            np.zeros(3),
+            np.eye(3).ravel(),
+            _TARGET_RGBA,
+        )
+        mujoco.mjv_connector(g, int(mujoco.mjtGeom.mjGEOM_LINE), 2.0, a, b)
+        mjv_scene.ngeom += 1
+
+
+def render_frames(
+    scene: Scene,
+    traj: Trajectories,
+    index: int = 0,
+    *,
+    stride: int = 10,
+    width: int = 480,
+    height: int = 360,
+    camera: str = "side",
+) -> np.ndarray:
+    """RGB frames ``(F, height, width, 3)`` of rollout ``index``, every ``stride`` steps.
+
+    Needs ``traj.state`` (recorded by :class:`~mcexp.rollout.Simulator`).
+    """
+    if not 0 <= index < traj.z.shape[0]:
+        raise ValueError(f"index must be in [0, {traj.z.shape[0]}), got {index}")
+    if stride < 1:
+        raise ValueError(f"stride must be >= 1, got {stride}")
+    m = mujoco.MjModel.from_xml_string(
+        scene.mjcf_model.to_xml_string(), assets=scene.mjcf_model.get_assets()
+    )
+    scene.set_fixture(m, traj.fixture[index])
+    d = mujoco.MjData(m)
+    steps = np.unique(np.r_[np.arange(0, traj.z.shape[1], stride), traj.z.shape[1] - 1])
+    frames = np.empty((steps.size, height, width, 3), dtype=np.uint8)
+    with mujoco.Renderer(m, height=height, width=width) as renderer:
+        for f, k in enumerate(steps):
+            mujoco.mj_setState(m, d, traj.state[index, k], _FULL)
+            mujoco.mj_forward(m, d)
+            renderer.update_scene(d, camera=camera)
+            _add_targets(renderer.scene, scene, traj.controls[index, k], traj.pivots[index, k])
+            frames[f] = renderer.render()
+    return frames
+
+
+def save_video(path: str | os.PathLike, frames: np.ndarray, fps: float = 25.0) -> Path:
+    """Write ``frames`` as an MP4 (``.mp4``, through imageio-ffmpeg) or an animated GIF."""
+    import imageio.v3 as iio
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    suffix = path.suffix.lower()
+    if suffix == ".mp4":
+        iio.imwrite(path, frames, plugin="FFMPEG", fps=fps, macro_block_size=8)
+    elif suffix == ".gif":
+        iio.imwrite(path, frames, duration=1000.0 / fps, loop=0, extension=".gif")
+    else:
+        raise ValueError(f"video path must end in .mp4 or .gif, got {path.name!r}")
+    return path
