@@ -29,7 +29,9 @@ __all__ = ["MAX_SPEED", "Simulator", "Trajectories"]
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 MAX_SPEED = 20.0
-"""A rollout in which any joint moves faster than this (m/s or rad/s) is flagged as diverged."""
+"""A rollout in which the object or a pad pivot moves faster than this (m/s, or rad/s for the
+object's hinge) is flagged as diverged.  The pads' free hinges are not watched: a pad that lost
+contact may spin freely without anything being wrong."""
 
 MAX_CONTROL = 1e10
 """MuJoCo's ``mjMAXVAL``: larger or non-finite controls are zeroed with a BADCTRL warning, so a
@@ -75,7 +77,8 @@ class Simulator:
         self.nthread = int(nthread or os.cpu_count() or 1)
         m = scene.model
         self._qpos = 1 + scene.object_qpos
-        self._qvel = slice(1 + m.nq, 1 + m.nq + m.nv)
+        watched = ["object_x", "object_z", "object_theta", "pad1_x", "pad1_z", "pad2_x", "pad2_z"]
+        self._qvel = 1 + m.nq + np.array([scene.qvel_index(j) for j in watched])
         self._pads = 1 + scene.pad_qpos
         self._sensor = np.array([int(m.sensor(f"pad{k}_contact").adr[0]) for k in (1, 2)])
         self._models: dict[bytes, mujoco.MjModel] = {}
