@@ -44,12 +44,21 @@ COMPONENTS = ("total", "terminal", "friction", "squeeze", "stability", "regulari
 """Names of the labelled cost vector returned by :func:`total_cost`, total first."""
 
 
-def _scaled(u: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``u − c = scale · e`` with ``|e| ≤ 2`` per component, without overflow.
+_SAFE = 1e100
+"""Below this magnitude products and squares of differences cannot overflow."""
 
-    Returns ``e`` of shape ``(..., 2)`` and ``scale`` of shape ``(...)`` (1 where both vanish).
+
+def _scaled(u: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
+    """``u − c = scale · e`` with ``e`` of moderate size, without overflow.
+
+    Ordinary inputs take the fast path (``scale = 1``).  Otherwise ``scale`` (shape ``(...)``)
+    is the largest component of ``u`` and ``c`` per vector and ``|e| ≤ 2``.
     """
     u, c = np.asarray(u, dtype=float), np.asarray(c, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = u - c
+    if np.abs(e).max(initial=0.0) < _SAFE:
+        return e, 1.0
     scale = np.maximum(np.max(np.abs(u), axis=-1), np.max(np.abs(c), axis=-1))
     scale = np.where(scale > 0, scale, 1.0)
     return u / scale[..., None] - c / scale[..., None], scale
@@ -70,9 +79,12 @@ def friction_cone(mu, n: np.ndarray, f: np.ndarray) -> np.ndarray:
     evaluate it without overflow: the result is clipped to ``±COST_CAP``.
     """
     f = np.asarray(f, dtype=float)
+    n = np.asarray(n, dtype=float)
+    if np.abs(f).max(initial=0.0) < _SAFE:
+        return _cone_unit(mu, n, f)
     scale = np.max(np.abs(f), axis=-1)
     scale = np.where(scale > 0, scale, 1.0)
-    return _times(scale, _cone_unit(mu, np.asarray(n, dtype=float), f / scale[..., None]))
+    return _times(scale, _cone_unit(mu, n, f / scale[..., None]))
 
 
 def _cone_unit(mu, n: np.ndarray, f: np.ndarray) -> np.ndarray:

@@ -36,9 +36,6 @@ __all__ = [
     "solve_equilibrium",
 ]
 
-# Rotation by +90°: ``J a = a^⊥`` and ``dR(θ)/dθ = J R(θ)``.
-_PERP = np.array([[0.0, -1.0], [1.0, 0.0]])
-
 
 class EquilibriumNotConverged(RuntimeError):
     """Raised by :func:`solve_equilibrium` when Newton's method does not converge."""
@@ -65,25 +62,36 @@ def dual_arm_normals() -> np.ndarray:
     return np.array([[-1.0, 0.0], [1.0, 0.0]])
 
 
+def _rotate(z: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``R(θ) v`` for body-frame vectors ``(..., N, 2)``, written out (no 2x2 matrix products)."""
+    theta = np.asarray(z, dtype=float)[..., 2, None]
+    cos, sin = np.cos(theta), np.sin(theta)
+    v = np.asarray(vectors, dtype=float)
+    vx, vy = v[..., 0], v[..., 1]
+    return np.stack([cos * vx - sin * vy, sin * vx + cos * vy], axis=-1)
+
+
 def contact_points(z: np.ndarray, points: np.ndarray) -> np.ndarray:
     """World contact points ``c_i(z) = p + R(θ) ᴾc_i`` (Eq. arm2center), shape ``(..., N, 2)``."""
     z = np.asarray(z, dtype=float)
-    rot = rotation(z[..., 2])
-    return z[..., None, :2] + np.einsum("...ab,...nb->...na", rot, np.asarray(points, float))
+    return z[..., None, :2] + _rotate(z, points)
 
 
 def contact_normals(z: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """World outward unit normals ``n_i(z) = R(θ) ᴾn_i``, shape ``(..., N, 2)``."""
-    rot = rotation(np.asarray(z, dtype=float)[..., 2])
-    return np.einsum("...ab,...nb->...na", rot, np.asarray(normals, float))
+    return _rotate(z, normals)
+
+
+def _perp(a: np.ndarray) -> np.ndarray:
+    """``J a = a^⊥``: ``a`` turned by +90°."""
+    return np.stack([-a[..., 1], a[..., 0]], axis=-1)
 
 
 def contact_jacobian(z: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``∂c_i/∂z = [I₂ | J R(θ) ᴾc_i]``, shape ``(..., N, 2, 3)``."""
-    z = np.asarray(z, dtype=float)
-    lever = contact_points(z, points) - z[..., None, :2]  # R(θ) ᴾc_i
+    lever = _rotate(z, points)  # R(θ) ᴾc_i
     eye = np.broadcast_to(np.eye(2), (*lever.shape[:-1], 2, 2))
-    return np.concatenate([eye, (lever @ _PERP.T)[..., None]], axis=-1)
+    return np.concatenate([eye, _perp(lever)[..., None]], axis=-1)
 
 
 def _stiffness(k, n_contacts: int) -> np.ndarray:
@@ -102,19 +110,30 @@ def _stiffness(k, n_contacts: int) -> np.ndarray:
     return k
 
 
+def _apply(stiff: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``K_i v_i`` for ``stiff (N, 2, 2)`` and ``v (..., N, 2)``, written out."""
+    vx, vy = v[..., 0], v[..., 1]
+    return np.stack(
+        [stiff[:, 0, 0] * vx + stiff[:, 0, 1] * vy, stiff[:, 1, 0] * vx + stiff[:, 1, 1] * vy],
+        axis=-1,
+    )
+
+
 def _spring_forces(z, u, points, k):
-    """Contact points ``c``, stiffness ``K`` and forces ``f_i = K_i (u_i − c_i)`` (Eq. f_i)."""
+    """Levers ``R(θ) ᴾc_i``, stiffness ``K``, displacements ``u_i − c_i`` and forces
+    ``f_i = K_i (u_i − c_i)`` (Eq. f_i)."""
     points = np.asarray(points, dtype=float)
-    c = contact_points(z, points)
+    z = np.asarray(z, dtype=float)
+    lever = _rotate(z, points)
     stiff = _stiffness(k, points.shape[-2])
-    f = np.einsum("nab,...nb->...na", stiff, np.asarray(u, dtype=float) - c)
-    return c, stiff, f
+    e = np.asarray(u, dtype=float) - (z[..., None, :2] + lever)
+    return lever, stiff, e, _apply(stiff, e)
 
 
 def potential(z: np.ndarray, u: np.ndarray, points: np.ndarray, k) -> np.ndarray:
     """``W(z, u) = Σ_i ½ (u_i − c_i)ᵀ K_i (u_i − c_i)`` (Eq. W, Eq. E_i), shape ``(...)``."""
-    c, _, f = _spring_forces(z, u, points, k)
-    return 0.5 * np.sum((np.asarray(u, float) - c) * f, axis=(-1, -2))
+    _, _, e, f = _spring_forces(z, u, points, k)
+    return 0.5 * np.sum(e * f, axis=(-1, -2))
 
 
 def grad_z(z: np.ndarray, u: np.ndarray, points: np.ndarray, k) -> np.ndarray:
@@ -124,24 +143,30 @@ def grad_z(z: np.ndarray, u: np.ndarray, points: np.ndarray, k) -> np.ndarray:
     ``(k_c(2x − u1x − u2x), k_c(2y − u1y − u2y), (k_c/2)(u1 − u2)·(c1 − c2)^⊥)``, where
     ``a^⊥ = R(−π/2) a = (a_y, −a_x)``.
     """
-    _, _, f = _spring_forces(z, u, points, k)
-    jac = contact_jacobian(z, points)
-    return -np.einsum("...nai,...na->...i", jac, f)
+    lever, _, _, f = _spring_forces(z, u, points, k)
+    torque = np.sum(f * _perp(lever), axis=(-1, -2))
+    return -np.concatenate([np.sum(f, axis=-2), torque[..., None]], axis=-1)
 
 
 def hessian_zz(z: np.ndarray, u: np.ndarray, points: np.ndarray, k) -> np.ndarray:
     """Analytic ``∂zzW``, shape ``(..., 3, 3)``, at any ``(z, u)``, not only at equilibrium.
 
-    ``∂zzW = Σ_i (∂c_i/∂z)ᵀ K_i (∂c_i/∂z) + e_θ e_θᵀ Σ_i f_i · R(θ) ᴾc_i``: the second term comes
-    from ``∂²c_i/∂θ² = −R(θ) ᴾc_i``.  For the dual-arm layout it reduces to Eq. Hessian,
+    With levers ``l_i = R(θ) ᴾc_i`` and ``∂c_i/∂z = [I | l_i^⊥]``:
+    ``∂ppW = Σ K_i``, ``∂pθW = Σ K_i l_i^⊥`` and
+    ``∂θθW = Σ l_i^⊥ᵀ K_i l_i^⊥ + Σ f_i · l_i`` (the last term from ``∂²c_i/∂θ² = −l_i``).
+    For the dual-arm layout it reduces to Eq. Hessian,
     ``diag(2k_c, 2k_c, (k_c/2)(u1 − u2)·(c1 − c2))``.
     """
-    z = np.asarray(z, dtype=float)
-    c, stiff, f = _spring_forces(z, u, points, k)
-    jac = contact_jacobian(z, points)
-    hess = np.einsum("...nai,nab,...nbj->...ij", jac, stiff, jac)
-    curvature = np.sum(f * (c - z[..., None, :2]), axis=(-1, -2))
-    hess[..., 2, 2] += curvature
+    lever, stiff, _, f = _spring_forces(z, u, points, k)
+    lperp = _perp(lever)
+    k_lperp = _apply(stiff, lperp)
+    cross = np.sum(k_lperp, axis=-2)  # (..., 2)
+    h_tt = np.sum(lperp * k_lperp, axis=(-1, -2)) + np.sum(f * lever, axis=(-1, -2))
+    hess = np.empty((*h_tt.shape, 3, 3))
+    hess[..., :2, :2] = np.sum(stiff, axis=0)
+    hess[..., :2, 2] = cross
+    hess[..., 2, :2] = cross
+    hess[..., 2, 2] = h_tt
     return hess
 
 

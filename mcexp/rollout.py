@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import os
 from dataclasses import dataclass
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -42,26 +43,73 @@ rollout that contains any is flagged as diverged."""
 class Trajectories:
     """What a batch of ``B`` rollouts of ``n`` steps recorded (after each step).
 
-    ``time (n,)``; ``z (B, n, 3)`` the object pose (the paper's ``z``); ``controls (B, n, 2, 2)``
-    the targets ``u_i``; ``pivots (B, n, 2, 2)`` the simulated pad pivots; ``contacts
-    (B, n, 2, 2)`` the model's contact points ``c_i(z)`` (Eq. arm2center); ``normal_force
-    (B, n, 2)`` and ``tangential_force (B, n, 2)`` the magnitudes of the pad–object contact
-    force's components (N); ``slip (B, n, 2)`` the pivot distance to ``c_i(z)``; ``fixture
-    (B, 3)`` the hole poses; ``diverged (B,)``; ``state (B, n, nstate)`` MuJoCo's full physics
-    state, for replay and rendering.
+    Stored: ``time (n,)``; ``controls (B, n, 2, 2)`` the targets ``u_i``; ``fixture (B, 3)`` the
+    hole poses; ``diverged (B,)``; ``state (B, n, nstate)`` MuJoCo's full physics state and
+    ``sensordata (B, n, nsensor)``, for replay and rendering.  Derived on first use (views or
+    cached arrays): ``z (B, n, 3)`` the object pose (the paper's ``z``); ``pivots
+    (B, n, 2, 2)`` the simulated pad pivots; ``contacts (B, n, 2, 2)`` the model's contact
+    points ``c_i(z)`` (Eq. arm2center); ``normal_force (B, n, 2)`` and ``tangential_force
+    (B, n, 2)`` the magnitudes of the pad–object contact force's components (N); ``slip
+    (B, n, 2)`` the pivot distance to ``c_i(z)``.
     """
 
     time: np.ndarray
-    z: np.ndarray
     controls: np.ndarray
-    pivots: np.ndarray
-    contacts: np.ndarray
-    normal_force: np.ndarray
-    tangential_force: np.ndarray
-    slip: np.ndarray
     fixture: np.ndarray
     diverged: np.ndarray
     state: np.ndarray
+    sensordata: np.ndarray
+    layout: _Layout
+
+    @cached_property
+    def z(self) -> np.ndarray:
+        return self.state[..., self.layout.object]
+
+    @cached_property
+    def pivots(self) -> np.ndarray:
+        return self.state[..., self.layout.pads]
+
+    @cached_property
+    def contacts(self) -> np.ndarray:
+        return qs.contact_points(self.z, self.layout.points)
+
+    @cached_property
+    def _force(self) -> np.ndarray:
+        return self.sensordata[..., self.layout.force]  # (B, n, 2, 3) in the contact frame
+
+    @cached_property
+    def normal_force(self) -> np.ndarray:
+        return np.abs(self._force[..., 0])
+
+    @cached_property
+    def tangential_force(self) -> np.ndarray:
+        return np.hypot(self._force[..., 1], self._force[..., 2])
+
+    @cached_property
+    def slip(self) -> np.ndarray:
+        d = self.pivots - self.contacts
+        with np.errstate(invalid="ignore", over="ignore"):
+            return np.hypot(d[..., 0], d[..., 1])
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the recorded quantities sit in MuJoCo's state and sensor vectors."""
+
+    object: slice | np.ndarray
+    pads: np.ndarray
+    force: np.ndarray
+    watched: np.ndarray
+    qvel: slice
+    points: np.ndarray
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A slice (a view, no copy) where the indices are consecutive."""
+    index = np.asarray(index)
+    if index.ndim == 1 and np.all(np.diff(index) == 1):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
 
 
 class Simulator:
@@ -76,11 +124,16 @@ class Simulator:
         self.scene = scene
         self.nthread = int(nthread or os.cpu_count() or 1)
         m = scene.model
-        self._qpos = 1 + scene.object_qpos
         watched = ["object_x", "object_z", "object_theta", "pad1_x", "pad1_z", "pad2_x", "pad2_z"]
-        self._qvel = 1 + m.nq + np.array([scene.qvel_index(j) for j in watched])
-        self._pads = 1 + scene.pad_qpos
-        self._sensor = np.array([int(m.sensor(f"pad{k}_contact").adr[0]) for k in (1, 2)])
+        self._layout = _Layout(
+            object=_as_slice(1 + scene.object_qpos),
+            pads=1 + scene.pad_qpos,
+            force=np.array([int(m.sensor(f"pad{k}_contact").adr[0]) for k in (1, 2)])[:, None]
+            + np.arange(3),
+            watched=np.array([scene.qvel_index(j) for j in watched]),
+            qvel=slice(1 + m.nq, 1 + m.nq + m.nv),
+            points=scene.points,
+        )
         self._models: dict[bytes, mujoco.MjModel] = {}
         self._data = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._pool = mj_rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
@@ -100,7 +153,7 @@ class Simulator:
     @property
     def z0(self) -> np.ndarray:
         """Object pose at the start of every rollout."""
-        return self.initial_state[self._qpos].copy()
+        return self.initial_state[self._layout.object].copy()
 
     def _settle(self):
         """Pads come to rest squeezing the object, which is held still at the start pose."""
@@ -178,25 +231,17 @@ class Simulator:
 
     def _record(self, state, sensordata, controls, poses) -> Trajectories:
         b, n, _ = controls.shape
-        z = state[..., self._qpos]
-        pivots = state[..., self._pads]
-        contacts = qs.contact_points(z, self.scene.points)
-        force = sensordata[..., self._sensor[:, None] + np.arange(3)]  # (B, n, 2, 3)
-        speed = np.abs(state[..., self._qvel]).max(axis=(1, 2))
+        lay = self._layout
+        qvel = state[..., lay.qvel]
+        speed = np.maximum(qvel.max(axis=1), -qvel.min(axis=1))[:, lay.watched].max(axis=-1)
         bad_control = ~(np.abs(controls) <= MAX_CONTROL).all(axis=(1, 2))
-        diverged = ~np.all(np.isfinite(state), axis=(1, 2)) | ~(speed <= MAX_SPEED) | bad_control
-        with np.errstate(invalid="ignore"):
-            slip = np.linalg.norm(pivots - contacts, axis=-1)
+        finite = np.isfinite(state[:, -1]).all(axis=-1)  # NaN persists once it appears
         return Trajectories(
             time=state[0, :, 0].copy(),
-            z=z,
             controls=controls.reshape(b, n, 2, 2),
-            pivots=pivots,
-            contacts=contacts,
-            normal_force=np.abs(force[..., 0]),
-            tangential_force=np.hypot(force[..., 1], force[..., 2]),
-            slip=slip,
             fixture=poses,
-            diverged=diverged,
+            diverged=~finite | ~(speed <= MAX_SPEED) | bad_control,
             state=state,
+            sensordata=sensordata,
+            layout=lay,
         )

@@ -1,0 +1,169 @@
+"""``python -m mcexp.bench``: where the time of a training update goes, measured side by side.
+
+On the default ``pih`` scene and horizon it times, in one process:
+
+(a) raw ``mujoco.rollout`` of the same models and controls, one thread per core;
+(b) the project's whole batch evaluation, :meth:`mcexp.objective.Objective.evaluate`:
+    DMP → controls → rollouts → recorded quantities → costs;
+(c) a sequential reference: one rollout at a time, ``mj_step`` in a Python loop;
+
+and prints steps/s for each, the ratios b/a and b/c, how (b) scales with R × S, and the time of
+one PI-BB update with R = 15, S = 20.  The last line is one JSON object.  Each figure is the
+best of ``--repeat`` runs, the usual way to time on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import mujoco
+import numpy as np
+
+from mcexp.dmp import DMP
+from mcexp.objective import Objective
+from mcexp.optim import PIBB
+from mcexp.rollout import Simulator
+from mcexp.scene import build_scene
+
+_FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+def _best(*fns, repeat: int) -> list[float]:
+    """Best time of each function over ``repeat`` rounds, the functions interleaved per round
+    so that a load that comes and goes on a shared machine hits them alike."""
+    best = [float("inf")] * len(fns)
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            start = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - start)
+    return best
+
+
+def _sequential(sim: Simulator, controls: np.ndarray, poses: np.ndarray) -> None:
+    """One rollout at a time with ``mj_step`` in Python, as a dmpbbo-style runner does."""
+    for u, pose in zip(controls, poses, strict=True):
+        m = sim._model_for(pose)
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, sim.initial_state, _FULL)
+        for ctrl in u:
+            d.ctrl[:] = ctrl
+            mujoco.mj_step(m, d)
+
+
+def run(
+    *,
+    quick: bool = False,
+    repeat: int = 3,
+    nthread: int | None = None,
+    duration: float = 2.0,
+    policy_dt: float = 0.01,
+) -> dict:
+    nthread = nthread or os.cpu_count() or 1
+    scene = build_scene("pih")
+    rng = np.random.default_rng(0)
+    with Simulator(scene, nthread=nthread) as sim:
+        dmp = DMP(4, 10, duration, policy_dt)
+        goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+        sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
+        r_main = 15
+        s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts
+        sigma = np.array([0.00034, 0.00034, np.deg2rad(3.63)])
+        poses = rng.normal(scale=sigma, size=(max(sizes), 3))
+
+        def objective(batch):
+            s = max(batch // r_main, 1)
+            return Objective(sim, dmp, poses[:s], goal)
+
+        obj = objective(r_main * s_main)
+        theta = rng.normal(scale=0.002, size=(r_main, 4, 10))
+        controls = np.repeat(obj.controls(theta), s_main, axis=0)
+        batch_poses = np.tile(obj.poses, (r_main, 1))
+        models = [sim._model_for(p) for p in batch_poses]
+        steps = controls.shape[0] * controls.shape[1]
+        pool = mujoco.rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+        data = [mujoco.MjData(scene.model) for _ in range(nthread)]
+
+        def raw():
+            pool.rollout(
+                models,
+                data,
+                sim.initial_state[None],
+                controls,
+                initial_warmstart=sim.initial_warmstart[None],
+            )
+
+        n_seq = 4 if quick else 10
+        raw_s, project_s, seq_s = _best(
+            raw,
+            lambda: obj.evaluate(theta),
+            lambda: _sequential(sim, controls[:n_seq], batch_poses[:n_seq]),
+            repeat=repeat,
+        )
+        pool.close()
+
+        growth = {}
+        for b in sizes:
+            o = objective(b)
+            th = rng.normal(scale=0.002, size=(r_main, 4, 10))
+            (t,) = _best(lambda o=o, th=th: o.evaluate(th), repeat=max(1, repeat - 1))
+            growth[r_main * o.poses.shape[0]] = r_main * o.poses.shape[0] * controls.shape[1] / t
+
+        upd = objective(r_main * 20)
+        opt = PIBB(np.zeros(dmp.n_weights), 0.002, popsize=r_main)
+
+        def update():
+            samples = opt.ask(rng)
+            ev = upd.evaluate(samples.reshape(r_main, 4, 10))
+            opt.tell(samples, ev.weighted)
+
+        (update_s,) = _best(update, repeat=max(1, repeat - 1))
+
+    raw_rate, project_rate = steps / raw_s, steps / project_s
+    seq_rate = n_seq * controls.shape[1] / seq_s
+    print(
+        f"scene pih, {controls.shape[1]} steps of {scene.params.timestep * 1e3:g} ms, "
+        f"policy dt {policy_dt * 1e3:g} ms, {nthread} thread(s)"
+    )
+    print(f"(a) raw mujoco.rollout, {controls.shape[0]} rollouts: {raw_rate:12,.0f} steps/s")
+    print(f"(b) project batch evaluation:       {project_rate:12,.0f} steps/s")
+    print(f"(c) sequential mj_step in Python:   {seq_rate:12,.0f} steps/s")
+    print(f"b/a = {project_rate / raw_rate:.3f}   b/c = {project_rate / seq_rate:.2f}")
+    print(
+        "growth of (b) with R x S: "
+        + ", ".join(
+            f"{k}: {v:,.0f} steps/s ({k * controls.shape[1] / v:.2f} s)" for k, v in growth.items()
+        )
+    )
+    print(f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s")
+    result = {
+        "raw_steps_per_s": raw_rate,
+        "project_steps_per_s": project_rate,
+        "sequential_steps_per_s": seq_rate,
+        "update_s": update_s,
+        "threads": nthread,
+        "b_over_a": project_rate / raw_rate,
+        "b_over_c": project_rate / seq_rate,
+        "growth_steps_per_s": {str(k): v for k, v in growth.items()},
+        "quick": quick,
+    }
+    print(json.dumps(result))
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.bench", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--quick", action="store_true", help="fewer rollouts, under a minute")
+    parser.add_argument("--repeat", type=int, default=3, help="take the best of this many runs")
+    parser.add_argument("--threads", type=int, default=None, help="MuJoCo threads (cores)")
+    args = parser.parse_args(argv)
+    run(quick=args.quick, repeat=args.repeat, nthread=args.threads)
+
+
+if __name__ == "__main__":
+    main()

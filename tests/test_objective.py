@@ -1,0 +1,88 @@
+"""The batch evaluation: rollouts in one batch, costs per scenario, divergence penalty."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mcexp import costs
+from mcexp.dmp import DMP
+from mcexp.objective import Objective, divergence_penalty, trajectory_costs
+from mcexp.rollout import Simulator
+from mcexp.scene import build_scene
+
+
+@pytest.fixture(scope="module")
+def objective():
+    scene = build_scene("pih")
+    with Simulator(scene) as sim:
+        dmp = DMP(4, 4, 0.4, 0.01)
+        goal = scene.grasp_controls(scene.start_pose() - [0, 0.02, 0]).ravel()
+        poses = np.array([[0, 0, 0], [0.001, 0, 0.05], [-0.001, 0, -0.05]])
+        yield Objective(sim, dmp, poses, goal, weights=[2, 1, 1])
+
+
+def test_evaluation_matches_one_rollout_at_a_time(objective, rng):
+    theta = rng.normal(scale=0.002, size=(2, 4, 4))
+    ev = objective.evaluate(theta)
+    assert ev.total.shape == (2, 3) and ev.weighted.shape == (2,)
+    np.testing.assert_allclose(ev.weighted, ev.total @ [0.5, 0.25, 0.25])
+    sim = objective.sim
+    for r in range(2):
+        controls = objective.controls(theta[r : r + 1])
+        for s, pose in enumerate(objective.poses):
+            traj = sim.rollout_reference(controls, pose)
+            one = trajectory_costs(
+                traj,
+                theta[r : r + 1],
+                objective.targets[s : s + 1],
+                sim,
+                objective.params,
+                every=objective.substeps,
+            )
+            for name in costs.COMPONENTS:
+                assert ev.components[name][r, s] == pytest.approx(one[name][0], rel=1e-12)
+
+
+def test_controls_hold_each_policy_sample(objective, rng):
+    theta = rng.normal(scale=0.002, size=(1, 4, 4))
+    u = objective.controls(theta)[0]
+    policy = objective.dmp.rollout(theta[0], objective.sim.u0.ravel(), objective.goal)
+    assert u.shape == ((objective.dmp.n_steps - 1) * objective.substeps, 4)
+    np.testing.assert_array_equal(u[objective.substeps - 1 :: objective.substeps], policy[1:])
+    np.testing.assert_array_equal(u[-1], objective.goal)
+
+
+def test_divergence_penalty_ranks_last_and_stays_finite():
+    total = np.array([1.0, 3.0, np.nan, 2.0])
+    out = divergence_penalty(total, np.array([False, False, False, True]))
+    np.testing.assert_array_equal(out[:2], [1.0, 3.0])
+    assert out[2] == out[3] == 3.0 + 2.0 + 1.0
+    assert divergence_penalty(np.array([np.nan]), np.array([True]))[0] == costs.COST_CAP
+
+
+def test_policy_rate_must_fit_the_physics(objective):
+    with pytest.raises(ValueError, match="whole multiple of the scene timestep"):
+        Objective(objective.sim, DMP(4, 4, 0.3, 0.003), objective.poses, objective.goal)
+
+
+def test_bench_quick_reports_its_figures():
+    proc = subprocess.run(
+        [sys.executable, "-m", "mcexp.bench", "--quick", "--repeat", "1"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in (
+        "raw_steps_per_s",
+        "project_steps_per_s",
+        "sequential_steps_per_s",
+        "update_s",
+        "threads",
+    ):
+        assert result[key] > 0
+    assert "b/a = " in proc.stdout and "b/c = " in proc.stdout
