@@ -39,10 +39,18 @@ from dm_control import mjcf
 
 from mcexp import model as qs
 
-__all__ = ["TASKS", "Scene", "SceneParams", "build_scene", "fixture_quat"]
+__all__ = ["TASKS", "Scene", "SceneParamError", "SceneParams", "build_scene", "fixture_quat"]
 
 # Contact bits: pads touch the grasp face only, the fixture touches the pegs only.
 _GRASP, _PEG = 2, 4
+
+
+class SceneParamError(ValueError):
+    """A scene parameter is out of range; ``field`` names it, the message says what is accepted."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"scene.{message}")
+        self.field, self.detail = field, message
 
 
 @dataclass(frozen=True)
@@ -108,40 +116,41 @@ class SceneParams:
         ]
         for name in positive:
             if not getattr(self, name) > 0:
-                raise ValueError(f"scene.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in (
-            "damping",
-            "mu",
-            "mu_hole",
-            "clearance",
-            "squeeze",
-            "start_gap",
-            "settle_time",
-            "gravity",
-        ):
+                self._fail(name, "must be > 0")
+        for name in ("damping", "mu", "mu_hole", "squeeze", "start_gap", "settle_time", "gravity"):
             if not getattr(self, name) >= 0:
-                raise ValueError(f"scene.{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.contact_timeconst < 2 * self.timestep:
-            raise ValueError(
-                f"scene.contact_timeconst={self.contact_timeconst} must be at least twice "
-                f"scene.timestep={self.timestep} for stable soft contacts"
+                self._fail(name, "must be >= 0")
+        if not self.clearance >= 0:
+            self._fail(
+                "clearance",
+                f"the peg ({self.peg_width * 1e3:g} mm) would be wider than "
+                f"its hole ({self.hole_width * 1e3:g} mm); must be >= 0",
+            )
+        if not self.contact_timeconst >= 2 * self.timestep:
+            self._fail(
+                "contact_timeconst",
+                f"must be at least twice the timestep ({self.timestep}) for stable soft contacts",
             )
         if not (isinstance(self.n_pegs, int) and self.n_pegs >= 1):
-            raise ValueError(f"scene.n_pegs must be an integer >= 1, got {self.n_pegs!r}")
+            self._fail("n_pegs", "must be an integer >= 1")
         if self.chamfer >= self.wall_width:
-            raise ValueError(
-                f"scene.chamfer_ratio={self.chamfer_ratio} makes a {self.chamfer * 1e3:.0f} mm "
-                f"chamfer, as wide as the {self.wall_width * 1e3:.0f} mm walls: they would vanish"
+            self._fail(
+                "chamfer_ratio",
+                f"makes a {self.chamfer * 1e3:.0f} mm chamfer, as wide "
+                f"as the {self.wall_width * 1e3:.0f} mm walls, which would vanish; "
+                f"must be < {self.wall_width / self.peg_width:.3f}",
             )
-        if self.n_pegs > 1:
-            web = self.peg_spacing - self.hole_width - 2 * self.chamfer
-            if web <= 0:
-                raise ValueError(
-                    f"scene.peg_spacing={self.peg_spacing} leaves no wall between holes "
-                    f"(hole {self.hole_width:.4f} m wide plus two {self.chamfer:.4f} m chamfers)"
-                )
+        if self.n_pegs > 1 and self.peg_spacing - self.hole_width - 2 * self.chamfer <= 0:
+            self._fail(
+                "peg_spacing",
+                f"leaves no wall between holes ({self.hole_width:.4f} m "
+                f"wide plus two {self.chamfer:.4f} m chamfers)",
+            )
         if self.grasp_width is not None and not self.grasp_width > 0:
-            raise ValueError(f"scene.grasp_width must be > 0, got {self.grasp_width!r}")
+            self._fail("grasp_width", "must be > 0 (or None: the pegs' span)")
+
+    def _fail(self, name: str, text: str):
+        raise SceneParamError(name, f"{name}={getattr(self, name)!r}: {text}")
 
     @property
     def chamfer(self) -> float:

@@ -48,10 +48,10 @@ def test_contact_radius_and_thin_handle_crossing():
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"chamfer_ratio": 0.0}, "chamfer_ratio must be > 0"),
-        ({"chamfer_ratio": 0.9}, "walls"),
-        ({"clearance": -0.001}, "clearance must be >= 0"),
-        ({"mu": -0.1}, "mu must be >= 0"),
+        ({"chamfer_ratio": 0.0}, "chamfer_ratio=0.0: must be > 0"),
+        ({"chamfer_ratio": 0.9}, "walls, which would vanish; must be < 0.769"),
+        ({"clearance": -0.001}, "wider than its hole"),
+        ({"mu": -0.1}, r"mu=-0.1: must be >= 0"),
         ({"n_pegs": 3, "peg_spacing": 0.08}, "no wall between holes"),
         ({"timestep": 0.004}, "contact_timeconst"),
         ({"bogus": 1}, "unknown scene parameter"),
