@@ -1,0 +1,29 @@
+# mcexp main config. Choose a task with +task=pih (or mmpih, thin); every key can be
+# overridden on the command line; -m runs the task's own sweep (its hydra.sweeper.params).
+defaults:
+  - mcexp_schema
+  - physics: calibrated
+  - method: robust
+  - optimizer: pibb
+  - policy: dmp
+  - cost: paper
+  - uncertainty: camera
+  - eval: default
+  - override hydra/launcher: local_cores
+  - _self_
+
+seed: 0
+
+hydra:
+  run:
+    dir: outputs/${task.name}/${jobdir:${hydra.job.override_dirname}}
+  sweep:
+    dir: multirun/${task.name}
+    subdir: ${jobdir:${hydra.job.override_dirname}}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        kv_sep: "="
+        item_sep: ","
+        exclude_keys: [task, seed]

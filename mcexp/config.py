@@ -1,0 +1,256 @@
+"""Structured config schemas (Hydra's ConfigStore) and the checks a config passes before any
+simulation.
+
+Groups and their public keys (documented contract): ``task`` (the scene: ``task.name``,
+``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric field
+of :class:`~mcexp.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
+``method`` (``method.name`` base or robust, ``method.scenarios`` = S), ``optimizer``
+(``optimizer.name``, ``optimizer.rollouts`` = R, ``optimizer.updates``, ``optimizer.sigma``
+…), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``,
+``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``),
+``eval`` (``eval.trials``, ``eval.seed``, success thresholds), and the top-level ``seed``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from mcexp.costs import CostParams
+from mcexp.scene import SceneParamError, SceneParams
+from mcexp.success import SuccessCriteria
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "cost_params",
+    "criteria",
+    "register",
+    "scene_params",
+    "validate",
+]
+
+PHYSICS_FIELDS = ("kc", "damping", "gravity", "timestep", "contact_timeconst", "settle_time")
+
+
+class ConfigError(ValueError):
+    """A config value is out of range: the message names the key, the value and what is
+    accepted, in one line."""
+
+
+def _task_schema():
+    """``TaskConfig``: a name plus every non-physics field of SceneParams, with its default."""
+    hints = typing.get_type_hints(SceneParams)
+    fields = [("name", str, MISSING)]
+    for f in dataclasses.fields(SceneParams):
+        if f.name not in PHYSICS_FIELDS:
+            fields.append((f.name, hints[f.name], field(default=f.default)))
+    return dataclasses.make_dataclass("TaskConfig", fields)
+
+
+TaskConfig = _task_schema()
+
+
+@dataclass
+class PhysicsConfig:
+    kc: float = SceneParams.kc
+    damping: float = SceneParams.damping
+    gravity: float = SceneParams.gravity
+    timestep: float = SceneParams.timestep
+    contact_timeconst: float = SceneParams.contact_timeconst
+    settle_time: float = SceneParams.settle_time
+    threads: int | None = None  # MuJoCo threads per job; None: cores / parallel jobs
+
+
+@dataclass
+class MethodConfig:
+    name: str = "robust"
+    scenarios: int = 20  # S for robust; base always trains on the estimated pose alone (S = 1)
+
+
+@dataclass
+class OptimizerConfig:
+    name: str = "pibb"
+    rollouts: int = 15  # R
+    updates: int = 60  # the most updates
+    sigma: float = 0.003  # initial exploration of the DMP weights (m, the controls' unit)
+    tol: float = 1e-3  # convergence: relative change of the mean's cost ...
+    patience: int = 5  # ... below tol for this many updates in a row
+    eliteness: float = 10.0  # PI-BB
+    covariance_decay: float = 0.95  # PI-BB
+    adapt_covariance: bool = False  # PI-BB
+    options: dict[str, Any] = field(default_factory=dict)  # extra pycma options
+
+
+@dataclass
+class PolicyConfig:
+    n_basis: int = 8
+    duration: float = 2.0
+    dt: float = 0.01
+    alpha: float = 25.0
+
+
+@dataclass
+class CostConfig:
+    alpha: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0, 1e-3])
+    d0: float = 1e-3
+    l0: float = 25e-3
+    k_t: float = 1e4
+    k_r: float = 10.0
+    terminal_length: float = 0.039  # L in Σ = diag(1, 1, L²): θ counts as the arc L·θ
+
+
+@dataclass
+class UncertaintyConfig:
+    name: str = "camera"
+    sigma_xy: float = 0.34e-3
+    sigma_theta_deg: float = 3.63
+
+
+@dataclass
+class EvalConfig:
+    trials: int = 20
+    seed: int = 2024
+    depth_fraction: float = SuccessCriteria.depth_fraction
+    angle_tol_deg: float = SuccessCriteria.angle_tol_deg
+    unstable_angle_deg: float = SuccessCriteria.unstable_angle_deg
+    hold_tol: float = SuccessCriteria.hold_tol
+    video: bool = False
+
+
+@dataclass
+class Config:
+    task: TaskConfig = MISSING  # type: ignore[valid-type]
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    method: MethodConfig = field(default_factory=MethodConfig)
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    cost: CostConfig = field(default_factory=CostConfig)
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    seed: int = 0
+
+
+def register() -> None:
+    """Put the schemas in Hydra's ConfigStore (``mcexp_schema`` and one per group)."""
+    cs = ConfigStore.instance()
+    cs.store(name="mcexp_schema", node=Config)
+    for group, node in (
+        ("task", TaskConfig),
+        ("physics", PhysicsConfig),
+        ("method", MethodConfig),
+        ("optimizer", OptimizerConfig),
+        ("policy", PolicyConfig),
+        ("cost", CostConfig),
+        ("uncertainty", UncertaintyConfig),
+        ("eval", EvalConfig),
+    ):
+        cs.store(group="schema", name=group, node=node)
+    if not OmegaConf.has_resolver("jobdir"):
+        OmegaConf.register_new_resolver("jobdir", lambda s: s.replace("/", "_") or "default")
+
+
+def scene_params(cfg: DictConfig) -> SceneParams:
+    """SceneParams from ``task`` and ``physics``; out-of-range values raise ConfigError."""
+    values = {k: v for k, v in OmegaConf.to_container(cfg.task).items() if k != "name"}
+    values.update({k: cfg.physics[k] for k in PHYSICS_FIELDS})
+    try:
+        return SceneParams(**values)
+    except SceneParamError as err:
+        group = "physics" if err.field in PHYSICS_FIELDS else "task"
+        raise ConfigError(f"{group}.{err.detail}") from None
+    except TypeError as err:
+        raise ConfigError(f"task: {err}") from None
+
+
+def cost_params(cfg: DictConfig) -> CostParams:
+    c = cfg.cost
+    return CostParams(
+        alpha=tuple(c.alpha),
+        mu=cfg.task.mu,
+        d0=c.d0,
+        l0=c.l0,
+        k0=(c.k_t, c.k_t, c.k_r),
+        terminal=(1.0, 1.0, c.terminal_length**2),
+    )
+
+
+def criteria(cfg: DictConfig) -> SuccessCriteria:
+    e = cfg.eval
+    return SuccessCriteria(
+        depth_fraction=e.depth_fraction,
+        angle_tol_deg=e.angle_tol_deg,
+        unstable_angle_deg=e.unstable_angle_deg,
+        hold_tol=e.hold_tol,
+    )
+
+
+def _need(ok: bool, key: str, value, accepted: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r}: must be {accepted}")
+
+
+def validate(cfg: DictConfig) -> SceneParams:
+    """Check every value a job uses; raise ConfigError (one line) at the first bad one."""
+    m, o, p, u, e = cfg.method, cfg.optimizer, cfg.policy, cfg.uncertainty, cfg.eval
+    _need(m.name in ("base", "robust"), "method.name", m.name, "'base' or 'robust'")
+    _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
+    _need(o.name in ("pibb", "cmaes"), "optimizer.name", o.name, "'pibb' or 'cmaes'")
+    _need(o.rollouts >= 2, "optimizer.rollouts", o.rollouts, "an integer >= 2 (R)")
+    _need(o.updates >= 1, "optimizer.updates", o.updates, "an integer >= 1")
+    _need(o.sigma > 0, "optimizer.sigma", o.sigma, "> 0")
+    _need(o.tol >= 0, "optimizer.tol", o.tol, ">= 0")
+    _need(o.patience >= 1, "optimizer.patience", o.patience, "an integer >= 1")
+    _need(p.n_basis >= 1, "policy.n_basis", p.n_basis, "an integer >= 1")
+    _need(p.duration > 0, "policy.duration", p.duration, "> 0 seconds")
+    _need(p.dt > 0, "policy.dt", p.dt, "> 0 seconds")
+    steps = p.duration / p.dt if p.dt > 0 else 0
+    _need(
+        abs(steps - round(steps)) < 1e-9 * max(1, steps),
+        "policy.duration",
+        p.duration,
+        f"a whole multiple of policy.dt={p.dt}",
+    )
+    _need(u.sigma_xy >= 0, "uncertainty.sigma_xy", u.sigma_xy, ">= 0 (metres)")
+    _need(
+        u.sigma_theta_deg >= 0, "uncertainty.sigma_theta_deg", u.sigma_theta_deg, ">= 0 (degrees)"
+    )
+    _need(e.trials >= 1, "eval.trials", e.trials, "an integer >= 1")
+    _need(
+        len(cfg.cost.alpha) == 5 and all(a >= 0 for a in cfg.cost.alpha),
+        "cost.alpha",
+        list(cfg.cost.alpha),
+        "five non-negative weights",
+    )
+    for key in ("d0", "l0", "k_t", "k_r", "terminal_length"):
+        _need(cfg.cost[key] > 0, f"cost.{key}", cfg.cost[key], "> 0")
+    threads = cfg.physics.threads
+    _need(threads is None or threads >= 1, "physics.threads", threads, "null or >= 1")
+    scene = scene_params(cfg)
+    ratio = p.dt / scene.timestep
+    _need(
+        abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
+        "policy.dt",
+        p.dt,
+        f"a whole multiple of physics.timestep={scene.timestep}",
+    )
+    try:
+        criteria(cfg)
+    except ValueError as err:
+        raise ConfigError(f"eval: {err}") from None
+    return scene
+
+
+def threads_for_job(cfg: DictConfig, parallel_jobs: int) -> int:
+    """MuJoCo threads for one job: ``physics.threads``, else cores shared by parallel jobs."""
+    if cfg.physics.threads:
+        return int(cfg.physics.threads)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, math.floor((cores or 1) / max(1, parallel_jobs)))

@@ -1,0 +1,51 @@
+"""Evaluation of a trained policy on paired test trials.
+
+The test hole poses are drawn from ``N(z̄_tgt, Σ_tgt)`` with the evaluation's own seed, so
+they are independent of the training scenarios and the same for every policy evaluated with
+that seed: base and robust DMPs face identical trials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mcexp.objective import Objective
+from mcexp.success import SuccessCriteria, judge
+from mcexp.train import sample_poses
+
+__all__ = ["evaluate_policy", "trial_poses"]
+
+
+def trial_poses(seed: int, estimate: np.ndarray, sigma: np.ndarray, trials: int) -> np.ndarray:
+    """The ``trials`` test hole poses of ``seed``, shape ``(trials, 3)``."""
+    return sample_poses(np.random.default_rng(seed), estimate, sigma, trials)
+
+
+def evaluate_policy(
+    objective: Objective, theta: np.ndarray, criteria: SuccessCriteria | None = None
+) -> list[dict]:
+    """Simulate ``theta (K, P)`` on every pose of ``objective`` (the trials): one row each.
+
+    A row holds the trial index, the hole's offset from the estimate (mm, mm, deg), success,
+    the failure reason, the peg depth, the final tilt and the trial's cost.
+    """
+    ev = objective.evaluate(np.asarray(theta, dtype=float)[None])
+    outcome = judge(ev.trajectories, objective.sim.scene.params, criteria or SuccessCriteria())
+    estimate = objective.sim.scene.nominal_pose()
+    rows = []
+    for i, pose in enumerate(objective.poses):
+        dx, dy, dth = pose - estimate
+        rows.append(
+            {
+                "trial": i,
+                "dx_mm": dx * 1e3,
+                "dy_mm": dy * 1e3,
+                "dtheta_deg": float(np.rad2deg(dth)),
+                "success": bool(outcome.success[i]),
+                "reason": str(outcome.reason[i]),
+                "depth_mm": float(outcome.depth[i].min() * 1e3),
+                "tilt_deg": float(np.rad2deg(outcome.angle_error[i])),
+                "cost": float(ev.total[0, i]),
+            }
+        )
+    return rows

@@ -1,0 +1,110 @@
+"""``python -m mcexp.replay JOB_DIR``: re-simulate a job's policy on its trials, render a video.
+
+It rebuilds the scene from the job's ``config.yaml``, the controls from ``policy.npz`` alone,
+the hole poses from ``trials.csv``, checks that every trial ends as recorded, and writes
+``replay_trial<i>.mp4`` (or the ``--out`` path) of the chosen trial.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from mcexp.config import criteria, scene_params
+from mcexp.job import load_policy
+from mcexp.objective import Objective
+from mcexp.render import render_frames, save_video
+from mcexp.rollout import Simulator
+from mcexp.scene import Scene, build_scene
+from mcexp.success import judge
+
+__all__ = ["render_trial", "replay"]
+
+
+def render_trial(
+    scene: Scene,
+    objective: Objective,
+    theta: np.ndarray,
+    trial: int,
+    path: str | Path,
+    *,
+    fps: float = 25.0,
+) -> Path:
+    """Render trial ``trial`` of ``objective``'s poses under policy ``theta`` to ``path``."""
+    controls = objective.controls(np.asarray(theta)[None])
+    traj = objective.sim.rollout(controls, objective.poses[trial])
+    stride = max(1, round(1.0 / (fps * scene.params.timestep)))
+    return save_video(path, render_frames(scene, traj, stride=stride), fps=fps)
+
+
+def replay(
+    job_dir: str | Path, trial: int = 0, out: str | Path | None = None, video: bool = True
+) -> dict:
+    """Re-simulate the job in ``job_dir``; returns agreement counts and the video path."""
+    job_dir = Path(job_dir)
+    cfg = OmegaConf.load(job_dir / "config.yaml")
+    scene = build_scene(scene_params(cfg))
+    dmp, theta, u0, goal = load_policy(job_dir / "policy.npz")
+    trials = pd.read_csv(job_dir / "trials.csv")
+    poses = trials[["dx_mm", "dy_mm"]].to_numpy() / 1e3
+    poses = np.column_stack([poses, np.deg2rad(trials["dtheta_deg"].to_numpy())])
+    poses += scene.nominal_pose()
+    if not 0 <= trial < len(poses):
+        raise ValueError(f"trial must be in [0, {len(poses)}), got {trial}")
+    with Simulator(scene) as sim:
+        if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
+            raise RuntimeError(
+                "the settled start differs from the recorded one: the scene or "
+                "MuJoCo version changed since the job ran"
+            )
+        objective = Objective(sim, dmp, poses, goal)
+        traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
+        outcome = judge(traj, scene.params, criteria(cfg))
+        agree = outcome.reason == trials["reason"].to_numpy()
+        path = None
+        if video:
+            path = render_trial(
+                scene, objective, theta, trial, out or job_dir / f"replay_trial{trial}.mp4"
+            )
+    return {
+        "trials": len(poses),
+        "agree": int(agree.sum()),
+        "success": int(outcome.success.sum()),
+        "video": None if path is None else str(path),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.replay", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("job_dir", help="a job folder written by python -m mcexp")
+    parser.add_argument("--trial", type=int, default=0, help="which trial to render")
+    parser.add_argument("--out", default=None, help="video path (.mp4 or .gif)")
+    parser.add_argument("--no-video", action="store_true", help="only re-simulate and compare")
+    args = parser.parse_args(argv)
+    job = Path(args.job_dir)
+    missing = [n for n in ("config.yaml", "policy.npz", "trials.csv") if not (job / n).exists()]
+    if missing:
+        print(
+            f"mcexp.replay: error: {job} is not a finished job folder (missing "
+            f"{', '.join(missing)})",
+            file=sys.stderr,
+        )
+        sys.exit(2)
+    result = replay(job, args.trial, args.out, video=not args.no_video)
+    print(
+        f"{result['agree']}/{result['trials']} trials end as recorded; "
+        f"{result['success']} successes"
+        + (f"; video: {result['video']}" if result["video"] else "")
+    )
+    sys.exit(0 if result["agree"] == result["trials"] else 1)
+
+
+if __name__ == "__main__":
+    main()

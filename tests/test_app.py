@@ -1,0 +1,277 @@
+"""The Hydra app: configs, a tiny sweep on every launcher, resumption, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from mcexp import checkpoint
+from mcexp.app import CONF_DIR, precheck
+from mcexp.config import ConfigError, cost_params, criteria, scene_params, validate
+from mcexp.dmp import DMP
+from mcexp.optim import make_optimizer
+from mcexp.rollout import Simulator
+from mcexp.scene import build_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = sorted(p.stem for p in (CONF_DIR / "task").glob("*.yaml"))
+GROUPS = {
+    g: sorted(p.stem for p in (CONF_DIR / g).glob("*.yaml"))
+    for g in ("physics", "method", "optimizer", "policy", "cost", "uncertainty", "eval")
+}
+VOLATILE = {"wall_s", "threads"}
+
+
+def compose_cfg(overrides):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+@pytest.mark.parametrize(("group", "option"), [(g, o) for g, opts in GROUPS.items() for o in opts])
+def test_every_group_option_composes_and_instantiates(group, option):
+    cfg = compose_cfg(["+task=pih", f"{group}={option}"])
+    validate(cfg)
+    cost_params(cfg), criteria(cfg)
+    dmp = DMP(4, cfg.policy.n_basis, cfg.policy.duration, cfg.policy.dt, alpha=cfg.policy.alpha)
+    o = cfg.optimizer
+    make_optimizer(o.name, np.zeros(dmp.n_weights), o.sigma, popsize=o.rollouts)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_every_task_config_builds_a_scene_that_settles(task):
+    """Shared invariants over every task file: a scene, a settled finite start, names."""
+    cfg = compose_cfg([f"+task={task}"])
+    assert cfg.task.name == task
+    scene = build_scene(scene_params(cfg))
+    with Simulator(scene, nthread=1) as sim:
+        traj = sim.rollout(np.tile(sim.u0.ravel(), (1, 50, 1)), scene.nominal_pose())
+    assert np.all(np.isfinite(traj.z)) and not traj.diverged.any()
+    assert scene.actuators == ["pad1_x", "pad1_z", "pad2_x", "pad2_z"]
+
+
+def test_public_keys_exist_with_their_defaults():
+    cfg = compose_cfg(["+task=pih"])
+    assert cfg.optimizer.rollouts == 15 and cfg.eval.trials == 20
+    assert cfg.uncertainty.sigma_xy == pytest.approx(0.34e-3)
+    assert cfg.uncertainty.sigma_theta_deg == pytest.approx(3.63)
+    for key in (
+        "task.chamfer_ratio",
+        "task.mu",
+        "task.mu_hole",
+        "method.scenarios",
+        "optimizer.updates",
+        "eval.seed",
+        "seed",
+    ):
+        node = cfg
+        for part in key.split("."):
+            node = node[part]
+        assert node is not None, key
+
+
+def mcexp(args, cwd, timeout=300, check=True):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "mcexp", *args],
+        cwd=cwd,
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=timeout,
+        check=False,
+    )
+    if check and proc.returncode != 0:
+        raise AssertionError(f"exit {proc.returncode}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def job_metrics(sweep: Path) -> dict:
+    out = {}
+    for metrics in sorted(sweep.glob("*/metrics.json")):
+        job = metrics.parent
+        for name in ("config.yaml", "policy.npz", "curve.csv", "trials.csv"):
+            assert (job / name).exists(), f"{job.name} lacks {name}"
+        data = json.loads(metrics.read_text())
+        out[job.name] = {k: v for k, v in data.items() if k not in VOLATILE}
+    return out
+
+
+SMOKE = ["+task=pih", "+experiment=smoke", "task.chamfer_ratio=0.256", "method=base,robust"]
+
+
+@pytest.fixture(scope="module")
+def basic_sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("basic")
+    mcexp([*SMOKE, "-m", f"hydra.sweep.dir={root / 'sweep'}", "hydra/launcher=basic"], root)
+    return root / "sweep"
+
+
+def test_tiny_sweep_writes_complete_job_folders(basic_sweep):
+    metrics = job_metrics(basic_sweep)
+    assert len(metrics) == 2
+    for m in metrics.values():
+        assert m["task"] == "pih" and m["chamfer_ratio"] == 0.256 and m["trials"] == 2
+        assert m["updates"] == 2 and 0 <= m["success"] <= 2
+        assert set(m["final_cost"]) == {
+            "total",
+            "terminal",
+            "friction",
+            "squeeze",
+            "stability",
+            "regularisation",
+        }
+        assert m["rollouts_simulated"] > 0 and m["versions"]["mujoco"]
+    methods = sorted(m["method"] for m in metrics.values())
+    assert methods == ["base", "robust"]
+    with np.load(next(basic_sweep.glob("*/policy.npz")), allow_pickle=False) as data:
+        assert data["theta"].shape == (4, 3)
+
+
+@pytest.mark.parametrize("launcher", ["local_cores", "submitit_local"])
+def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
+    mcexp(
+        [*SMOKE, "-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", f"hydra/launcher={launcher}"],
+        tmp_path,
+    )
+    assert job_metrics(tmp_path / "sweep") == job_metrics(basic_sweep)
+
+
+def test_rerun_skips_complete_jobs(basic_sweep, tmp_path):
+    stamps = {p: p.stat().st_mtime_ns for p in basic_sweep.glob("*/metrics.json")}
+    proc = mcexp([*SMOKE, "-m", f"hydra.sweep.dir={basic_sweep}", "hydra/launcher=basic"], tmp_path)
+    assert {p: p.stat().st_mtime_ns for p in basic_sweep.glob("*/metrics.json")} == stamps
+    assert (proc.stdout + proc.stderr).count("complete: skipped") == 2
+
+
+LONG = [
+    "+task=pih",
+    "+experiment=smoke",
+    "policy.duration=1.0",
+    "optimizer.updates=25",
+    "optimizer.tol=0",
+    "method=robust",
+]
+
+
+def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
+    ref = tmp_path / "ref"
+    mcexp([*LONG, f"hydra.run.dir={ref}"], tmp_path)
+    run = tmp_path / "run"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mcexp", *LONG, f"hydra.run.dir={run}"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 120
+    done = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            done = len(checkpoint.load_json(run / "checkpoint.json")["extra"]["curve"])
+        except checkpoint.CheckpointError:
+            done = 0
+        if done >= 5:
+            break
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 5 <= done < 25, f"could not catch the job mid-way (at update {done})"
+    assert not (run / "metrics.json").exists()
+    again = mcexp([*LONG, f"hydra.run.dir={run}"], tmp_path)
+    assert "resuming after update" in again.stdout + again.stderr
+    assert job_metrics_one(run) == job_metrics_one(ref)
+
+
+def job_metrics_one(job: Path) -> dict:
+    data = json.loads((job / "metrics.json").read_text())
+    return {k: v for k, v in data.items() if k not in VOLATILE}
+
+
+def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path):
+    job = tmp_path / "job"
+    args = ["+task=pih", "+experiment=smoke", f"hydra.run.dir={job}"]
+    mcexp(args, tmp_path)
+    good = job_metrics_one(job)
+    (job / "metrics.json").write_text('{"task": "pi')  # a partial result
+    (job / "checkpoint.npz").write_bytes(b"garbage")  # and a corrupt checkpoint
+    proc = mcexp(args, tmp_path)
+    assert "unusable checkpoint" in proc.stdout + proc.stderr
+    assert job_metrics_one(job) == good
+
+
+def test_replay_reproduces_the_trials_and_renders(basic_sweep):
+    job = next(basic_sweep.glob("*method=robust*"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "mcexp.replay", str(job), "--trial", "1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "2/2 trials end as recorded" in proc.stdout
+    assert (job / "replay_trial1.mp4").stat().st_size > 1000
+
+
+BAD = [
+    (["+task=pig"], "unknown task 'pig'; accepted: mmpih, pih, thin"),
+    ([], "no task chosen"),
+    (["+task=pih", "task.mu=-0.1"], "task.mu=-0.1: must be >= 0"),
+    (["+task=pih", "task.mu_hole=-1"], "task.mu_hole=-1.0: must be >= 0"),
+    (["+task=pih", "task.chamfer_ratio=0"], "task.chamfer_ratio=0.0: must be > 0"),
+    (["+task=pih", "task.chamfer_ratio=0.9"], "walls, which would vanish"),
+    (["+task=pih", "uncertainty.sigma_xy=-0.001"], "uncertainty.sigma_xy=-0.001: must be >= 0"),
+    (["+task=pih", "uncertainty.sigma_theta_deg=-2"], "uncertainty.sigma_theta_deg=-2.0"),
+    (["+task=pih", "optimizer.rollouts=1"], "optimizer.rollouts=1: must be an integer >= 2"),
+    (["+task=pih", "method.scenarios=0"], "method.scenarios=0: must be an integer >= 1"),
+    (["+task=pih", "eval.trials=0"], "eval.trials=0: must be an integer >= 1"),
+    (["+task=pih", "policy.dt=0"], "policy.dt=0.0: must be > 0"),
+    (["+task=pih", "policy.duration=-1"], "policy.duration=-1.0: must be > 0"),
+    (["+task=pih", "policy.n_basis=0"], "policy.n_basis=0: must be an integer >= 1"),
+    (["+task=pih", "task.clearance=-0.002"], "wider than its hole"),
+    (["+task=pih", "task.peg_width=0.1", "task.clearance=-0.01"], "wider than its hole"),
+    (["+task=pih", "task.mu=abc"], "task.mu: Value 'abc' of type 'str' could not be converted"),
+    (["+task=pih", "optimizer.rollouts=many"], "optimizer.rollouts: Value 'many'"),
+    (["+task=pih", "optimizer=nes"], "unknown optimizer 'nes'; accepted: cmaes, pibb"),
+    (["+task=pih", "method=clever"], "unknown method 'clever'; accepted: base, robust"),
+    (["+task=pih", "task.bogus=1"], "task.bogus: Key 'bogus' not in 'TaskConfig'"),
+    (["+task=pih", "task.chamfer_ratio=0.1,0.2"], "need -m"),
+    (["+task=pih", "cost.alpha=[1,1]"], "cost.alpha=[1.0, 1.0]: must be five"),
+    (["+task=pih", "policy.dt=0.005"], "a whole multiple of physics.timestep"),
+    (["+task=pih", "policy.duration=1.005", "policy.dt=0.01"], "whole multiple of policy.dt"),
+    (["+task=pih", "-m", "method.scenarios=0"], "method.scenarios=0"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), BAD)
+def test_bad_input_is_named_in_one_line(args, message):
+    with pytest.raises(ConfigError) as err:
+        precheck(args)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "args", [["+task=pih", "task.mu=-0.1"], ["+task=pig", "-m"], ["+task=pih", "task.mu=abc"]]
+)
+def test_bad_input_exits_2_before_any_simulation(args, tmp_path):
+    proc = mcexp(args, tmp_path, check=False)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mcexp: error: ")
+    assert "Traceback" not in proc.stderr and not (tmp_path / "outputs").exists()
+
+
+def test_the_task_sweep_is_declared_in_the_task_config():
+    assert precheck(["+task=pih", "+experiment=smoke", "-m"]) == 6  # 3 chamfers x 2 methods
+    assert precheck(["+task=mmpih", "+experiment=smoke", "-m"]) == 4
+    assert precheck(["+task=pih", "+experiment=smoke"]) == 1
