@@ -164,11 +164,12 @@ def _parallel_jobs() -> int:
         return 1
     target = str(hc.launcher.get("_target_", ""))
     cores = os.cpu_count() or 1
+    jobs = int(os.environ.get("MCEXP_SWEEP_JOBS", cores))  # set by main() from the precheck
     if "joblib" in target:
         n = hc.launcher.get("n_jobs", -1) or -1
-        return cores if n < 0 else min(int(n), cores)
+        return max(1, min(cores if n < 0 else int(n), cores, jobs))
     if "submitit" in target and "Local" in target:  # local jobs share this machine
-        return max(1, cores // int(hc.launcher.get("cpus_per_task") or 1))
+        return max(1, min(jobs, cores // int(hc.launcher.get("cpus_per_task") or 1)))
     return 1  # a cluster job owns its allocation (sched_getaffinity shows it)
 
 
@@ -186,7 +187,7 @@ def hydra_main(cfg: DictConfig) -> float:
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     try:
-        precheck(argv)
+        os.environ["MCEXP_SWEEP_JOBS"] = str(max(1, precheck(argv)))
     except ConfigError as err:
         print(f"mcexp: error: {err}", file=sys.stderr)
         sys.exit(2)
