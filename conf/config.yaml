@@ -26,4 +26,4 @@ hydra:
       override_dirname:
         kv_sep: "="
         item_sep: ","
-        exclude_keys: [task, seed]
+        exclude_keys: [task]

@@ -275,3 +275,22 @@ def test_the_task_sweep_is_declared_in_the_task_config():
     assert precheck(["+task=pih", "+experiment=smoke", "-m"]) == 6  # 3 chamfers x 2 methods
     assert precheck(["+task=mmpih", "+experiment=smoke", "-m"]) == 4
     assert precheck(["+task=pih", "+experiment=smoke"]) == 1
+
+
+def test_diverging_rollouts_are_penalised_counted_and_do_not_stop_training(tmp_path):
+    job = tmp_path / "job"
+    # exploration of 100 m: the pads are flung around and many rollouts diverge
+    mcexp(
+        [
+            "+task=pih",
+            "+experiment=smoke",
+            "optimizer.sigma=100",
+            "eval.video=true",
+            f"hydra.run.dir={job}",
+        ],
+        tmp_path,
+    )
+    metrics = json.loads((job / "metrics.json").read_text())
+    assert metrics["updates"] == 2 and metrics["diverged_rollouts"] > 0
+    assert np.isfinite(metrics["final_cost"]["total"])
+    assert (job / "trial0.mp4").stat().st_size > 1000
