@@ -13,6 +13,7 @@ defaults:
   - _self_
 
 seed: 0
+study: table1  # the report table a job belongs to; experiments set their own
 
 hydra:
   run:

@@ -139,7 +139,7 @@ def precheck(argv: list[str]) -> int:
                     sweeps[key] = (
                         list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.value()]
                     )
-    except (HydraException, OmegaConfBaseException) as err:
+    except Exception as err:  # YAML syntax errors and the like get one line too
         raise ConfigError(_explain(err)) from None
     combos = itertools.islice(itertools.product(*sweeps.values()), _MAX_CHECKED)
     checked = 0

@@ -122,6 +122,7 @@ class EvalConfig:
     angle_tol_deg: float = SuccessCriteria.angle_tol_deg
     unstable_angle_deg: float = SuccessCriteria.unstable_angle_deg
     hold_tol: float = SuccessCriteria.hold_tol
+    mu: float | None = None  # the test world's pad friction; None: the training task.mu
     video: bool = False
 
 
@@ -136,6 +137,7 @@ class Config:
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     seed: int = 0
+    study: str = "table1"  # which table of the report a job belongs to (set by experiments)
 
 
 def register() -> None:
@@ -223,6 +225,7 @@ def validate(cfg: DictConfig) -> SceneParams:
         u.sigma_theta_deg >= 0, "uncertainty.sigma_theta_deg", u.sigma_theta_deg, ">= 0 (degrees)"
     )
     _need(e.trials >= 1, "eval.trials", e.trials, "an integer >= 1")
+    _need(e.mu is None or e.mu >= 0, "eval.mu", e.mu, "null (the training task.mu) or >= 0")
     _need(
         len(cfg.cost.alpha) == 5 and all(a >= 0 for a in cfg.cost.alpha),
         "cost.alpha",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from mcexp.objective import Objective
-from mcexp.success import SuccessCriteria, judge
+from mcexp.success import SuccessCriteria, grasp_mode, judge
 from mcexp.train import sample_poses
 
 __all__ = ["evaluate_policy", "trial_poses"]
@@ -27,10 +27,16 @@ def evaluate_policy(
     """Simulate ``theta (K, P)`` on every pose of ``objective`` (the trials): one row each.
 
     A row holds the trial index, the hole's offset from the estimate (mm, mm, deg), success,
-    the failure reason, the peg depth, the final tilt and the trial's cost.
+    the failure reason, the peg depth, the final tilt, the trial's cost, the fraction of time
+    the controls crossed the contacts (``(u1 − u2)·(c1 − c2) <= 0``, Eq. c_st:dual), the
+    object's largest rotation from its start, and the mean pad squeeze force.
     """
     ev = objective.evaluate(np.asarray(theta, dtype=float)[None])
-    outcome = judge(ev.trajectories, objective.sim.scene.params, criteria or SuccessCriteria())
+    traj = ev.trajectories
+    outcome = judge(traj, objective.sim.scene.params, criteria or SuccessCriteria())
+    crossed = np.mean(~(grasp_mode(traj) > 0), axis=-1)
+    rotation = np.rad2deg(np.nanmax(np.abs(traj.z[..., 2] - traj.z[:, :1, 2]), axis=-1))
+    squeeze = np.nanmean(traj.normal_force, axis=(-1, -2))
     estimate = objective.sim.scene.nominal_pose()
     rows = []
     for i, pose in enumerate(objective.poses):
@@ -46,6 +52,9 @@ def evaluate_policy(
                 "depth_mm": float(outcome.depth[i].min() * 1e3),
                 "tilt_deg": float(np.rad2deg(outcome.angle_error[i])),
                 "cost": float(ev.total[0, i]),
+                "crossed_fraction": float(crossed[i]),
+                "max_rotation_deg": float(rotation[i]),
+                "mean_squeeze_N": float(squeeze[i]),
             }
         )
     return rows

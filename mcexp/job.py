@@ -123,6 +123,19 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
     return dmp, data["theta"], data["u0"], data["uT"]
 
 
+def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path) -> list[dict]:
+    """The policy on the paired test trials of ``eval.seed`` in the world ``scene``."""
+    sigma = pose_sigma(cfg.uncertainty.sigma_xy, cfg.uncertainty.sigma_theta_deg)
+    poses = trial_poses(cfg.eval.seed, scene.nominal_pose(), sigma, cfg.eval.trials)
+    test = Objective(sim, dmp, poses, goal, params=costs_cfg)
+    rows = evaluate_policy(test, theta, criteria(cfg))
+    if cfg.eval.video:
+        from mcexp.replay import render_trial
+
+        render_trial(scene, test, theta, 0, out / "trial0.mp4")
+    return rows
+
+
 def run_job(
     cfg: DictConfig, out: str | Path, *, parallel_jobs: int = 1, progress: bool | None = None
 ) -> dict:
@@ -198,18 +211,13 @@ def run_job(
         )
         theta = state.optimizer.mean.reshape(dmp.shape)
         final = objective.evaluate(theta[None])
-        test = Objective(
-            sim,
-            dmp,
-            trial_poses(cfg.eval.seed, estimate, sigma, cfg.eval.trials),
-            goal,
-            params=costs_cfg,
-        )
-        rows = evaluate_policy(test, theta, criteria(cfg))
-        if cfg.eval.video:
-            from mcexp.replay import render_trial
-
-            render_trial(scene, test, theta, 0, out / "trial0.mp4")
+        world = params if cfg.eval.mu is None else params.with_(mu=cfg.eval.mu)
+        if world == params:
+            rows = _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out)
+    if world != params:
+        world_scene = build_scene(world)
+        with Simulator(world_scene, nthread=threads) as world_sim:
+            rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out)
 
     s = poses.shape[0]
     simulated = state.update * (o.rollouts + 1) * s + s + len(rows)
@@ -233,12 +241,14 @@ def run_job(
     _write_csv(out / "trials.csv", rows)
     reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
     metrics = {
+        "study": cfg.study,
         "task": cfg.task.name,
         "method": m.name,
         "optimizer": o.name,
         "chamfer_ratio": cfg.task.chamfer_ratio,
         "mu": cfg.task.mu,
         "mu_hole": cfg.task.mu_hole,
+        "eval_mu": cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
         "scenarios": s,
         "success": int(sum(r["success"] for r in rows)),
         "trials": len(rows),
@@ -247,6 +257,9 @@ def run_job(
             k: float(v[0] @ objective.weights)
             for k, v in {**final.components, "total": final.total}.items()
         },
+        "crossed_fraction": float(np.mean([r["crossed_fraction"] for r in rows])),
+        "max_rotation_deg": float(np.max([r["max_rotation_deg"] for r in rows])),
+        "mean_squeeze_N": float(np.mean([r["mean_squeeze_N"] for r in rows])),
         "updates": state.update,
         "converged": state.update < o.updates,
         "rollouts_simulated": int(simulated),

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from mcexp import checkpoint
 from mcexp.config import criteria, scene_params
 from mcexp.job import load_policy
 from mcexp.objective import Objective
@@ -23,7 +24,7 @@ from mcexp.rollout import Simulator
 from mcexp.scene import Scene, build_scene
 from mcexp.success import judge
 
-__all__ = ["render_trial", "replay"]
+__all__ = ["load_job", "render_trial", "replay", "simulate_job"]
 
 
 def render_trial(
@@ -42,21 +43,46 @@ def render_trial(
     return save_video(path, render_frames(scene, traj, stride=stride), fps=fps)
 
 
+def load_job(job_dir: str | Path):
+    """``(cfg, scene, dmp, theta, goal)`` of a finished job folder."""
+    job_dir = Path(job_dir)
+    cfg = OmegaConf.load(job_dir / "config.yaml")
+    scene = build_scene(scene_params(cfg))
+    dmp, theta, _, goal = load_policy(job_dir / "policy.npz")
+    return cfg, scene, dmp, theta, goal
+
+
+def simulate_job(job_dir: str | Path, poses: np.ndarray, world_mu: float | None = None):
+    """The job's policy on hole poses ``(B, 3)``: ``(scene, trajectories, outcome)``.
+
+    ``world_mu`` replaces the pad friction of the simulated world (a cross-test).
+    """
+    cfg, scene, dmp, theta, goal = load_job(job_dir)
+    if world_mu is not None:
+        scene = build_scene(scene.params.with_(mu=world_mu))
+    poses = np.atleast_2d(poses)
+    with Simulator(scene) as sim:
+        objective = Objective(sim, dmp, poses, goal)
+        traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
+    return scene, traj, judge(traj, scene.params, criteria(cfg))
+
+
 def replay(
     job_dir: str | Path, trial: int = 0, out: str | Path | None = None, video: bool = True
 ) -> dict:
     """Re-simulate the job in ``job_dir``; returns agreement counts and the video path."""
     job_dir = Path(job_dir)
-    cfg = OmegaConf.load(job_dir / "config.yaml")
-    scene = build_scene(scene_params(cfg))
-    dmp, theta, u0, goal = load_policy(job_dir / "policy.npz")
+    cfg, scene, dmp, theta, goal = load_job(job_dir)
+    u0 = checkpoint.load_npz(job_dir / "policy.npz")["u0"]
     trials = pd.read_csv(job_dir / "trials.csv")
     poses = trials[["dx_mm", "dy_mm"]].to_numpy() / 1e3
     poses = np.column_stack([poses, np.deg2rad(trials["dtheta_deg"].to_numpy())])
     poses += scene.nominal_pose()
     if not 0 <= trial < len(poses):
         raise ValueError(f"trial must be in [0, {len(poses)}), got {trial}")
-    with Simulator(scene) as sim:
+    world = None if cfg.eval.get("mu") is None else cfg.eval.mu
+    scene_w = scene if world is None else build_scene(scene.params.with_(mu=world))
+    with Simulator(scene_w) as sim:
         if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
             raise RuntimeError(
                 "the settled start differs from the recorded one: the scene or "
@@ -64,12 +90,12 @@ def replay(
             )
         objective = Objective(sim, dmp, poses, goal)
         traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
-        outcome = judge(traj, scene.params, criteria(cfg))
+        outcome = judge(traj, scene_w.params, criteria(cfg))
         agree = outcome.reason == trials["reason"].to_numpy()
         path = None
         if video:
             path = render_trial(
-                scene, objective, theta, trial, out or job_dir / f"replay_trial{trial}.mp4"
+                scene_w, objective, theta, trial, out or job_dir / f"replay_trial{trial}.mp4"
             )
     return {
         "trials": len(poses),

@@ -194,7 +194,9 @@ TASKS: dict[str, SceneParams] = {
     "mmpih": SceneParams(n_pegs=2, chamfer_ratio=0.192),
     # A narrow handle on top of the peg: r = 10 mm + 8 mm < l0 = 25 mm, so squeezing at l0 per
     # side crosses the controls, (u1 − u2)·(c1 − c2) < 0 (the stability study).
-    "thin": SceneParams(grasp_width=0.02),
+    # It starts squeezing 10 mm per side, a stable grasp; a policy that squeezes toward l0
+    # crosses them.
+    "thin": SceneParams(grasp_width=0.02, squeeze=0.01),
 }
 """Default parameters of the named tasks."""
 

@@ -42,7 +42,7 @@ from mcexp import model as qs
 from mcexp.rollout import Trajectories
 from mcexp.scene import SceneParams
 
-__all__ = ["REASONS", "Outcome", "SuccessCriteria", "judge"]
+__all__ = ["REASONS", "Outcome", "SuccessCriteria", "grasp_mode", "judge"]
 
 REASONS = ("success", "diverged", "unstable", "dropped", "jammed", "misaligned")
 
@@ -82,6 +82,16 @@ class Outcome:
     max_slip: np.ndarray
 
 
+def grasp_mode(traj: Trajectories) -> np.ndarray:
+    """``(u1 − u2)·(c1 − c2)`` at every step, ``(B, n)``: the sign of Eq. Hessian's third entry.
+
+    Positive: the controls squeeze without crossing (stable); ``<= 0``: crossed (unstable).
+    """
+    u, c = traj.controls, traj.contacts
+    with np.errstate(invalid="ignore"):
+        return np.sum((u[..., 0, :] - u[..., 1, :]) * (c[..., 0, :] - c[..., 1, :]), axis=-1)
+
+
 def _wrap(angle):
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
@@ -107,9 +117,8 @@ def judge(
     over_mouth = np.all(np.abs(lateral) <= 0.5 * params.hole_width + params.chamfer, axis=-1)
     tilt = np.abs(angle_error)
     pads = traj.pivots[:, -1]
-    u, c = traj.controls, traj.contacts
+    mode = grasp_mode(traj)
     with np.errstate(invalid="ignore"):
-        mode = np.sum((u[..., 0, :] - u[..., 1, :]) * (c[..., 0, :] - c[..., 1, :]), axis=-1)
         held_then = traj.slip.max(axis=-1) <= criteria.hold_tol
         crossed = np.any((mode < 0) & held_then, axis=-1)
     # Pivot height over its contact point along the object's axis: > 0 when the object slid

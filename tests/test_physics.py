@@ -55,7 +55,7 @@ def test_aligned_controls_hold_and_crossed_controls_rotate_away():
     assert abs(traj.z[0, -1, 2] - expected) < np.deg2rad(1.0)
     assert np.abs(traj.z[0, :, 2]).max() < 2 * abs(expected)
 
-    thin = build_scene("thin", with_hole=False, gravity=0.0, kc=kc)
+    thin = build_scene("thin", with_hole=False, gravity=0.0, kc=kc, squeeze=0.025)
     sim, traj = simulate(thin, torque_nudge)
     assert qs.hessian_zz(sim.z0, sim.u0, thin.points, kc)[2, 2] < 0  # controls cross
     assert np.abs(traj.z[0, :, 2]).max() > np.deg2rad(30)  # it rotates away
@@ -136,6 +136,6 @@ def test_dropped_and_unstable_are_told_apart():
     dropped = build_scene("pih", mu=0.05, squeeze=0.005)
     _, traj = simulate(dropped, lambda sim: hold(sim, 1.0))
     assert judge(traj, dropped.params).reason[0] == "dropped"
-    thin = build_scene("thin", gravity=0.0)
+    thin = build_scene("thin", gravity=0.0, squeeze=0.025)
     _, traj = simulate(thin, torque_nudge)
     assert judge(traj, thin.params).reason[0] == "unstable"

@@ -1,9 +1,11 @@
 # @package _global_
-# The stability study's thin handle: 20 mm wide, so squeezing 25 mm per side crosses the
-# controls, (u1 - u2)·(c1 - c2) < 0 (Eq. c_st:dual).
+# The stability study's thin handle (Section V-C): a 20 mm handle on top of the peg, so
+# r = 10 + 8 mm < l0 = 25 mm and squeezing toward l0 crosses the controls,
+# (u1 - u2)·(c1 - c2) < 0 (Eq. c_st:dual). The start squeezes 10 mm per side: stable.
 task:
   name: thin
   n_pegs: 1
   grasp_width: 0.02
   chamfer_ratio: 0.385
   mu: 0.6
+  squeeze: 0.01

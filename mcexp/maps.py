@@ -1,0 +1,89 @@
+"""Success maps: a trained policy over a regular grid of hole offsets (δx, δθ).
+
+``python -m mcexp.maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
+re-simulates each job's policy (``policy.npz``, in the scene of its ``config.yaml``) on an
+``n × n`` grid covering ±span·σ in x and θ (y at the estimate) and writes one CSV per job.
+Re-simulating the stored policies, rather than training again in another sweep, keeps the
+map of exactly the policy that Table I counted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from mcexp import checkpoint
+from mcexp.replay import simulate_job
+from mcexp.train import pose_sigma
+
+__all__ = ["find_jobs", "grid_poses", "success_grid"]
+
+
+def find_jobs(paths) -> list[Path]:
+    """Job folders (holding ``metrics.json``) at or below each path, sorted."""
+    jobs: set[Path] = set()
+    for path in map(Path, paths):
+        if (path / "metrics.json").exists():
+            jobs.add(path)
+        jobs.update(p.parent for p in path.glob("**/metrics.json"))
+    return sorted(jobs)
+
+
+def grid_poses(sigma: np.ndarray, n: int, span: float) -> np.ndarray:
+    """Hole offsets ``(n·n, 3)`` on a grid over ±span·σ in x and θ, y = 0."""
+    dx = np.linspace(-span * sigma[0], span * sigma[0], n)
+    dth = np.linspace(-span * sigma[2], span * sigma[2], n)
+    gx, gth = np.meshgrid(dx, dth, indexing="ij")
+    return np.column_stack([gx.ravel(), np.zeros(gx.size), gth.ravel()])
+
+
+def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame:
+    """Success of the job's policy at every grid offset: columns dx_mm, dtheta_deg, success,
+    reason."""
+    cfg = OmegaConf.load(Path(job) / "config.yaml")
+    sigma = pose_sigma(cfg.uncertainty.sigma_xy, cfg.uncertainty.sigma_theta_deg)
+    if not np.all(sigma[[0, 2]] > 0):
+        sigma = pose_sigma(0.34e-3, 3.63)  # a job trained without uncertainty: the camera's
+    offsets = grid_poses(sigma, n, span)
+    _, _, outcome = simulate_job(job, offsets)  # offsets from the estimate, the origin
+    return pd.DataFrame(
+        {
+            "dx_mm": offsets[:, 0] * 1e3,
+            "dtheta_deg": np.rad2deg(offsets[:, 2]),
+            "success": outcome.success,
+            "reason": outcome.reason,
+        }
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.maps", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("paths", nargs="+", help="job folders or sweep folders")
+    parser.add_argument("--out", default="results/maps", help="folder for the CSV files")
+    parser.add_argument("--grid", type=int, default=9, help="points per axis")
+    parser.add_argument("--span", type=float, default=3.0, help="half width in sigmas")
+    args = parser.parse_args(argv)
+    if args.grid < 2 or args.span <= 0:
+        parser.error("--grid must be >= 2 and --span > 0")
+    jobs = find_jobs(args.paths)
+    if not jobs:
+        parser.error(f"no finished job folders under {', '.join(args.paths)}")
+    out = Path(args.out)
+    for job in jobs:
+        grid = success_grid(job, args.grid, args.span)
+        name = f"{job.parent.name}__{job.name}.csv"
+        buf = io.StringIO()
+        grid.to_csv(buf, index=False)
+        checkpoint.atomic_write_bytes(out / name, buf.getvalue().encode())
+        print(f"{name}: {int(grid['success'].sum())}/{len(grid)} grid points succeed")
+
+
+if __name__ == "__main__":
+    main()

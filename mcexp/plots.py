@@ -1,0 +1,219 @@
+"""Every figure of the report, as PNG and SVG, with units, legends and the paper's symbols.
+
+Functions take plain data (arrays, DataFrames, trajectories) and return a matplotlib Figure;
+:func:`save` writes it.  Nothing here simulates or reads job folders.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.patches import Rectangle
+
+from mcexp import costs
+from mcexp.costs import COMPONENTS
+
+__all__ = [
+    "friction_region",
+    "learning_curve",
+    "save",
+    "squeeze_forces",
+    "success_map",
+    "success_scatter",
+    "trajectories",
+]
+
+plt.rcParams.update(
+    {
+        "figure.dpi": 110,
+        "savefig.dpi": 150,
+        "font.size": 10,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "svg.hashsalt": "mcexp",
+    }
+)
+
+_COLORS = {"base": "#d95f02", "robust": "#1b9e77"}
+
+
+def save(fig, stem: str | Path) -> list[Path]:
+    """Write ``stem.png`` and ``stem.svg``; close the figure."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.parent / f"{stem.name}.png", stem.parent / f"{stem.name}.svg"]
+    for path in paths:
+        fig.savefig(
+            path, bbox_inches="tight", metadata={"Date": None} if path.suffix == ".svg" else None
+        )
+    plt.close(fig)
+    return paths
+
+
+def learning_curve(curve: pd.DataFrame, title: str = ""):
+    """Each weighted component of J (Eq. J_i) of the mean policy per update."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for name in COMPONENTS:
+        col = f"mean_{name}"
+        if col in curve and np.any(curve[col] != 0):
+            ax.plot(
+                curve["update"],
+                curve[col],
+                lw=2 if name == "total" else 1.2,
+                label=name,
+                color="k" if name == "total" else None,
+            )
+    ax.set_yscale("symlog", linthresh=1e-2)
+    ax.set_xlabel("update")
+    ax.set_ylabel(r"cost of the mean policy, $\alpha_i \times$ term")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8, ncol=3)
+    return fig
+
+
+def friction_region(
+    mus,
+    *,
+    r: float,
+    half_width: float,
+    half_height: float,
+    d0: float = 1e-3,
+    threshold: float = 10.0,
+    extent: float = 0.04,
+):
+    """Where ``C^fr_1 < threshold`` in the plane of the left pad's control ``u_1`` (Eq. c_fr),
+    for each ``μ``, with the grasped part drawn (the paper's Fig. compare friction, left).
+
+    ``r``: contact distance from the grasp centre; ``half_width``/``half_height``: the grasped
+    part's half extent (m), drawn translucent so the part of the region inside it shows.
+    """
+    mus = list(mus)
+    fig, axes = plt.subplots(1, len(mus), figsize=(3.4 * len(mus), 3.3), sharey=True)
+    axes = np.atleast_1d(axes)
+    c1 = np.array([-r, 0.0])
+    n1 = np.array([-1.0, 0.0])
+    x = np.linspace(c1[0] - extent / 2, c1[0] + extent, 301)
+    y = np.linspace(-extent, extent, 301)
+    gx, gy = np.meshgrid(x, y)
+    u = np.stack([gx, gy], -1)
+    for ax, mu in zip(axes, mus, strict=True):
+        cost = costs.friction_cost(mu, n1, u, c1, d0)
+        ax.contourf(
+            gx * 1e3,
+            gy * 1e3,
+            cost < threshold,
+            levels=[-0.5, 0.5, 1.5],
+            colors=["#3b5b92", "#f2d13c"],
+            alpha=0.85,
+        )
+        ax.add_patch(
+            Rectangle(
+                (-half_width * 1e3, -half_height * 1e3),
+                2 * half_width * 1e3,
+                2 * half_height * 1e3,
+                fc="#7fc97f",
+                ec="k",
+                lw=1,
+                alpha=0.55,
+            )
+        )
+        ax.plot(*(c1 * 1e3), "ko", ms=4)
+        ax.annotate(r"$c_1$", c1 * 1e3, xytext=(-14, 6), textcoords="offset points")
+        ax.set_title(rf"$\mu = {mu:g}$: $C^{{fr}}_1 < {threshold:g}$ (yellow)", fontsize=9)
+        ax.set_xlabel(r"$u_{1x}$ (mm)")
+        ax.set_aspect("equal")
+        ax.set_xlim(x[0] * 1e3, x[-1] * 1e3)
+    axes[0].set_ylabel(r"$u_{1y}$ (mm)")
+    return fig
+
+
+def squeeze_forces(series: dict[str, tuple[np.ndarray, np.ndarray]]):
+    """Pad normal (squeeze) force over time, one line per policy: ``label → (t, F (n, 2))``."""
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for label, (t, force) in series.items():
+        (line,) = ax.plot(t, force[:, 0], label=f"{label}, pad 1")
+        ax.plot(t, force[:, 1], ls="--", color=line.get_color(), label=f"{label}, pad 2")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("squeeze (normal) force (N)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def trajectories(series: dict[str, dict[str, np.ndarray]], *, every: int = 25):
+    """Control paths ``u_1, u_2`` and the object's path, one panel per policy.
+
+    ``series``: label → ``{"u": (n, 2, 2), "z": (n, 3), "pivots": (n, 2, 2)}`` (m, rad).
+    """
+    fig, axes = plt.subplots(1, len(series), figsize=(3.6 * len(series), 3.6), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (label, data) in zip(axes, series.items(), strict=True):
+        u, z, piv = data["u"] * 1e3, data["z"] * 1e3, data["pivots"] * 1e3
+        for i, color in ((0, "#e41a1c"), (1, "#377eb8")):
+            ax.plot(u[:, i, 0], u[:, i, 1], color=color, label=rf"$u_{i + 1}$")
+            ax.plot(
+                piv[:, i, 0], piv[:, i, 1], color=color, ls=":", lw=1, label=f"pad {i + 1} pivot"
+            )
+        ax.plot(z[:, 0], z[:, 1], "k-", lw=1.5, label=r"object $(z_x, z_y)$")
+        for k in range(0, len(z), every):
+            ax.plot([piv[k, 0, 0], piv[k, 1, 0]], [piv[k, 0, 1], piv[k, 1, 1]], color="0.6", lw=0.6)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("x (mm)")
+        ax.set_aspect("equal", adjustable="datalim")
+    axes[0].set_ylabel("y (mm)")
+    axes[0].legend(fontsize=7, loc="best")
+    return fig
+
+
+def success_scatter(trials: dict[str, pd.DataFrame]):
+    """Each test trial as a point in (δx, δθ), filled where it succeeded (the paper's
+    Fig. SandF); one panel per policy."""
+    fig, axes = plt.subplots(1, len(trials), figsize=(3.4 * len(trials), 3.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (label, df) in zip(axes, trials.items(), strict=True):
+        ok = df["success"].astype(bool)
+        ax.scatter(df.loc[ok, "dx_mm"], df.loc[ok, "dtheta_deg"], c="#1b9e77", label="success")
+        ax.scatter(
+            df.loc[~ok, "dx_mm"],
+            df.loc[~ok, "dtheta_deg"],
+            marker="x",
+            c="#d95f02",
+            label="failure",
+        )
+        ax.set_title(f"{label}: {int(ok.sum())}/{len(df)}", fontsize=9)
+        ax.set_xlabel(r"$\delta x$ (mm)")
+    axes[0].set_ylabel(r"$\delta\theta$ (deg)")
+    axes[0].legend(fontsize=8)
+    return fig
+
+
+def success_map(grids: dict[str, pd.DataFrame], title: str = ""):
+    """Success over a regular grid of hole offsets, one panel per policy (the feasible
+    region); ``grids``: label → DataFrame with dx_mm, dtheta_deg, success."""
+    fig, axes = plt.subplots(1, len(grids), figsize=(3.4 * len(grids), 3.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (label, df) in zip(axes, grids.items(), strict=True):
+        table = df.pivot_table(
+            index="dtheta_deg", columns="dx_mm", values="success", aggfunc="mean"
+        )
+        ax.pcolormesh(
+            table.columns,
+            table.index,
+            table.to_numpy(dtype=float),
+            cmap="RdYlGn",
+            vmin=0,
+            vmax=1,
+            shading="nearest",
+        )
+        ax.set_title(f"{label}: {int(df['success'].sum())}/{len(df)}", fontsize=9)
+        ax.set_xlabel(r"$\delta x$ (mm)")
+        ax.grid(False)
+    axes[0].set_ylabel(r"$\delta\theta$ (deg)")
+    fig.suptitle(title, fontsize=9)
+    return fig
