@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test lint run clean
+.PHONY: install test lint run repro clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -12,7 +12,7 @@ $(PY):
 
 # Reinstall whenever the package metadata changes.
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -e '.[dev,pipeline]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -28,6 +28,10 @@ lint: $(STAMP)
 
 run: $(STAMP)
 	$(PY) -m mcexp +task=mmpih -m
+
+# The whole paper: every experiment sweep, the success maps and the report (dvc.yaml).
+repro: $(STAMP)
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis

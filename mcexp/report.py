@@ -187,6 +187,36 @@ def _table1_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     return view, "\n".join(tex).replace("%", "\\%") + "\n"
 
 
+def _targets(t1: pd.DataFrame) -> list[str]:
+    """The reproduction targets, each marked met or not with the numbers behind it."""
+    k = {m: [int(v.split("/")[0]) if v else -1 for v in t1[m]] for m in ("base", "robust")}
+    rows = [f"{t} {r:g}" for t, r in zip(t1["task"], t1["chamfer_ratio"], strict=True)]
+    declines = all(
+        all(a >= b for a, b in zip(g["base_rate"], g["base_rate"][1:], strict=False))
+        and len(set(g["base_rate"])) > 1
+        for _, g in t1.groupby("task", sort=False)
+    )
+    checks = [
+        ("robust >= 17/20 on every row", all(r >= 17 for r in k["robust"])),
+        (
+            "robust > base on every row",
+            all(r > b for r, b in zip(k["robust"], k["base"], strict=True)),
+        ),
+        ("base declines as the chamfer shrinks (within each task)", declines),
+    ]
+    lines = ["Targets (from the paper's trend):", ""]
+    for text, ok in checks:
+        lines.append(f"- {'met' if ok else 'NOT met'}: {text}")
+    lines.append(
+        "- rows: "
+        + "; ".join(
+            f"{row} base {b} robust {r}"
+            for row, b, r in zip(rows, t1["base"], t1["robust"], strict=True)
+        )
+    )
+    return [*lines, ""]
+
+
 def _write(path: Path, text: str) -> None:
     checkpoint.atomic_write_bytes(path, text.encode())
 
@@ -277,7 +307,7 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
         _write(out / "table1.csv", _csv(t1))
         _write(out / "table1.md", _markdown(view))
         _write(out / "table1.tex", tex)
-        lines += ["## Table I (simulation)", "", _markdown(view)]
+        lines += ["## Table I (simulation)", "", _markdown(view), *_targets(t1)]
         written["table1_rows"] = len(t1)
     for name, table in (("friction", friction_table(df)), ("stability", stability_table(df))):
         if not table.empty:

@@ -1,0 +1,72 @@
+# The paper's experiments as a DVC pipeline: `make repro` (or `dvc repro` inside .venv).
+# Each experiment stage is one Hydra sweep into a fixed folder under results/; Hydra composes
+# the configs, DVC caches the stages and reruns what changed.
+stages:
+  pih:
+    cmd: python -m mcexp +task=pih -m hydra.sweep.dir=results/pih
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/task/pih.yaml:
+      - conf/physics/calibrated.yaml:
+      - conf/optimizer/pibb.yaml:
+      - conf/policy/dmp.yaml:
+      - conf/cost/paper.yaml:
+      - conf/uncertainty/camera.yaml:
+      - conf/eval/default.yaml:
+    outs:
+      - results/pih
+  mmpih:
+    cmd: python -m mcexp +task=mmpih -m hydra.sweep.dir=results/mmpih
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/task/mmpih.yaml:
+      - conf/physics/calibrated.yaml:
+      - conf/optimizer/pibb.yaml:
+      - conf/policy/dmp.yaml:
+      - conf/cost/paper.yaml:
+    outs:
+      - results/mmpih
+  friction:
+    cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/experiment/friction.yaml:
+    outs:
+      - results/friction
+  stability:
+    cmd: python -m mcexp +experiment=stability -m hydra.sweep.dir=results/stability
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/experiment/stability.yaml:
+      - conf/task/thin.yaml:
+    outs:
+      - results/stability
+  maps:
+    cmd: python -m mcexp.maps results/pih results/mmpih --out results/maps --grid 9
+    deps:
+      - mcexp
+      - results/pih
+      - results/mmpih
+    outs:
+      - results/maps
+  report:
+    cmd: >-
+      python -m mcexp.report results/pih results/mmpih results/friction results/stability
+      --maps results/maps --out results/report
+    deps:
+      - mcexp
+      - results/pih
+      - results/mmpih
+      - results/friction
+      - results/stability
+      - results/maps
+    outs:
+      - results/report

@@ -1,0 +1,203 @@
+"""The experiments end to end at a tiny size, the report on their results, and dvc.yaml."""
+
+import math
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from mcexp.app import precheck
+from mcexp.report import PAPER_TABLE1, table1, wilson
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = [
+    "optimizer.rollouts=3",
+    "optimizer.updates=2",
+    "method.scenarios=2",
+    "policy.duration=0.3",
+    "policy.n_basis=2",
+    "eval.trials=2",
+]
+STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+SWEEPS = {"pih": 6, "mmpih": 4, "friction": 4, "stability": 2}
+
+
+def run(module, args, cwd):
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        text=True,
+        capture_output=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def stage_args(name):
+    """The Hydra overrides of a dvc stage's command."""
+    return shlex.split(STAGES[name]["cmd"])[3:]
+
+
+@pytest.mark.parametrize(("stage", "jobs"), SWEEPS.items())
+def test_every_dvc_sweep_is_a_valid_hydra_sweep(stage, jobs):
+    args = stage_args(stage)
+    assert f"hydra.sweep.dir=results/{stage}" in args and "-m" in args
+    assert precheck(args) == jobs
+
+
+def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
+    assert set(STAGES) >= {"pih", "mmpih", "friction", "stability", "maps", "report"}
+    text = (ROOT / "dvc.yaml").read_text()
+    assert "${" not in text
+    for stage in STAGES.values():
+        assert all(str(out).startswith("results/") for out in stage["outs"])
+        assert "mcexp" in stage["deps"]
+
+
+@pytest.mark.skipif(
+    shutil.which("dvc", path=str(Path(sys.executable).parent)) is None,
+    reason="dvc is not installed (the pipeline extra)",
+)
+def test_dvc_reads_the_pipeline(tmp_path):
+    dvc = str(Path(sys.executable).parent / "dvc")
+    env = {"DVC_NO_ANALYTICS": "1", "PATH": str(Path(sys.executable).parent)}
+    proc = subprocess.run(
+        [dvc, "dag", "--mermaid"],
+        cwd=ROOT,
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for stage in STAGES:
+        assert stage in proc.stdout
+
+
+def test_wilson_bounds_solve_the_score_equation():
+    z = 1.959963984540054
+    for k, n in [(0, 20), (6, 20), (17, 20), (20, 20), (3, 7)]:
+        lo, hi = wilson(k, n)
+        p = k / n
+        for bound in (lo, hi):
+            if 0 < bound < 1:
+                assert (p - bound) ** 2 == pytest.approx(z * z * bound * (1 - bound) / n)
+        assert 0 <= lo <= p <= hi <= 1
+    assert wilson(0, 20)[0] == 0 and wilson(20, 20)[1] == 1
+    assert all(math.isnan(b) for b in wilson(0, 0))
+
+
+def test_table1_pairs_methods_and_puts_the_paper_beside():
+    rows = []
+    for (task, ratio), _ in PAPER_TABLE1.items():
+        for method, k in (("base", 5), ("robust", 19)):
+            rows.append(
+                {
+                    "study": "table1",
+                    "task": task,
+                    "chamfer_ratio": ratio,
+                    "method": method,
+                    "success": k,
+                    "trials": 20,
+                    "wall_s": 1.0,
+                }
+            )
+    table = table1(pd.DataFrame(rows))
+    assert list(zip(table["task"], table["chamfer_ratio"], strict=True)) == list(PAPER_TABLE1)
+    assert (table["base"] == "5/20").all() and (table["robust"] == "19/20").all()
+    assert table.loc[0, "paper_base"] == "12/20" and table.loc[4, "paper_robust"] == "16/20"
+    assert table.loc[0, "robust_lo"] == pytest.approx(wilson(19, 20)[0])
+
+
+@pytest.fixture(scope="module")
+def tiny_results(tmp_path_factory):
+    root = tmp_path_factory.mktemp("paper")
+    for stage in SWEEPS:
+        args = [a.replace("results/", f"{root}/results/") for a in stage_args(stage)]
+        run("mcexp", [*args, *TINY], root)
+    run(
+        "mcexp.maps",
+        [
+            f"{root}/results/pih",
+            f"{root}/results/mmpih",
+            "--out",
+            f"{root}/results/maps",
+            "--grid",
+            "3",
+        ],
+        root,
+    )
+    run(
+        "mcexp.report",
+        [f"{root}/results/{s}" for s in SWEEPS]
+        + ["--maps", f"{root}/results/maps", "--out", f"{root}/results/report"],
+        root,
+    )
+    return root / "results"
+
+
+def test_tiny_paper_writes_every_table(tiny_results):
+    report = tiny_results / "report"
+    t1 = pd.read_csv(report / "table1.csv")
+    assert len(t1) == 5 and set(t1["task"]) == {"pih", "mmpih"}
+    assert {"base", "robust", "base_lo", "robust_hi", "paper_base", "paper_robust"} <= set(t1)
+    assert "Robust DMP (paper)" in (report / "table1.md").read_text()
+    assert "\\begin{tabular}" in (report / "table1.tex").read_text()
+    friction = pd.read_csv(report / "friction.csv")
+    assert list(friction["policy"]) == ["DMP_0.05", "DMP_0.6"] and friction.shape == (2, 3)
+    stability = pd.read_csv(report / "stability.csv")
+    assert list(stability["policy"]) == ["DMP_st", "DMP_unst"]
+    assert stability["crossed_fraction"].between(0, 1).all()
+    text = (report / "report.md").read_text()
+    assert "## Table I" in text and "wall time" in text
+
+
+def test_tiny_paper_draws_every_figure(tiny_results):
+    figs = tiny_results / "report" / "figures"
+    for name in (
+        "friction_region",
+        "friction_squeeze",
+        "friction_trajectories",
+        "stability_squeeze",
+        "stability_trajectories",
+        "trials_pih_0.128",
+        "map_pih_0.128",
+        "map_mmpih_0.192",
+    ):
+        for suffix in (".png", ".svg"):
+            assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
+    assert len(list((figs / "curves").glob("*.png"))) == sum(SWEEPS.values())
+    assert len(list((tiny_results / "maps").glob("*.csv"))) == 10
+
+
+def test_targets_are_judged_from_the_table():
+    from mcexp.report import _targets
+
+    rows = []
+    for i, ((task, ratio), _) in enumerate(PAPER_TABLE1.items()):
+        for method, k in (("base", 15 - 3 * (i % 3)), ("robust", 18)):
+            rows.append(
+                {
+                    "study": "table1",
+                    "task": task,
+                    "chamfer_ratio": ratio,
+                    "method": method,
+                    "success": k,
+                    "trials": 20,
+                    "wall_s": 1.0,
+                }
+            )
+    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    assert "- met: robust >= 17/20" in text and "- met: robust > base" in text
+    assert "- met: base declines" in text
+    rows[0]["success"] = 2  # pih 0.385 base now below pih 0.256 base
+    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    assert "- NOT met: base declines" in text
