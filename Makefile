@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test lint run repro clean
+.PHONY: install test lint run repro book clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -12,8 +12,15 @@ $(PY):
 
 # Reinstall whenever the package metadata changes.
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e '.[dev,pipeline]'
+	$(PY) -m pip install --quiet -e '.[dev,pipeline,book]'
 	touch $(STAMP)
+
+# MathJax from the npm registry, served from the book's own static files (no CDN).
+MATHJAX := book/_static/mathjax/tex-chtml.js
+$(MATHJAX):
+	mkdir -p book/_static/mathjax
+	tmp=$$(mktemp -d) && cd $$tmp && npm pack --silent mathjax@3.2.2 >/dev/null && \
+	  tar xzf mathjax-3.2.2.tgz && cp -r package/es5/. $(CURDIR)/book/_static/mathjax/
 
 install: $(STAMP)
 
@@ -33,5 +40,10 @@ run: $(STAMP)
 repro: $(STAMP)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro
 
+# The report as a Jupyter Book, from results/ (notebooks run small stand-ins where absent).
+book: $(STAMP) $(MATHJAX)
+	MCEXP_RESULTS="$${MCEXP_RESULTS:-$(CURDIR)/results}" $(VENV)/bin/jupyter-book build book \
+	  --warningiserror --keep-going
+
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis book/_build

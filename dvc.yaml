@@ -70,3 +70,20 @@ stages:
       - results/maps
     outs:
       - results/report
+  book:
+    cmd: make book
+    deps:
+      - mcexp
+      - notebooks
+      - book/_config.yml
+      - book/_toc.yml
+      - book/intro.md
+      - book/reproduce.md
+      - book/add_task.md
+      - results/report
+      - results/pih
+      - results/mmpih
+      - results/friction
+      - results/stability
+    outs:
+      - book/_build/html

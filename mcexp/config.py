@@ -80,7 +80,7 @@ class OptimizerConfig:
     name: str = "pibb"
     rollouts: int = 15  # R
     updates: int = 60  # the most updates
-    sigma: float = 0.003  # initial exploration of the DMP weights (m, the controls' unit)
+    sigma: float = 0.001  # initial exploration of the DMP weights (m, the controls' unit)
     tol: float = 1e-3  # convergence: relative change of the mean's cost ...
     patience: int = 5  # ... below tol for this many updates in a row
     eliteness: float = 10.0  # PI-BB

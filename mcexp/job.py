@@ -268,6 +268,7 @@ def run_job(
         "eval_seed": cfg.eval.seed,
         "threads": threads,
         "wall_s": earlier + time.perf_counter() - started,
+        "finished_at": time.time(),
         "versions": _versions(),
         "git_commit": _git_commit(),
         "config_digest": digest,

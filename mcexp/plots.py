@@ -1,16 +1,13 @@
 """Every figure of the report, as PNG and SVG, with units, legends and the paper's symbols.
 
 Functions take plain data (arrays, DataFrames, trajectories) and return a matplotlib Figure;
-:func:`save` writes it.  Nothing here simulates or reads job folders.
+:func:`save` writes it.  Nothing here simulates or reads job folders.  The backend is left to
+matplotlib (a file backend on a headless machine, inline in a notebook).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-
-import matplotlib
-
-matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -24,7 +24,15 @@ from mcexp.maps import find_jobs
 from mcexp.replay import simulate_job
 from mcexp.scene import TASKS
 
-__all__ = ["PAPER_TABLE1", "collect", "friction_table", "stability_table", "table1", "wilson"]
+__all__ = [
+    "PAPER_TABLE1",
+    "collect",
+    "friction_table",
+    "stability_table",
+    "table1",
+    "table1_views",
+    "wilson",
+]
 
 PAPER_TABLE1 = {
     ("pih", 0.385): (12, 17),
@@ -149,7 +157,7 @@ def _markdown(df: pd.DataFrame, floats: str = "{:.3g}") -> str:
     return "\n".join(lines) + "\n"
 
 
-def _table1_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+def table1_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     """The printable Table I (CSV/Markdown) and its LaTeX."""
 
     def ci(m):
@@ -185,6 +193,17 @@ def _table1_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
         )
     tex += ["\\bottomrule", "\\end{tabular}"]
     return view, "\n".join(tex).replace("%", "\\%") + "\n"
+
+
+def _times(df: pd.DataFrame) -> list[str]:
+    """Elapsed time of each sweep (first job start to last job end) and its summed job time."""
+    lines = ["| sweep | jobs | elapsed (min) | summed job time (min) |", "|---|---|---|---|"]
+    for sweep, g in df.groupby("sweep"):
+        elapsed = math.nan
+        if "finished_at" in g and g["finished_at"].notna().all():
+            elapsed = (g["finished_at"].max() - (g["finished_at"] - g["wall_s"]).min()) / 60
+        lines.append(f"| {sweep} | {len(g)} | {elapsed:.1f} | {g['wall_s'].sum() / 60:.1f} |")
+    return lines
 
 
 def _targets(t1: pd.DataFrame) -> list[str]:
@@ -293,17 +312,9 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
     _write(out / "jobs.csv", _csv(df))
     written = {"jobs": len(df)}
     t1 = table1(df)
-    lines = [
-        "# mcexp report",
-        "",
-        f"{len(df)} job folders; total wall time "
-        f"{df['wall_s'].sum() / 60:.1f} min (per sweep: "
-        + ", ".join(f"{k} {v / 60:.1f} min" for k, v in df.groupby("sweep")["wall_s"].sum().items())
-        + ")",
-        "",
-    ]
+    lines = ["# mcexp report", "", f"{len(df)} job folders.", "", *_times(df), ""]
     if not t1.empty:
-        view, tex = _table1_views(t1)
+        view, tex = table1_views(t1)
         _write(out / "table1.csv", _csv(t1))
         _write(out / "table1.md", _markdown(view))
         _write(out / "table1.tex", tex)

@@ -1,7 +1,24 @@
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 import mcexp  # noqa: F401  (chooses the offscreen GL backend before mujoco is imported)
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = [
+    "optimizer.rollouts=3",
+    "optimizer.updates=2",
+    "method.scenarios=2",
+    "policy.duration=0.3",
+    "policy.n_basis=2",
+    "eval.trials=2",
+]
+EXPERIMENTS = ("pih", "mmpih", "friction", "stability")
 
 
 @pytest.fixture
@@ -20,3 +37,48 @@ def random_layout(rng, n_contacts, kind):
         a = rng.normal(size=(n_contacts, 2, 2))
         k = 500.0 * (a @ np.swapaxes(a, -1, -2) + 0.5 * np.eye(2))
     return points, k
+
+
+def run(module, args, cwd, env=None):
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        text=True,
+        env=env,
+        capture_output=True,
+        timeout=900,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
+    return proc
+
+
+@pytest.fixture(scope="session")
+def tiny_results(tmp_path_factory):
+    """Every dvc experiment stage at a tiny size, the maps and the report: ``results/``."""
+    root = tmp_path_factory.mktemp("paper")
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    for stage in EXPERIMENTS:
+        args = [
+            a.replace("results/", f"{root}/results/") for a in shlex.split(stages[stage]["cmd"])[3:]
+        ]
+        run("mcexp", [*args, *TINY], root)
+    run(
+        "mcexp.maps",
+        [
+            f"{root}/results/pih",
+            f"{root}/results/mmpih",
+            "--out",
+            f"{root}/results/maps",
+            "--grid",
+            "3",
+        ],
+        root,
+    )
+    run(
+        "mcexp.report",
+        [f"{root}/results/{s}" for s in EXPERIMENTS]
+        + ["--maps", f"{root}/results/maps", "--out", f"{root}/results/report"],
+        root,
+    )
+    return root / "results"

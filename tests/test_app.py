@@ -26,7 +26,7 @@ GROUPS = {
     g: sorted(p.stem for p in (CONF_DIR / g).glob("*.yaml"))
     for g in ("physics", "method", "optimizer", "policy", "cost", "uncertainty", "eval")
 }
-VOLATILE = {"wall_s", "threads"}
+VOLATILE = {"wall_s", "threads", "finished_at"}
 
 
 def compose_cfg(overrides):

@@ -53,11 +53,11 @@ def test_every_dvc_sweep_is_a_valid_hydra_sweep(stage, jobs):
 
 
 def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
-    assert set(STAGES) >= {"pih", "mmpih", "friction", "stability", "maps", "report"}
+    assert set(STAGES) >= {"pih", "mmpih", "friction", "stability", "maps", "report", "book"}
     text = (ROOT / "dvc.yaml").read_text()
     assert "${" not in text
     for stage in STAGES.values():
-        assert all(str(out).startswith("results/") for out in stage["outs"])
+        assert all(str(out).startswith(("results/", "book/_build")) for out in stage["outs"])
         assert "mcexp" in stage["deps"]
 
 
@@ -117,33 +117,6 @@ def test_table1_pairs_methods_and_puts_the_paper_beside():
     assert table.loc[0, "robust_lo"] == pytest.approx(wilson(19, 20)[0])
 
 
-@pytest.fixture(scope="module")
-def tiny_results(tmp_path_factory):
-    root = tmp_path_factory.mktemp("paper")
-    for stage in SWEEPS:
-        args = [a.replace("results/", f"{root}/results/") for a in stage_args(stage)]
-        run("mcexp", [*args, *TINY], root)
-    run(
-        "mcexp.maps",
-        [
-            f"{root}/results/pih",
-            f"{root}/results/mmpih",
-            "--out",
-            f"{root}/results/maps",
-            "--grid",
-            "3",
-        ],
-        root,
-    )
-    run(
-        "mcexp.report",
-        [f"{root}/results/{s}" for s in SWEEPS]
-        + ["--maps", f"{root}/results/maps", "--out", f"{root}/results/report"],
-        root,
-    )
-    return root / "results"
-
-
 def test_tiny_paper_writes_every_table(tiny_results):
     report = tiny_results / "report"
     t1 = pd.read_csv(report / "table1.csv")
@@ -157,7 +130,7 @@ def test_tiny_paper_writes_every_table(tiny_results):
     assert list(stability["policy"]) == ["DMP_st", "DMP_unst"]
     assert stability["crossed_fraction"].between(0, 1).all()
     text = (report / "report.md").read_text()
-    assert "## Table I" in text and "wall time" in text
+    assert "## Table I" in text and "elapsed (min)" in text
 
 
 def test_tiny_paper_draws_every_figure(tiny_results):

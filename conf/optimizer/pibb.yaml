@@ -2,7 +2,7 @@
 name: pibb
 rollouts: 15
 updates: 60
-sigma: 0.003
+sigma: 0.001
 tol: 1.0e-3
 patience: 5
 eliteness: 10.0

@@ -1,0 +1,19 @@
+format: jb-book
+root: intro
+parts:
+  - caption: The method
+    chapters:
+      - file: notebooks/01_model
+      - file: notebooks/02_cost
+      - file: notebooks/03_dmp_bbo
+      - file: notebooks/04_physics
+  - caption: The experiments
+    chapters:
+      - file: notebooks/05_table1
+      - file: notebooks/06_friction
+      - file: notebooks/07_stability
+      - file: notebooks/08_success_maps
+  - caption: Using mcexp
+    chapters:
+      - file: reproduce
+      - file: add_task

@@ -1,0 +1,80 @@
+"""Helpers for the notebooks and the book: where results live, and small stand-in runs.
+
+Notebooks read the aggregated results under ``results/`` (``MCEXP_RESULTS`` overrides the
+folder).  Where a sweep is absent they run a small configuration of the same stage into a
+cache folder and say so, so every notebook runs on its own.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from mcexp.maps import find_jobs
+
+__all__ = ["SMALL", "project_root", "results_dir", "sweep"]
+
+SMALL = [
+    "optimizer.rollouts=6",
+    "optimizer.updates=4",
+    "method.scenarios=4",
+    "policy.n_basis=4",
+    "eval.trials=6",
+]
+"""Overrides of the stand-in runs: seconds instead of minutes."""
+
+
+def project_root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def results_dir() -> Path:
+    """``$MCEXP_RESULTS`` or the project's ``results/``."""
+    return Path(os.environ.get("MCEXP_RESULTS", project_root() / "results"))
+
+
+def _stage_args(stage: str) -> list[str]:
+    stages = yaml.safe_load((project_root() / "dvc.yaml").read_text())["stages"]
+    return [
+        a for a in shlex.split(stages[stage]["cmd"])[3:] if not a.startswith("hydra.sweep.dir=")
+    ]
+
+
+def sweep(stage: str) -> Path:
+    """The folder of a dvc experiment stage's sweep (``pih``, ``mmpih``, ``friction``,
+    ``stability``); runs a small version of it when the results are absent."""
+    path = results_dir() / stage
+    if find_jobs([path]):
+        print(f"results: {path}")
+        return path
+    cache = (
+        Path(
+            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
+        )
+        / stage
+    )
+    if not find_jobs([cache]):
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "mcexp",
+                *_stage_args(stage),
+                *SMALL,
+                f"hydra.sweep.dir={cache}",
+            ],
+            check=True,
+            capture_output=True,
+            cwd=project_root(),
+        )
+    print(
+        f"{path} is absent: ran a small configuration instead ({' '.join(SMALL)}) "
+        f"into {cache}; run `make repro` for the full results"
+    )
+    return cache

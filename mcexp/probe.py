@@ -1,0 +1,82 @@
+"""``python -m mcexp.probe [KEY=VALUE ...]``: how a plain straight insertion fares per Table I row.
+
+A calibration aid: the Θ = 0 DMP (straight down from the start grasp to a full insertion at the
+estimated pose, no training) on the paired test poses of every Table I row, with scene
+parameters overridden from the command line (any :class:`~mcexp.scene.SceneParams` field,
+e.g. ``kc=4000 damping=40 clearance=0.0005``).  It prints successes per row and failure reasons,
+so a calibration's effect on what a base policy faces shows in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import numpy as np
+
+from mcexp.dmp import DMP
+from mcexp.evaluate import evaluate_policy, trial_poses
+from mcexp.objective import Objective
+from mcexp.rollout import Simulator
+from mcexp.scene import SceneParams, build_scene
+from mcexp.train import pose_sigma
+
+__all__ = ["ROWS", "straight_insertion"]
+
+ROWS = (("pih", 0.385), ("pih", 0.256), ("pih", 0.128), ("mmpih", 0.192), ("mmpih", 0.128))
+
+
+def straight_insertion(
+    task: str,
+    ratio: float,
+    *,
+    trials: int = 20,
+    seed: int = 2024,
+    sigma_xy: float = 0.34e-3,
+    sigma_theta_deg: float = 3.63,
+    **overrides,
+) -> list[dict]:
+    """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion."""
+    scene = build_scene(task, chamfer_ratio=ratio, **overrides)
+    dmp = DMP(4, 2, 2.0, 0.01)
+    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+    poses = trial_poses(seed, scene.nominal_pose(), pose_sigma(sigma_xy, sigma_theta_deg), trials)
+    with Simulator(scene) as sim:
+        return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
+
+
+def _value(text: str):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False, "none": None}.get(text.lower(), text)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.probe", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=2024)
+    args = parser.parse_args(argv)
+    fields = {f.name for f in dataclasses.fields(SceneParams)}
+    overrides = {}
+    for item in args.overrides:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            parser.error(f"{item!r}: expected KEY=VALUE with KEY one of {sorted(fields)}")
+        overrides[key] = _value(value)
+    for task, ratio in ROWS:
+        rows = straight_insertion(task, ratio, trials=args.trials, seed=args.seed, **overrides)
+        reasons: dict[str, int] = {}
+        for r in rows:
+            reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+        ok = sum(r["success"] for r in rows)
+        print(f"{task} {ratio:g}: {ok}/{len(rows)}  {reasons}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+"""The Jupyter Book: a warning-free offline build on the tiny results, checked in Chromium."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+JB = Path(sys.executable).parent / "jupyter-book"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHAPTERS = [
+    "intro",
+    "notebooks/01_model",
+    "notebooks/02_cost",
+    "notebooks/03_dmp_bbo",
+    "notebooks/04_physics",
+    "notebooks/05_table1",
+    "notebooks/06_friction",
+    "notebooks/07_stability",
+    "notebooks/08_success_maps",
+    "reproduce",
+    "add_task",
+]
+
+pytestmark = pytest.mark.skipif(
+    not JB.exists(), reason="jupyter-book is not installed (book extra)"
+)
+
+
+@pytest.fixture(scope="module")
+def built(tiny_results, tmp_path_factory):
+    out = tmp_path_factory.mktemp("book")
+    subprocess.run(
+        ["make", "-s", "book/_static/mathjax/tex-chtml.js"], cwd=ROOT, check=True, timeout=300
+    )
+    env = {
+        **os.environ,
+        "MCEXP_RESULTS": str(tiny_results),
+        "MCEXP_NOTEBOOK_CACHE": str(out / "standins"),
+    }
+    proc = subprocess.run(
+        [
+            str(JB),
+            "build",
+            str(ROOT / "book"),
+            "--path-output",
+            str(out),
+            "--warningiserror",
+            "--keep-going",
+        ],
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=1500,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    return out / "_build" / "html", proc.stdout + proc.stderr
+
+
+def test_every_chapter_is_built_without_warnings(built):
+    html, log = built
+    for chapter in CHAPTERS:
+        assert (html / f"{chapter}.html").exists(), chapter
+    assert not re.search(r"^\S+: WARNING:", log, flags=re.M)  # Sphinx warnings
+    assert "is absent" not in (html / "notebooks" / "05_table1.html").read_text()
+
+
+def test_the_book_needs_no_network(built):
+    html, _ = built
+    assert (html / "_static" / "mathjax" / "tex-chtml.js").exists()
+    for page in html.rglob("*.html"):
+        text = page.read_text()
+        remote = re.findall(r'(?:src|href)="(https?://[^"]+\.(?:js|css|mp4|png|svg))"', text)
+        assert not remote, f"{page.name} loads {remote[:3]}"
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is absent (Debian package chromium)")
+def test_table1_page_renders_in_chromium_offline(built, tmp_path):
+    html, _ = built
+    page = html / "notebooks" / "05_table1.html"
+    proc = subprocess.run(
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--proxy-server=http://127.0.0.1:9",
+            "--host-resolver-rules=MAP * ~NOTFOUND",
+            "--virtual-time-budget=20000",
+            "--dump-dom",
+            page.as_uri(),
+        ],
+        text=True,
+        capture_output=True,
+        timeout=180,
+        check=False,
+    )
+    dom = proc.stdout
+    assert "<table" in dom and "Robust DMP (paper)" in dom  # the table
+    assert re.search(r"<img[^>]+src=\"data:image/png|<img[^>]+\.png", dom)  # a figure
+    assert "mjx-container" in dom  # MathJax rendered the math ...
+    assert "\\frac{\\hat p" not in re.sub(r"<script.*?</script>", "", dom, flags=re.S)  # no TeX
