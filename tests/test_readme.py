@@ -10,3 +10,17 @@ def test_readme_python_example_runs():
     assert blocks, "README has no python example"
     for block in blocks:
         exec(compile(block, "README.md", "exec"), {})
+
+
+def test_readme_own_task_example_is_one_valid_config_file(tmp_path):
+    from mcexp.app import precheck
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    block = re.search(
+        r"```yaml\n(# @package _global_\ntask:\n  name: three_pegs.*?)```", text, flags=re.S
+    )
+    assert block, "README lost its own-task example"
+    (tmp_path / "task").mkdir()
+    (tmp_path / "task" / "three_pegs.yaml").write_text(block.group(1))
+    assert precheck(["-cd", str(tmp_path), "+task=three_pegs", "-m"]) == 2
+    assert precheck(["--config-dir", str(tmp_path), "+task=three_pegs"]) == 1
