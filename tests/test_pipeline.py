@@ -12,32 +12,11 @@ import pytest
 import yaml
 
 from mcexp.app import precheck
-from mcexp.report import PAPER_TABLE1, table1, wilson
+from mcexp.report import PAPER_TABLE1, _targets, table1, wilson
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "optimizer.rollouts=3",
-    "optimizer.updates=2",
-    "method.scenarios=2",
-    "policy.duration=0.3",
-    "policy.n_basis=2",
-    "eval.trials=2",
-]
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
 SWEEPS = {"pih": 6, "mmpih": 4, "friction": 4, "stability": 2}
-
-
-def run(module, args, cwd):
-    proc = subprocess.run(
-        [sys.executable, "-m", module, *args],
-        cwd=cwd,
-        text=True,
-        capture_output=True,
-        timeout=600,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return proc
 
 
 def stage_args(name):
@@ -95,22 +74,25 @@ def test_wilson_bounds_solve_the_score_equation():
     assert all(math.isnan(b) for b in wilson(0, 0))
 
 
+def synthetic_rows(successes):
+    """Job rows for the paper's Table I rows; ``successes(i, method)`` of 20 each."""
+    return [
+        {
+            "study": "table1",
+            "task": task,
+            "chamfer_ratio": ratio,
+            "method": method,
+            "success": successes(i, method),
+            "trials": 20,
+            "wall_s": 1.0,
+        }
+        for i, (task, ratio) in enumerate(PAPER_TABLE1)
+        for method in ("base", "robust")
+    ]
+
+
 def test_table1_pairs_methods_and_puts_the_paper_beside():
-    rows = []
-    for (task, ratio), _ in PAPER_TABLE1.items():
-        for method, k in (("base", 5), ("robust", 19)):
-            rows.append(
-                {
-                    "study": "table1",
-                    "task": task,
-                    "chamfer_ratio": ratio,
-                    "method": method,
-                    "success": k,
-                    "trials": 20,
-                    "wall_s": 1.0,
-                }
-            )
-    table = table1(pd.DataFrame(rows))
+    table = table1(pd.DataFrame(synthetic_rows(lambda i, m: 5 if m == "base" else 19)))
     assert list(zip(table["task"], table["chamfer_ratio"], strict=True)) == list(PAPER_TABLE1)
     assert (table["base"] == "5/20").all() and (table["robust"] == "19/20").all()
     assert table.loc[0, "paper_base"] == "12/20" and table.loc[4, "paper_robust"] == "16/20"
@@ -152,22 +134,7 @@ def test_tiny_paper_draws_every_figure(tiny_results):
 
 
 def test_targets_are_judged_from_the_table():
-    from mcexp.report import _targets
-
-    rows = []
-    for i, ((task, ratio), _) in enumerate(PAPER_TABLE1.items()):
-        for method, k in (("base", 15 - 3 * (i % 3)), ("robust", 18)):
-            rows.append(
-                {
-                    "study": "table1",
-                    "task": task,
-                    "chamfer_ratio": ratio,
-                    "method": method,
-                    "success": k,
-                    "trials": 20,
-                    "wall_s": 1.0,
-                }
-            )
+    rows = synthetic_rows(lambda i, m: 15 - 3 * (i % 3) if m == "base" else 18)
     text = "\n".join(_targets(table1(pd.DataFrame(rows))))
     assert "- met: robust >= 17/20" in text and "- met: robust > base" in text
     assert "- met: base declines" in text
