@@ -7,6 +7,7 @@ cache folder and say so, so every notebook runs on its own.
 
 from __future__ import annotations
 
+import json
 import os
 import shlex
 import subprocess
@@ -18,7 +19,7 @@ import yaml
 
 from mcexp.maps import find_jobs
 
-__all__ = ["SMALL", "project_root", "results_dir", "sweep"]
+__all__ = ["SMALL", "by_method", "project_root", "results_dir", "sweep"]
 
 SMALL = [
     "optimizer.rollouts=6",
@@ -78,3 +79,14 @@ def sweep(stage: str) -> Path:
         f"into {cache}; run `make repro` for the full results"
     )
     return cache
+
+
+def by_method(folder: Path, **where) -> dict[str, Path]:
+    """Job folders under ``folder`` keyed by ``method``, among those whose metrics match
+    ``where`` (e.g. ``chamfer_ratio=0.128``)."""
+    out = {}
+    for job in find_jobs([folder]):
+        metrics = json.loads((job / "metrics.json").read_text())
+        if all(metrics.get(k) == v for k, v in where.items()):
+            out[metrics["method"]] = job
+    return dict(sorted(out.items()))

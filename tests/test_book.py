@@ -68,6 +68,8 @@ def test_every_chapter_is_built_without_warnings(built):
         assert (html / f"{chapter}.html").exists(), chapter
     assert not re.search(r"^\S+: WARNING:", log, flags=re.M)  # Sphinx warnings
     assert "is absent" not in (html / "notebooks" / "05_table1.html").read_text()
+    physics = (html / "notebooks" / "04_physics.html").read_text()
+    assert physics.count("<video") == 2 and "base: <b>" in physics and "robust: <b>" in physics
 
 
 def test_the_book_needs_no_network(built):
