@@ -61,6 +61,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--sigma-xy", type=float, default=0.34e-3, help="m (the paper: 0.34 mm)")
+    parser.add_argument("--sigma-theta-deg", type=float, default=3.63, help="the paper: 3.63")
     args = parser.parse_args(argv)
     fields = {f.name for f in dataclasses.fields(SceneParams)}
     overrides = {}
@@ -70,7 +72,15 @@ def main(argv: list[str] | None = None) -> None:
             parser.error(f"{item!r}: expected KEY=VALUE with KEY one of {sorted(fields)}")
         overrides[key] = _value(value)
     for task, ratio in ROWS:
-        rows = straight_insertion(task, ratio, trials=args.trials, seed=args.seed, **overrides)
+        rows = straight_insertion(
+            task,
+            ratio,
+            trials=args.trials,
+            seed=args.seed,
+            sigma_xy=args.sigma_xy,
+            sigma_theta_deg=args.sigma_theta_deg,
+            **overrides,
+        )
         reasons: dict[str, int] = {}
         for r in rows:
             reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1

@@ -178,3 +178,15 @@ def test_bad_stiffness_is_rejected():
         model.potential(np.zeros(3), np.zeros((2, 2)), points, np.array([[[1, 2], [0, 1]]] * 2))
     with pytest.raises(ValueError, match="r must be positive"):
         model.dual_arm_points(0.0)
+
+
+def test_contact_jacobian_matches_finite_differences(rng):
+    points = rng.uniform(-0.05, 0.05, size=(3, 2))
+    z, _ = random_state(rng, (4,), 3)
+    jac = model.contact_jacobian(z, points)
+    h = 1e-6
+    for i in range(3):
+        dz = np.zeros(3)
+        dz[i] = h
+        numeric = model.contact_points(z + dz, points) - model.contact_points(z - dz, points)
+        np.testing.assert_allclose(jac[..., i], numeric / (2 * h), atol=1e-8)
