@@ -27,6 +27,7 @@ from mcexp.objective import Objective
 from mcexp.optim import PIBB
 from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
+from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -71,7 +72,7 @@ def run(
         sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
         r_main = 15
         s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts
-        sigma = np.array([0.00034, 0.00034, np.deg2rad(3.63)])
+        sigma = pose_sigma(CAMERA_SIGMA_XY, CAMERA_SIGMA_THETA_DEG)
         poses = rng.normal(scale=sigma, size=(max(sizes), 3))
 
         def objective(batch):

@@ -26,6 +26,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from mcexp.costs import CostParams
 from mcexp.scene import SceneParamError, SceneParams
 from mcexp.success import SuccessCriteria
+from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY
 
 __all__ = [
     "Config",
@@ -110,8 +111,8 @@ class CostConfig:
 @dataclass
 class UncertaintyConfig:
     name: str = "camera"
-    sigma_xy: float = 0.34e-3
-    sigma_theta_deg: float = 3.63
+    sigma_xy: float = CAMERA_SIGMA_XY
+    sigma_theta_deg: float = CAMERA_SIGMA_THETA_DEG
 
 
 @dataclass

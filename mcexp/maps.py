@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 
 from mcexp import checkpoint
 from mcexp.replay import simulate_job
-from mcexp.train import pose_sigma
+from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
 
 __all__ = ["find_jobs", "grid_poses", "success_grid"]
 
@@ -48,7 +48,8 @@ def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame
     cfg = OmegaConf.load(Path(job) / "config.yaml")
     sigma = pose_sigma(cfg.uncertainty.sigma_xy, cfg.uncertainty.sigma_theta_deg)
     if not np.all(sigma[[0, 2]] > 0):
-        sigma = pose_sigma(0.34e-3, 3.63)  # a job trained without uncertainty: the camera's
+        # a job trained without uncertainty: map over the paper's camera error
+        sigma = pose_sigma(CAMERA_SIGMA_XY, CAMERA_SIGMA_THETA_DEG)
     offsets = grid_poses(sigma, n, span)
     _, _, outcome = simulate_job(job, offsets)  # offsets from the estimate, the origin
     return pd.DataFrame(

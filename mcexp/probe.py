@@ -19,7 +19,7 @@ from mcexp.evaluate import evaluate_policy, trial_poses
 from mcexp.objective import Objective
 from mcexp.rollout import Simulator
 from mcexp.scene import SceneParams, build_scene
-from mcexp.train import pose_sigma
+from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
 
 __all__ = ["ROWS", "straight_insertion"]
 
@@ -32,8 +32,8 @@ def straight_insertion(
     *,
     trials: int = 20,
     seed: int = 2024,
-    sigma_xy: float = 0.34e-3,
-    sigma_theta_deg: float = 3.63,
+    sigma_xy: float = CAMERA_SIGMA_XY,
+    sigma_theta_deg: float = CAMERA_SIGMA_THETA_DEG,
     **overrides,
 ) -> list[dict]:
     """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion."""
@@ -61,8 +61,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=2024)
-    parser.add_argument("--sigma-xy", type=float, default=0.34e-3, help="m (the paper: 0.34 mm)")
-    parser.add_argument("--sigma-theta-deg", type=float, default=3.63, help="the paper: 3.63")
+    parser.add_argument(
+        "--sigma-xy", type=float, default=CAMERA_SIGMA_XY, help="m (the paper's 0.34 mm)"
+    )
+    parser.add_argument(
+        "--sigma-theta-deg", type=float, default=CAMERA_SIGMA_THETA_DEG, help="the paper's 3.63"
+    )
     args = parser.parse_args(argv)
     fields = {f.name for f in dataclasses.fields(SceneParams)}
     overrides = {}

@@ -15,7 +15,6 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp import checkpoint
 from mcexp.config import criteria, scene_params
 from mcexp.job import load_policy
 from mcexp.objective import Objective
@@ -44,24 +43,28 @@ def render_trial(
 
 
 def load_job(job_dir: str | Path):
-    """``(cfg, scene, dmp, theta, goal)`` of a finished job folder."""
+    """``(cfg, scene, dmp, theta, u0, goal)`` of a finished job folder; ``scene`` is the world
+    the job was tested in (its ``eval.mu``, when set, replaces the pad friction)."""
     job_dir = Path(job_dir)
     cfg = OmegaConf.load(job_dir / "config.yaml")
-    scene = build_scene(scene_params(cfg))
-    dmp, theta, _, goal = load_policy(job_dir / "policy.npz")
-    return cfg, scene, dmp, theta, goal
+    params = scene_params(cfg)
+    if cfg.eval.get("mu") is not None:
+        params = params.with_(mu=cfg.eval.mu)
+    dmp, theta, u0, goal = load_policy(job_dir / "policy.npz")
+    return cfg, build_scene(params), dmp, theta, u0, goal
 
 
-def simulate_job(job_dir: str | Path, poses: np.ndarray, world_mu: float | None = None):
-    """The job's policy on hole poses ``(B, 3)``: ``(scene, trajectories, outcome)``.
-
-    ``world_mu`` replaces the pad friction of the simulated world (a cross-test).
-    """
-    cfg, scene, dmp, theta, goal = load_job(job_dir)
-    if world_mu is not None:
-        scene = build_scene(scene.params.with_(mu=world_mu))
+def simulate_job(job_dir: str | Path, poses: np.ndarray):
+    """The job's policy on hole poses ``(B, 3)`` in its test world:
+    ``(scene, trajectories, outcome)``."""
+    cfg, scene, dmp, theta, u0, goal = load_job(job_dir)
     poses = np.atleast_2d(poses)
     with Simulator(scene) as sim:
+        if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
+            raise RuntimeError(
+                "the settled start differs from the recorded one: the scene or "
+                "MuJoCo version changed since the job ran"
+            )
         objective = Objective(sim, dmp, poses, goal)
         traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
     return scene, traj, judge(traj, scene.params, criteria(cfg))
@@ -70,35 +73,28 @@ def simulate_job(job_dir: str | Path, poses: np.ndarray, world_mu: float | None 
 def replay(
     job_dir: str | Path, trial: int = 0, out: str | Path | None = None, video: bool = True
 ) -> dict:
-    """Re-simulate the job in ``job_dir``; returns agreement counts and the video path."""
+    """Re-simulate the job in ``job_dir`` on its trials; returns agreement counts and the
+    video path."""
     job_dir = Path(job_dir)
-    cfg, scene, dmp, theta, goal = load_job(job_dir)
-    u0 = checkpoint.load_npz(job_dir / "policy.npz")["u0"]
     trials = pd.read_csv(job_dir / "trials.csv")
-    poses = trials[["dx_mm", "dy_mm"]].to_numpy() / 1e3
-    poses = np.column_stack([poses, np.deg2rad(trials["dtheta_deg"].to_numpy())])
-    poses += scene.nominal_pose()
-    if not 0 <= trial < len(poses):
-        raise ValueError(f"trial must be in [0, {len(poses)}), got {trial}")
-    world = None if cfg.eval.get("mu") is None else cfg.eval.mu
-    scene_w = scene if world is None else build_scene(scene.params.with_(mu=world))
-    with Simulator(scene_w) as sim:
-        if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
-            raise RuntimeError(
-                "the settled start differs from the recorded one: the scene or "
-                "MuJoCo version changed since the job ran"
-            )
-        objective = Objective(sim, dmp, poses, goal)
-        traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
-        outcome = judge(traj, scene_w.params, criteria(cfg))
-        agree = outcome.reason == trials["reason"].to_numpy()
-        path = None
-        if video:
-            path = render_trial(
-                scene_w, objective, theta, trial, out or job_dir / f"replay_trial{trial}.mp4"
-            )
+    if not 0 <= trial < len(trials):
+        raise ValueError(f"trial must be in [0, {len(trials)}), got {trial}")
+    offsets = np.column_stack(
+        [trials["dx_mm"] / 1e3, trials["dy_mm"] / 1e3, np.deg2rad(trials["dtheta_deg"])]
+    )
+    scene, traj, outcome = simulate_job(job_dir, offsets)  # the estimate is the origin
+    path = None
+    if video:
+        fps = 25.0
+        stride = max(1, round(1.0 / (fps * scene.params.timestep)))
+        path = save_video(
+            out or job_dir / f"replay_trial{trial}.mp4",
+            render_frames(scene, traj, trial, stride=stride),
+            fps=fps,
+        )
+    agree = outcome.reason == trials["reason"].to_numpy()
     return {
-        "trials": len(poses),
+        "trials": len(trials),
         "agree": int(agree.sum()),
         "success": int(outcome.success.sum()),
         "video": None if path is None else str(path),

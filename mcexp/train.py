@@ -20,7 +20,19 @@ from tqdm import tqdm
 from mcexp.costs import COMPONENTS
 from mcexp.objective import Objective
 
-__all__ = ["TrainState", "pose_sigma", "sample_poses", "train"]
+__all__ = [
+    "CAMERA_SIGMA_THETA_DEG",
+    "CAMERA_SIGMA_XY",
+    "TrainState",
+    "pose_sigma",
+    "sample_poses",
+    "train",
+]
+
+CAMERA_SIGMA_XY = 0.34e-3
+"""The paper's camera: σx = σy = 0.34 mm (Section V-D)."""
+CAMERA_SIGMA_THETA_DEG = 3.63
+"""The paper's camera: σθ = 3.63°."""
 
 log = logging.getLogger(__name__)
 
