@@ -27,7 +27,7 @@ from mcexp.objective import Objective
 from mcexp.optim import PIBB
 from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
-from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
+from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -72,8 +72,7 @@ def run(
         sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
         r_main = 15
         s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts
-        sigma = pose_sigma(CAMERA_SIGMA_XY, CAMERA_SIGMA_THETA_DEG)
-        poses = rng.normal(scale=sigma, size=(max(sizes), 3))
+        poses = sample_hole_poses(rng, PoseUncertainty(), scene.params, max(sizes))
 
         def objective(batch):
             s = max(batch // r_main, 1)

@@ -7,7 +7,8 @@ of :class:`~mcexp.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep �
 ``method`` (``method.name`` base or robust, ``method.scenarios`` = S), ``optimizer``
 (``optimizer.name``, ``optimizer.rollouts`` = R, ``optimizer.updates``, ``optimizer.sigma``
 …), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``,
-``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``),
+``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``,
+``uncertainty.frame`` and ``uncertainty.pivot_depth``: :mod:`mcexp.uncertainty`),
 ``eval`` (``eval.trials``, ``eval.seed``, success thresholds), and the top-level ``seed``.
 """
 
@@ -26,13 +27,14 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from mcexp.costs import CostParams
 from mcexp.scene import SceneParamError, SceneParams
 from mcexp.success import SuccessCriteria
-from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY
+from mcexp.uncertainty import PoseUncertainty, UncertaintyError
 
 __all__ = [
     "Config",
     "ConfigError",
     "cost_params",
     "criteria",
+    "pose_uncertainty",
     "register",
     "scene_params",
     "validate",
@@ -81,12 +83,13 @@ class OptimizerConfig:
     name: str = "pibb"
     rollouts: int = 15  # R
     updates: int = 60  # the most updates
-    sigma: float = 0.001  # initial exploration of the DMP weights (m, the controls' unit)
-    tol: float = 1e-3  # convergence: relative change of the mean's cost ...
-    patience: int = 5  # ... below tol for this many updates in a row
+    sigma: float = 0.005  # exploration: m the controls move per σ of any weight (job.exploration)
+    tol: float = 1e-3  # convergence: the best cost improved by less than tol (relative) ...
+    patience: int = 10  # ... over this many updates (and by FLAT on its start)
     eliteness: float = 10.0  # PI-BB
     covariance_decay: float = 0.95  # PI-BB
     adapt_covariance: bool = False  # PI-BB
+    elitist: bool = True  # PI-BB: the best policy so far joins each update's average
     options: dict[str, Any] = field(default_factory=dict)  # extra pycma options
 
 
@@ -111,8 +114,10 @@ class CostConfig:
 @dataclass
 class UncertaintyConfig:
     name: str = "camera"
-    sigma_xy: float = CAMERA_SIGMA_XY
-    sigma_theta_deg: float = CAMERA_SIGMA_THETA_DEG
+    sigma_xy: float = PoseUncertainty.sigma_xy
+    sigma_theta_deg: float = PoseUncertainty.sigma_theta_deg
+    frame: str = PoseUncertainty.frame  # where the Gaussian acts: target, entrance, fixture
+    pivot_depth: float = PoseUncertainty.pivot_depth  # frame=fixture: m below the entrance
 
 
 @dataclass
@@ -185,6 +190,17 @@ def cost_params(cfg: DictConfig) -> CostParams:
     )
 
 
+def pose_uncertainty(cfg: DictConfig) -> PoseUncertainty:
+    """The camera's pose error of ``cfg.uncertainty``; bad values raise ConfigError."""
+    u = cfg.uncertainty
+    try:
+        return PoseUncertainty(
+            float(u.sigma_xy), float(u.sigma_theta_deg), str(u.frame), float(u.pivot_depth)
+        )
+    except UncertaintyError as err:
+        raise ConfigError(err.args[0]) from None
+
+
 def criteria(cfg: DictConfig) -> SuccessCriteria:
     e = cfg.eval
     return SuccessCriteria(
@@ -202,7 +218,7 @@ def _need(ok: bool, key: str, value, accepted: str) -> None:
 
 def validate(cfg: DictConfig) -> SceneParams:
     """Check every value a job uses; raise ConfigError (one line) at the first bad one."""
-    m, o, p, u, e = cfg.method, cfg.optimizer, cfg.policy, cfg.uncertainty, cfg.eval
+    m, o, p, e = cfg.method, cfg.optimizer, cfg.policy, cfg.eval
     _need(m.name in ("base", "robust"), "method.name", m.name, "'base' or 'robust'")
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
     _need(o.name in ("pibb", "cmaes"), "optimizer.name", o.name, "'pibb' or 'cmaes'")
@@ -221,10 +237,7 @@ def validate(cfg: DictConfig) -> SceneParams:
         p.duration,
         f"a whole multiple of policy.dt={p.dt}",
     )
-    _need(u.sigma_xy >= 0, "uncertainty.sigma_xy", u.sigma_xy, ">= 0 (metres)")
-    _need(
-        u.sigma_theta_deg >= 0, "uncertainty.sigma_theta_deg", u.sigma_theta_deg, ">= 0 (degrees)"
-    )
+    pose_uncertainty(cfg)
     _need(e.trials >= 1, "eval.trials", e.trials, "an integer >= 1")
     _need(e.mu is None or e.mu >= 0, "eval.mu", e.mu, "null (the training task.mu) or >= 0")
     _need(

@@ -100,6 +100,12 @@ class DMP:
         """``K·P``: the length of the flat parameter vector an optimiser sees."""
         return self.n_dims * self.n_basis
 
+    def mode_peaks(self) -> np.ndarray:
+        """``max_t |M_j(t)|`` per basis ``(P,)``: how far (in the control's unit) a unit weight
+        ``θ_j`` moves the control at most.  Dividing an exploration in control units by it
+        gives each weight the standard deviation that moves the controls by that much."""
+        return np.abs(self._modes).max(axis=0)
+
     def basis(self, t: np.ndarray) -> np.ndarray:
         """Normalised basis ``ψ_j(t)/Σ_i ψ_i(t)``, shape ``(len(t), P)``; rows sum to 1."""
         x = np.asarray(t, dtype=float)[:, None] / self.duration

@@ -1,8 +1,8 @@
 """Evaluation of a trained policy on paired test trials.
 
-The test hole poses are drawn from ``N(z̄_tgt, Σ_tgt)`` with the evaluation's own seed, so
-they are independent of the training scenarios and the same for every policy evaluated with
-that seed: base and robust DMPs face identical trials.
+The test hole poses are drawn by :func:`mcexp.uncertainty.sample_hole_poses` with the
+evaluation's own seed, so they are independent of the training scenarios and the same for every
+policy evaluated with that seed: base and robust DMPs face identical trials.
 """
 
 from __future__ import annotations
@@ -11,14 +11,15 @@ import numpy as np
 
 from mcexp.objective import Objective
 from mcexp.success import SuccessCriteria, grasp_mode, judge
-from mcexp.train import sample_poses
+from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
 
 __all__ = ["evaluate_policy", "trial_poses"]
 
 
-def trial_poses(seed: int, estimate: np.ndarray, sigma: np.ndarray, trials: int) -> np.ndarray:
-    """The ``trials`` test hole poses of ``seed``, shape ``(trials, 3)``."""
-    return sample_poses(np.random.default_rng(seed), estimate, sigma, trials)
+def trial_poses(seed: int, uncertainty: PoseUncertainty, geometry, trials: int) -> np.ndarray:
+    """The ``trials`` test hole (entrance) poses of ``seed``, shape ``(trials, 3)``;
+    ``geometry``: the scene's parameters (where the uncertainty's frame sits)."""
+    return sample_hole_poses(np.random.default_rng(seed), uncertainty, geometry, trials)
 
 
 def evaluate_policy(

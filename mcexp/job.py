@@ -25,14 +25,15 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from mcexp import checkpoint
-from mcexp.config import cost_params, criteria, threads_for_job, validate
+from mcexp.config import cost_params, criteria, pose_uncertainty, threads_for_job, validate
 from mcexp.dmp import DMP
 from mcexp.evaluate import evaluate_policy, trial_poses
 from mcexp.objective import Objective
 from mcexp.optim import make_optimizer
 from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
-from mcexp.train import TrainState, pose_sigma, sample_poses, train
+from mcexp.train import FLAT, TrainState, improvement, train
+from mcexp.uncertainty import sample_hole_poses
 
 __all__ = ["RESULT_FILES", "load_policy", "run_job"]
 
@@ -72,7 +73,12 @@ def _resume(out: Path, digest: str) -> tuple[TrainState, float] | None:
         curve = list(extra["curve"])
         if len(curve) != opt.updates:
             raise checkpoint.CheckpointError("curve and optimizer disagree")
-        return TrainState(opt, rng, curve), float(extra.get("wall_s", 0.0))
+        best = extra["best"]
+        state = TrainState(opt, rng, curve)
+        if best is not None:
+            state.best_theta = np.array(best["theta"], dtype=float)
+            state.best_cost = float(best["cost"])
+        return state, float(extra.get("wall_s", 0.0))
     except (checkpoint.CheckpointError, KeyError, TypeError) as err:
         log.warning("unusable checkpoint in %s (%s): starting afresh", out, err)
         return None
@@ -125,8 +131,7 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
 
 def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path) -> list[dict]:
     """The policy on the paired test trials of ``eval.seed`` in the world ``scene``."""
-    sigma = pose_sigma(cfg.uncertainty.sigma_xy, cfg.uncertainty.sigma_theta_deg)
-    poses = trial_poses(cfg.eval.seed, scene.nominal_pose(), sigma, cfg.eval.trials)
+    poses = trial_poses(cfg.eval.seed, pose_uncertainty(cfg), scene.params, cfg.eval.trials)
     test = Objective(sim, dmp, poses, goal, params=costs_cfg)
     rows = evaluate_policy(test, theta, criteria(cfg))
     if cfg.eval.video:
@@ -134,6 +139,24 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path) -> list[d
 
         render_trial(scene, test, theta, 0, out / "trial0.mp4")
     return rows
+
+
+def exploration(dmp: DMP, sigma: float) -> np.ndarray:
+    """Per-weight exploration ``(K·P,)`` that moves the controls by up to ``sigma`` (m) per
+    standard deviation: ``sigma / max_t |M_j(t)|`` for every weight of basis ``j``."""
+    return np.tile(sigma / dmp.mode_peaks(), dmp.n_dims)
+
+
+def optimizer_options(o) -> dict:
+    """The options of ``optimizer`` (its config group) that its class takes."""
+    if o.name == "cmaes":
+        return dict(o.options)
+    return {
+        "eliteness": o.eliteness,
+        "covariance_decay": o.covariance_decay,
+        "adapt_covariance": o.adapt_covariance,
+        "elitist": o.elitist,
+    }
 
 
 def run_job(
@@ -153,14 +176,15 @@ def run_job(
     checkpoint.atomic_write_bytes(out / "config.yaml", OmegaConf.to_yaml(resolved).encode())
 
     scene = build_scene(params)
-    m, o, p, u = cfg.method, cfg.optimizer, cfg.policy, cfg.uncertainty
+    m, o, p = cfg.method, cfg.optimizer, cfg.policy
     scenario_seed, optimizer_seed = np.random.SeedSequence(cfg.seed).spawn(2)
     estimate = scene.nominal_pose()
-    sigma = pose_sigma(u.sigma_xy, u.sigma_theta_deg)
     poses = (
         estimate[None]
         if m.name == "base"
-        else sample_poses(np.random.default_rng(scenario_seed), estimate, sigma, m.scenarios)
+        else sample_hole_poses(
+            np.random.default_rng(scenario_seed), pose_uncertainty(cfg), params, m.scenarios
+        )
     )
     goal = scene.grasp_controls(scene.target_pose(estimate)).ravel()
     dmp = DMP(4, p.n_basis, p.duration, p.dt, alpha=p.alpha)
@@ -171,22 +195,17 @@ def run_job(
         objective = Objective(sim, dmp, poses, goal, params=costs_cfg)
         resumed = _resume(out, digest)
         if resumed is None:
-            extra = (
-                dict(o.options)
-                if o.name == "cmaes"
-                else {
-                    "eliteness": o.eliteness,
-                    "covariance_decay": o.covariance_decay,
-                    "adapt_covariance": o.adapt_covariance,
-                }
-            )
             opt = make_optimizer(
-                o.name, np.zeros(dmp.n_weights), o.sigma, popsize=o.rollouts, **extra
+                o.name,
+                np.zeros(dmp.n_weights),
+                exploration(dmp, o.sigma),
+                popsize=o.rollouts,
+                **optimizer_options(o),
             )
             state, earlier = TrainState(opt, np.random.default_rng(optimizer_seed)), 0.0
         else:
             state, earlier = resumed
-            log.info("%s: resuming after update %d", out, state.update)
+            log.info("%s: resuming after update %d", out, state.updates_done)
 
         def save(st: TrainState) -> None:
             checkpoint.save_optimizer(
@@ -196,6 +215,9 @@ def run_job(
                 extra={
                     "config_digest": digest,
                     "curve": st.curve,
+                    "best": None
+                    if st.best_theta is None
+                    else {"theta": st.best_theta.tolist(), "cost": st.best_cost},
                     "wall_s": earlier + time.perf_counter() - started,
                 },
             )
@@ -209,7 +231,7 @@ def run_job(
             on_update=save,
             progress=progress,
         )
-        theta = state.optimizer.mean.reshape(dmp.shape)
+        theta = state.best_theta.reshape(dmp.shape)
         final = objective.evaluate(theta[None])
         world = params if cfg.eval.mu is None else params.with_(mu=cfg.eval.mu)
         if world == params:
@@ -220,7 +242,8 @@ def run_job(
             rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out)
 
     s = poses.shape[0]
-    simulated = state.update * (o.rollouts + 1) * s + s + len(rows)
+    simulated = state.updates_done * (o.rollouts + 1) * s + s + len(rows)
+    start = state.curve[0]["mean_total"]
     checkpoint.save_npz(
         out / "policy.npz",
         {
@@ -257,11 +280,17 @@ def run_job(
             k: float(v[0] @ objective.weights)
             for k, v in {**final.components, "total": final.total}.items()
         },
+        "frame": str(cfg.uncertainty.frame),
+        "start_cost": start,
+        "best_cost": state.best_cost,
+        "mean_final_cost": state.curve[-1]["mean_total"],
+        "improvement": improvement(state.curve),
+        "flat_curve": improvement(state.curve) < FLAT,
         "crossed_fraction": float(np.mean([r["crossed_fraction"] for r in rows])),
         "max_rotation_deg": float(np.max([r["max_rotation_deg"] for r in rows])),
         "mean_squeeze_N": float(np.mean([r["mean_squeeze_N"] for r in rows])),
-        "updates": state.update,
-        "converged": state.update < o.updates,
+        "updates": state.updates_done,
+        "converged": state.updates_done < o.updates,
         "rollouts_simulated": int(simulated),
         "diverged_rollouts": int(sum(row["diverged"] for row in state.curve)),
         "seed": cfg.seed,
@@ -275,6 +304,6 @@ def run_job(
     }
     checkpoint.save_json(out / "metrics.json", metrics)
     log.info(
-        "%s: %d/%d successes after %d updates", out, metrics["success"], len(rows), state.update
+        "%s: %d/%d successes after %d updates", out, metrics["success"], len(rows), state.updates_done
     )
     return metrics

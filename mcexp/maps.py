@@ -2,7 +2,9 @@
 
 ``python -m mcexp.maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
 re-simulates each job's policy (``policy.npz``, in the scene of its ``config.yaml``) on an
-``n × n`` grid covering ±span·σ in x and θ (y at the estimate) and writes one CSV per job.
+``n × n`` grid of bore-entrance poses covering ±span standard deviations of the entrance's
+sideways offset (which the uncertainty's frame sets, :func:`~mcexp.uncertainty.
+entrance_lateral_std`) and of θ (y at the estimate), and writes one CSV per job.
 Re-simulating the stored policies, rather than training again in another sweep, keeps the
 map of exactly the policy that Table I counted.
 """
@@ -18,8 +20,9 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp import checkpoint
+from mcexp.config import pose_uncertainty, scene_params
 from mcexp.replay import simulate_job
-from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
+from mcexp.uncertainty import PoseUncertainty, entrance_lateral_std
 
 __all__ = ["find_jobs", "grid_poses", "success_grid"]
 
@@ -34,10 +37,10 @@ def find_jobs(paths) -> list[Path]:
     return sorted(jobs)
 
 
-def grid_poses(sigma: np.ndarray, n: int, span: float) -> np.ndarray:
-    """Hole offsets ``(n·n, 3)`` on a grid over ±span·σ in x and θ, y = 0."""
-    dx = np.linspace(-span * sigma[0], span * sigma[0], n)
-    dth = np.linspace(-span * sigma[2], span * sigma[2], n)
+def grid_poses(sigma_x: float, sigma_theta: float, n: int, span: float) -> np.ndarray:
+    """Entrance offsets ``(n·n, 3)`` on a grid over ±span·σ in x (m) and θ (rad), y = 0."""
+    dx = np.linspace(-span * sigma_x, span * sigma_x, n)
+    dth = np.linspace(-span * sigma_theta, span * sigma_theta, n)
     gx, gth = np.meshgrid(dx, dth, indexing="ij")
     return np.column_stack([gx.ravel(), np.zeros(gx.size), gth.ravel()])
 
@@ -46,11 +49,12 @@ def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame
     """Success of the job's policy at every grid offset: columns dx_mm, dtheta_deg, success,
     reason."""
     cfg = OmegaConf.load(Path(job) / "config.yaml")
-    sigma = pose_sigma(cfg.uncertainty.sigma_xy, cfg.uncertainty.sigma_theta_deg)
-    if not np.all(sigma[[0, 2]] > 0):
+    unc = pose_uncertainty(cfg)
+    if not (unc.sigma_xy > 0 and unc.sigma_theta_deg > 0):
         # a job trained without uncertainty: map over the paper's camera error
-        sigma = pose_sigma(CAMERA_SIGMA_XY, CAMERA_SIGMA_THETA_DEG)
-    offsets = grid_poses(sigma, n, span)
+        unc = PoseUncertainty(frame=unc.frame, pivot_depth=unc.pivot_depth)
+    sigma_x = entrance_lateral_std(unc, scene_params(cfg))
+    offsets = grid_poses(sigma_x, unc.sigma[2], n, span)
     _, _, outcome = simulate_job(job, offsets)  # offsets from the estimate, the origin
     return pd.DataFrame(
         {

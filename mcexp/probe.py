@@ -19,7 +19,7 @@ from mcexp.evaluate import evaluate_policy, trial_poses
 from mcexp.objective import Objective
 from mcexp.rollout import Simulator
 from mcexp.scene import SceneParams, build_scene
-from mcexp.train import CAMERA_SIGMA_THETA_DEG, CAMERA_SIGMA_XY, pose_sigma
+from mcexp.uncertainty import PoseUncertainty
 
 __all__ = ["ROWS", "straight_insertion"]
 
@@ -32,15 +32,15 @@ def straight_insertion(
     *,
     trials: int = 20,
     seed: int = 2024,
-    sigma_xy: float = CAMERA_SIGMA_XY,
-    sigma_theta_deg: float = CAMERA_SIGMA_THETA_DEG,
+    uncertainty: PoseUncertainty | None = None,
     **overrides,
 ) -> list[dict]:
-    """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion."""
+    """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion
+    under ``uncertainty`` (default: the paper's camera on the target pose)."""
     scene = build_scene(task, chamfer_ratio=ratio, **overrides)
     dmp = DMP(4, 2, 2.0, 0.01)
     goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
-    poses = trial_poses(seed, scene.nominal_pose(), pose_sigma(sigma_xy, sigma_theta_deg), trials)
+    poses = trial_poses(seed, uncertainty or PoseUncertainty(), scene.params, trials)
     with Simulator(scene) as sim:
         return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
 
@@ -61,13 +61,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=2024)
+    camera = PoseUncertainty()
     parser.add_argument(
-        "--sigma-xy", type=float, default=CAMERA_SIGMA_XY, help="m (the paper's 0.34 mm)"
+        "--sigma-xy", type=float, default=camera.sigma_xy, help="m (the paper's 0.34 mm)"
     )
     parser.add_argument(
-        "--sigma-theta-deg", type=float, default=CAMERA_SIGMA_THETA_DEG, help="the paper's 3.63"
+        "--sigma-theta-deg", type=float, default=camera.sigma_theta_deg, help="the paper's 3.63"
+    )
+    parser.add_argument(
+        "--frame", default=camera.frame, help="where the error acts: target, entrance, fixture"
+    )
+    parser.add_argument(
+        "--pivot-depth", type=float, default=camera.pivot_depth, help="m below the entrance"
     )
     args = parser.parse_args(argv)
+    try:
+        uncertainty = PoseUncertainty(
+            args.sigma_xy, args.sigma_theta_deg, args.frame, args.pivot_depth
+        )
+    except ValueError as err:
+        parser.error(str(err))
     fields = {f.name for f in dataclasses.fields(SceneParams)}
     overrides = {}
     for item in args.overrides:
@@ -81,8 +94,7 @@ def main(argv: list[str] | None = None) -> None:
             ratio,
             trials=args.trials,
             seed=args.seed,
-            sigma_xy=args.sigma_xy,
-            sigma_theta_deg=args.sigma_theta_deg,
+            uncertainty=uncertainty,
             **overrides,
         )
         reasons: dict[str, int] = {}

@@ -1,10 +1,16 @@
 """Robust DMP–BBO training (Section II-D, Fig. onelevel of the paper).
 
-Scenario hole poses are drawn once per job from ``N(z̄_tgt, Σ_tgt)``; each update asks the
+Scenario hole poses are drawn once per job (:mod:`mcexp.uncertainty`); each update asks the
 optimiser for ``R`` weight vectors, simulates all ``R × S`` rollouts (plus the current mean's
 ``S``) in one batch, forms ``J_r = Σ_s p_s J_r,s`` (Eq. eq:cost) and tells the optimiser.
-Training stops when the mean's cost changes by less than ``tol`` (relative) for ``patience``
-updates in a row, or after ``updates`` updates.
+
+The training keeps an *incumbent*: the best policy evaluated so far, mean or sample (the paper
+selects the best rollout ``r*`` to update ``Θ*``).  The simulation is deterministic and the
+scenarios are fixed, so an incumbent's cost is exact, and the policy a training returns never
+costs more than the one it started from.  Training stops after ``updates`` updates, or once the
+incumbent has improved by less than ``tol`` (relative) over the last ``patience`` updates, but
+only after it has improved by at least :data:`FLAT` on its start: a plateau at the start is not
+convergence, a flat curve trains to the last update and is flagged.
 """
 
 from __future__ import annotations
@@ -20,58 +26,50 @@ from tqdm import tqdm
 from mcexp.costs import COMPONENTS
 from mcexp.objective import Objective
 
-__all__ = [
-    "CAMERA_SIGMA_THETA_DEG",
-    "CAMERA_SIGMA_XY",
-    "TrainState",
-    "pose_sigma",
-    "sample_poses",
-    "train",
-]
+__all__ = ["FLAT", "TrainState", "improvement", "train"]
 
-CAMERA_SIGMA_XY = 0.34e-3
-"""The paper's camera: σx = σy = 0.34 mm (Section V-D)."""
-CAMERA_SIGMA_THETA_DEG = 3.63
-"""The paper's camera: σθ = 3.63°."""
+FLAT = 0.05
+"""A learning curve whose incumbent improves by less than this fraction of its start is flat."""
 
 log = logging.getLogger(__name__)
-
-
-def pose_sigma(sigma_xy: float, sigma_theta_deg: float) -> np.ndarray:
-    """Standard deviations ``(σx, σy, σθ)`` of the hole pose (m, m, rad)."""
-    return np.array([sigma_xy, sigma_xy, np.deg2rad(sigma_theta_deg)])
-
-
-def sample_poses(
-    rng: np.random.Generator, estimate: np.ndarray, sigma: np.ndarray, n: int
-) -> np.ndarray:
-    """``n`` hole poses ``z_tgt,s ~ N(z̄_tgt, diag(σ²))``, shape ``(n, 3)``.
-
-    Each sample stands for probability ``p_s = 1/n`` of the distribution it was drawn from.
-    """
-    return np.asarray(estimate, dtype=float) + rng.standard_normal((n, 3)) * sigma
 
 
 @dataclass
 class TrainState:
     """Everything a training needs to continue exactly: the optimiser, the generator it
-    draws from, and the learning curve so far (one dict per update)."""
+    draws from, the learning curve so far (one dict per update), and the incumbent (the best
+    policy evaluated so far, flat ``(D,)``, and its cost)."""
 
     optimizer: object
     rng: np.random.Generator
     curve: list[dict] = field(default_factory=list)
+    best_theta: np.ndarray | None = None
+    best_cost: float = np.inf
 
     @property
-    def update(self) -> int:
+    def updates_done(self) -> int:
         return len(self.curve)
+
+    def offer(self, thetas: np.ndarray, costs: np.ndarray) -> None:
+        """Make the cheapest of ``thetas (n, D)`` the incumbent if it beats the current one."""
+        i = int(np.argmin(costs))
+        if costs[i] < self.best_cost:
+            self.best_theta, self.best_cost = np.array(thetas[i], dtype=float), float(costs[i])
+
+
+def improvement(curve: list[dict]) -> float:
+    """Fraction by which the incumbent's cost fell from the start (update 1's mean policy)."""
+    if not curve:
+        return 0.0
+    start, best = curve[0]["mean_total"], curve[-1]["best_total"]
+    return float((start - best) / abs(start)) if start else 0.0
 
 
 def _converged(curve: list[dict], tol: float, patience: int) -> bool:
-    if len(curve) <= patience:
+    if len(curve) <= patience or improvement(curve) < FLAT:
         return False
-    costs = np.array([row["mean_total"] for row in curve[-patience - 1 :]])
-    change = np.abs(np.diff(costs)) / np.maximum(np.abs(costs[:-1]), 1e-12)
-    return bool(np.all(change < tol))
+    then, now = curve[-patience - 1]["best_total"], curve[-1]["best_total"]
+    return bool(then - now <= tol * abs(then))
 
 
 def train(
@@ -80,7 +78,7 @@ def train(
     *,
     updates: int,
     tol: float = 1e-3,
-    patience: int = 5,
+    patience: int = 10,
     on_update: Callable[[TrainState], None] | None = None,
     progress: bool | None = None,
 ) -> TrainState:
@@ -94,37 +92,42 @@ def train(
     r = opt.popsize
     bar = progress if progress is not None else sys.stderr.isatty()
     with tqdm(
-        total=updates, initial=state.update, disable=not bar, desc="updates", unit="upd"
+        total=updates, initial=state.updates_done, disable=not bar, desc="updates", unit="upd"
     ) as pbar:
-        while state.update < updates and not _converged(state.curve, tol, patience):
+        while state.updates_done < updates and not _converged(state.curve, tol, patience):
             samples = opt.ask(state.rng)
-            batch = np.concatenate([samples, opt.mean[None]]).reshape(r + 1, *shape)
-            ev = objective.evaluate(batch)
-            opt.tell(samples, ev.weighted[:r])
-            state.curve.append(_curve_row(state.update + 1, ev, objective.weights, r, opt))
+            mean = opt.mean
+            batch = np.concatenate([samples, mean[None]])
+            ev = objective.evaluate(batch.reshape(r + 1, *shape))
+            state.offer(batch, ev.weighted)
+            opt.tell(samples, ev.weighted[:r], elite=(state.best_theta, state.best_cost))
+            state.curve.append(_curve_row(state, ev, objective.weights, r, opt))
             pbar.update(1)
-            pbar.set_postfix(cost=f"{state.curve[-1]['mean_total']:.4g}")
-            if not bar and (state.update % 10 == 0 or state.update == 1):
+            pbar.set_postfix(cost=f"{state.best_cost:.4g}")
+            if not bar and (state.updates_done % 10 == 0 or state.updates_done == 1):
+                row = state.curve[-1]
                 log.info(
-                    "update %d: mean cost %.5g, best sample %.5g",
-                    state.update,
-                    state.curve[-1]["mean_total"],
-                    state.curve[-1]["best_sample"],
+                    "update %d: mean cost %.5g, best sample %.5g, best so far %.5g",
+                    row["update"],
+                    row["mean_total"],
+                    row["best_sample"],
+                    row["best_total"],
                 )
             if on_update is not None:
                 on_update(state)
     return state
 
 
-def _curve_row(update: int, ev, weights: np.ndarray, r: int, opt) -> dict:
+def _curve_row(state: TrainState, ev, weights: np.ndarray, r: int, opt) -> dict:
     """One learning-curve row: the mean policy's cost by component (p_s-weighted), the best
-    and median sample, diverged rollouts, exploration."""
-    row = {"update": update}
+    and median sample, the incumbent's cost, diverged rollouts, exploration."""
+    row = {"update": state.updates_done + 1}
     for name in COMPONENTS:
         values = ev.total[r] if name == "total" else ev.components[name][r]
         row[f"mean_{name}"] = float(values @ weights)
     row["best_sample"] = float(ev.weighted[:r].min())
     row["median_sample"] = float(np.median(ev.weighted[:r]))
+    row["best_total"] = state.best_cost
     row["diverged"] = int(ev.diverged.sum())
     row["sigma"] = float(np.mean(opt.sigma))
     return row

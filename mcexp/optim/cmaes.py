@@ -86,8 +86,12 @@ class CMAES:
         self._pending = True
         return samples
 
-    def tell(self, samples, costs) -> None:
-        """Update the distribution from ``samples (R, D)`` and their ``costs (R,)``."""
+    def tell(self, samples, costs, elite: tuple[np.ndarray, float] | None = None) -> None:
+        """Update the distribution from ``samples (R, D)`` and their ``costs (R,)``.
+
+        ``elite`` is accepted for the common interface and not used: CMA-ES keeps its own
+        evolution paths (pycma's ``CMA_elitist`` option makes it elitist).
+        """
         samples, costs = told(samples, costs, self.popsize, self._init["mean"].size)
         self.es.tell(list(samples), list(costs))
         self._told.append((samples.copy(), costs.copy()))

@@ -5,7 +5,10 @@ Each update samples ``R`` parameter vectors from ``N(mean, Σ)``, weights them b
 average.  The exploration either decays (``Σ ← λ Σ``) or, with ``adapt_covariance``, is
 re-estimated from the weighted samples around the previous mean (reward-weighted covariance
 matrix adaptation), with its eigenvalues kept above ``sigma_floor²`` so that exploration never
-collapses.
+collapses.  With ``elitist``, the best policy evaluated so far (``elite`` in :meth:`PIBB.tell`)
+takes part in the weighted average as one more candidate, so the mean is never pulled away from
+a better policy by a batch of worse samples (the paper selects the best rollout ``r*`` to update
+``Θ*``, Section II-D).
 
 References: F. Stulp, O. Sigaud, "Path integral policy improvement with covariance matrix
 adaptation", ICML 2012; F. Stulp, O. Sigaud, "Robot skill learning: from reinforcement learning
@@ -47,6 +50,7 @@ class PIBB:
             weights from collapsing the exploration in one update.
         sigma_floor: lower bound on the exploration standard deviation (on ``Σ``'s
             eigenvalues), scalar.
+        elitist: include the ``elite`` passed to :meth:`tell` among the candidates.
     """
 
     name = "pibb"
@@ -62,6 +66,7 @@ class PIBB:
         adapt_covariance: bool = False,
         adaptation_rate: float = 0.1,
         sigma_floor: float = 0.0,
+        elitist: bool = False,
     ):
         self._mean, sigma, self.popsize = initial(mean, sigma, popsize)
         if not eliteness > 0:
@@ -77,6 +82,7 @@ class PIBB:
         self.adapt_covariance = bool(adapt_covariance)
         self.adaptation_rate = float(adaptation_rate)
         self.sigma_floor = float(sigma_floor)
+        self.elitist = bool(elitist)
         self.covariance = np.diag(sigma**2)
         self.updates = 0
 
@@ -97,9 +103,20 @@ class PIBB:
         eps = rng.standard_normal((self.popsize, self._mean.size))
         return self._mean + eps @ root.T
 
-    def tell(self, samples, costs) -> None:
-        """Update mean and covariance from ``samples (R, D)`` and their ``costs (R,)``."""
+    def tell(self, samples, costs, elite: tuple[np.ndarray, float] | None = None) -> None:
+        """Update mean and covariance from ``samples (R, D)`` and their ``costs (R,)``.
+
+        ``elite``: ``(x (D,), J)``, the best policy evaluated so far; with ``elitist`` it joins
+        the candidates of the weighted average (otherwise it is ignored).
+        """
         samples, costs = told(samples, costs, self.popsize, self._mean.size)
+        if self.elitist and elite is not None:
+            x, j = elite
+            x = np.asarray(x, dtype=float).reshape(1, -1)
+            if x.shape[1] != self._mean.size or not np.isfinite(j):
+                raise ValueError(f"elite must be ({self._mean.size},) with a finite cost")
+            samples = np.concatenate([samples, x])
+            costs = np.append(costs, float(j))
         w = pibb_weights(costs, self.eliteness)
         if self.adapt_covariance:
             diff = samples - self._mean
@@ -127,6 +144,7 @@ class PIBB:
             "adapt_covariance": self.adapt_covariance,
             "adaptation_rate": self.adaptation_rate,
             "sigma_floor": self.sigma_floor,
+            "elitist": self.elitist,
             "updates": self.updates,
         }
         return meta, {"mean": self._mean.copy(), "covariance": self.covariance.copy()}
@@ -145,6 +163,7 @@ class PIBB:
                 "sigma_floor",
             )
         }
+        opts["elitist"] = bool(meta.get("elitist", False))
         cov = np.asarray(arrays["covariance"], dtype=float)
         opt = cls(arrays["mean"], np.sqrt(np.diag(cov)), **opts)
         opt.covariance = cov.copy()
