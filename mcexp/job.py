@@ -304,6 +304,10 @@ def run_job(
     }
     checkpoint.save_json(out / "metrics.json", metrics)
     log.info(
-        "%s: %d/%d successes after %d updates", out, metrics["success"], len(rows), state.updates_done
+        "%s: %d/%d successes after %d updates",
+        out,
+        metrics["success"],
+        len(rows),
+        state.updates_done,
     )
     return metrics
