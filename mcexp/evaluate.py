@@ -16,9 +16,12 @@ from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
 __all__ = ["evaluate_policy", "trial_poses"]
 
 
-def trial_poses(seed: int, uncertainty: PoseUncertainty, geometry, trials: int) -> np.ndarray:
-    """The ``trials`` test hole (entrance) poses of ``seed``, shape ``(trials, 3)``;
-    ``geometry``: the scene's parameters (where the uncertainty's frame sits)."""
+def trial_poses(
+    seed: int | list[int], uncertainty: PoseUncertainty, geometry, trials: int
+) -> np.ndarray:
+    """The ``trials`` test hole (entrance) poses of ``seed`` (an int or a list of ints, the
+    entropy of the generator), shape ``(trials, 3)``; ``geometry``: the scene's parameters
+    (where the uncertainty's frame sits)."""
     return sample_hole_poses(np.random.default_rng(seed), uncertainty, geometry, trials)
 
 

@@ -130,8 +130,12 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
 
 
 def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path) -> list[dict]:
-    """The policy on the paired test trials of ``eval.seed`` in the world ``scene``."""
-    poses = trial_poses(cfg.eval.seed, pose_uncertainty(cfg), scene.params, cfg.eval.trials)
+    """The policy on the paired test trials of ``(eval.seed, seed)`` in the world ``scene``:
+    every method trained with one seed faces the same trials, and each training seed its own
+    held-out set."""
+    poses = trial_poses(
+        [cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), scene.params, cfg.eval.trials
+    )
     test = Objective(sim, dmp, poses, goal, params=costs_cfg)
     rows = evaluate_policy(test, theta, criteria(cfg))
     if cfg.eval.video:

@@ -21,3 +21,4 @@ hydra:
     params:
       task.chamfer_ratio: 0.192,0.128
       method: base,robust
+      seed: 0,1,2

@@ -20,3 +20,4 @@ hydra:
     params:
       task.chamfer_ratio: 0.385,0.256,0.128
       method: base,robust
+      seed: 0,1,2
