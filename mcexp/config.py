@@ -248,6 +248,8 @@ def validate(cfg: DictConfig) -> SceneParams:
     )
     for key in ("d0", "l0", "k_t", "k_r", "terminal_length"):
         _need(cfg.cost[key] > 0, f"cost.{key}", cfg.cost[key], "> 0")
+    _need(cfg.seed >= 0, "seed", cfg.seed, "an integer >= 0")
+    _need(e.seed >= 0, "eval.seed", e.seed, "an integer >= 0")
     threads = cfg.physics.threads
     _need(threads is None or threads >= 1, "physics.threads", threads, "null or >= 1")
     scene = scene_params(cfg)
