@@ -30,6 +30,26 @@ stages:
       - conf/cost/paper.yaml:
     outs:
       - results/mmpih
+  # The same Table I under the entrance frame (a rotation error tilts the bore about its own
+  # mouth), one training seed: the comparison that shows why the frame matters.
+  pih_entrance:
+    cmd: >-
+      python -m mcexp +task=pih -m uncertainty.frame=entrance seed=0
+      hydra.sweep.dir=results/pih_entrance
+    deps:
+      - mcexp
+      - conf
+    outs:
+      - results/pih_entrance
+  mmpih_entrance:
+    cmd: >-
+      python -m mcexp +task=mmpih -m uncertainty.frame=entrance seed=0
+      hydra.sweep.dir=results/mmpih_entrance
+    deps:
+      - mcexp
+      - conf
+    outs:
+      - results/mmpih_entrance
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:
@@ -59,12 +79,15 @@ stages:
       - results/maps
   report:
     cmd: >-
-      python -m mcexp.report results/pih results/mmpih results/friction results/stability
-      --maps results/maps --out results/report
+      python -m mcexp.report results/pih results/mmpih results/pih_entrance
+      results/mmpih_entrance results/friction results/stability --maps results/maps
+      --out results/report
     deps:
       - mcexp
       - results/pih
       - results/mmpih
+      - results/pih_entrance
+      - results/mmpih_entrance
       - results/friction
       - results/stability
       - results/maps
