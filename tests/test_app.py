@@ -103,7 +103,13 @@ def job_metrics(sweep: Path) -> dict:
     return out
 
 
-SMOKE = ["+task=pih", "+experiment=smoke", "task.chamfer_ratio=0.256", "method=base,robust"]
+SMOKE = [
+    "+task=pih",
+    "+experiment=smoke",
+    "task.chamfer_ratio=0.256",
+    "method=base,robust",
+    "seed=7",
+]
 
 
 @pytest.fixture(scope="module")
@@ -231,6 +237,10 @@ BAD = [
     (["+task=pih", "task.chamfer_ratio=0.9"], "walls, which would vanish"),
     (["+task=pih", "uncertainty.sigma_xy=-0.001"], "uncertainty.sigma_xy=-0.001: must be >= 0"),
     (["+task=pih", "uncertainty.sigma_theta_deg=-2"], "uncertainty.sigma_theta_deg=-2.0"),
+    (["+task=pih", "uncertainty.sigma_theta_deg=1e6"], "must be between 0 and 45 (degrees)"),
+    (["+task=pih", "uncertainty.frame=camera"], "uncertainty.frame='camera': must be one of"),
+    (["+task=pih", "uncertainty.pivot_depth=-0.1"], "uncertainty.pivot_depth=-0.1: must be >= 0"),
+    (["+task=pih", "seed=-1"], "seed=-1: must be an integer >= 0"),
     (["+task=pih", "optimizer.rollouts=1"], "optimizer.rollouts=1: must be an integer >= 2"),
     (["+task=pih", "method.scenarios=0"], "method.scenarios=0: must be an integer >= 1"),
     (["+task=pih", "eval.trials=0"], "eval.trials=0: must be an integer >= 1"),
@@ -272,8 +282,10 @@ def test_bad_input_exits_2_before_any_simulation(args, tmp_path):
 
 
 def test_the_task_sweep_is_declared_in_the_task_config():
-    assert precheck(["+task=pih", "+experiment=smoke", "-m"]) == 6  # 3 chamfers x 2 methods
-    assert precheck(["+task=mmpih", "+experiment=smoke", "-m"]) == 4
+    # 3 chamfers x 2 methods x 3 training seeds; 2 x 2 x 3
+    assert precheck(["+task=pih", "+experiment=smoke", "-m"]) == 18
+    assert precheck(["+task=mmpih", "+experiment=smoke", "-m"]) == 12
+    assert precheck(["+task=pih", "+experiment=smoke", "-m", "seed=0"]) == 6
     assert precheck(["+task=pih", "+experiment=smoke"]) == 1
 
 

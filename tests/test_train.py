@@ -1,0 +1,121 @@
+"""Training that does not depend on luck: the incumbent, elitist PI-BB, exploration in mm."""
+
+import numpy as np
+import pytest
+
+from mcexp import train as train_mod
+from mcexp.dmp import DMP
+from mcexp.job import exploration
+from mcexp.objective import Objective
+from mcexp.optim import PIBB, make_optimizer
+from mcexp.optim.pibb import pibb_weights
+from mcexp.rollout import Simulator
+from mcexp.scene import build_scene
+from mcexp.train import TrainState, improvement, train
+
+
+def test_exploration_moves_each_control_by_sigma():
+    """One standard deviation of any single weight moves its control by sigma at most."""
+    dmp = DMP(4, 6, 2.0, 0.01)
+    sigma = exploration(dmp, 0.004)
+    u0, ut = np.zeros(4), np.ones(4)
+    base = dmp.rollout(np.zeros(dmp.shape), u0, ut)
+    for j in range(dmp.n_weights):
+        theta = np.zeros(dmp.n_weights)
+        theta[j] = sigma[j]
+        moved = dmp.rollout(theta.reshape(dmp.shape), u0, ut) - base
+        k = j // dmp.n_basis
+        assert np.abs(moved[:, k]).max() == pytest.approx(0.004, rel=1e-9)
+        assert np.abs(np.delete(moved, k, axis=1)).max() == 0.0
+
+
+def test_elitist_pibb_averages_the_elite_with_the_samples(rng):
+    opt = PIBB(np.zeros(3), 0.1, popsize=4, eliteness=5.0, elitist=True)
+    samples = opt.ask(rng)
+    costs = np.array([3.0, 2.0, 5.0, 4.0])
+    elite = np.array([1.0, -1.0, 0.5])
+    opt.tell(samples, costs, elite=(elite, 1.0))
+    w = pibb_weights(np.append(costs, 1.0), 5.0)
+    np.testing.assert_allclose(opt.mean, w @ np.vstack([samples, elite]))
+    plain = PIBB(np.zeros(3), 0.1, popsize=4, eliteness=5.0)
+    plain.tell(samples, costs, elite=(elite, 1.0))  # not elitist: the elite is ignored
+    np.testing.assert_allclose(plain.mean, pibb_weights(costs, 5.0) @ samples)
+
+
+class Bowl:
+    """A stand-in objective: J(Θ) = |Θ − c|² + 1, with the attributes train() reads."""
+
+    def __init__(self, dim=6):
+        self.dmp = DMP(2, dim // 2, 0.2, 0.01)
+        self.weights = np.ones(1)
+        self.centre = np.linspace(-1, 1, dim)
+
+    def evaluate(self, theta):
+        flat = theta.reshape(theta.shape[0], -1)
+        j = ((flat - self.centre) ** 2).sum(axis=1) + 1.0
+
+        class Ev:
+            pass
+
+        ev = Ev()
+        ev.total = j[:, None]
+        ev.weighted = j
+        ev.components = {name: j[:, None] for name in train_mod.COMPONENTS if name != "total"}
+        ev.diverged = np.zeros((len(j), 1), dtype=bool)
+        return ev
+
+
+@pytest.mark.parametrize("name", ["pibb", "cmaes"])
+def test_the_incumbent_is_the_cheapest_policy_evaluated(name):
+    bowl = Bowl()
+    opt = make_optimizer(name, np.zeros(6), 0.3, popsize=5)
+    seen = []
+    original = bowl.evaluate
+
+    def recording(theta):
+        ev = original(theta)
+        seen.append((theta.reshape(theta.shape[0], -1), ev.weighted))
+        return ev
+
+    bowl.evaluate = recording
+    state = train(bowl, TrainState(opt, np.random.default_rng(1)), updates=15, progress=False)
+    thetas = np.concatenate([t for t, _ in seen])
+    costs = np.concatenate([c for _, c in seen])
+    assert state.best_cost == costs.min()
+    np.testing.assert_array_equal(state.best_theta, thetas[np.argmin(costs)])
+    best = [row["best_total"] for row in state.curve]
+    assert all(b >= a for a, b in zip(best[1:], best, strict=False))  # never rises
+    assert state.best_cost <= state.curve[0]["mean_total"]
+
+
+def test_a_flat_start_is_not_convergence():
+    """A curve stuck at its start trains to the last update; one that improved and then
+    stopped improving converges after `patience` updates."""
+    flat = [{"mean_total": 10.0, "best_total": 10.0}] * 30
+    assert improvement(flat) == 0.0
+    assert not train_mod._converged(flat, tol=1e-3, patience=10)
+    improved = [{"mean_total": 10.0, "best_total": 10.0}] + [
+        {"mean_total": 5.0, "best_total": 5.0}
+    ] * 11
+    assert improvement(improved) == pytest.approx(0.5)
+    assert train_mod._converged(improved, tol=1e-3, patience=10)
+    assert not train_mod._converged(improved[:10], tol=1e-3, patience=10)
+
+
+def test_a_real_training_never_ends_above_its_start():
+    """pih at smoke size under the paper's camera: the returned policy costs what its
+    incumbent cost when it was evaluated (deterministic physics), and no more than the
+    straight insertion it started from."""
+    from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
+
+    scene = build_scene("pih")
+    dmp = DMP(4, 3, 0.6, 0.01)
+    poses = sample_hole_poses(np.random.default_rng(0), PoseUncertainty(), scene.params, 3)
+    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+    with Simulator(scene, nthread=1) as sim:
+        obj = Objective(sim, dmp, poses, goal)
+        opt = make_optimizer("pibb", np.zeros(dmp.n_weights), exploration(dmp, 0.005), popsize=4)
+        state = train(obj, TrainState(opt, np.random.default_rng(2)), updates=4, progress=False)
+        again = obj.evaluate(state.best_theta.reshape(1, *dmp.shape)).weighted[0]
+    assert again == pytest.approx(state.best_cost, rel=1e-12)
+    assert state.best_cost <= state.curve[0]["mean_total"]
