@@ -69,6 +69,25 @@ stages:
       - conf/task/thin.yaml:
     outs:
       - results/stability
+  sensitivity:
+    cmd:
+      - python -m mcexp.sensitivity --out results/sensitivity
+      - python -m mcexp +experiment=sensitivity -m hydra.sweep.dir=results/sensitivity/trained
+      - >-
+        python -m mcexp +experiment=sensitivity_theta -m
+        hydra.sweep.dir=results/sensitivity/trained_theta
+      - >-
+        python -m mcexp.sensitivity --out results/sensitivity
+        --trained results/sensitivity/trained results/sensitivity/trained_theta
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/experiment/sensitivity.yaml:
+      - conf/experiment/sensitivity_theta.yaml:
+      - conf/task/pih.yaml:
+    outs:
+      - results/sensitivity
   maps:
     cmd: python -m mcexp.maps results/pih results/mmpih --out results/maps --grid 9
     deps:
@@ -108,5 +127,6 @@ stages:
       - results/mmpih
       - results/friction
       - results/stability
+      - results/sensitivity
     outs:
       - book/_build/html

@@ -13,6 +13,7 @@ parts:
       - file: notebooks/06_friction
       - file: notebooks/07_stability
       - file: notebooks/08_success_maps
+      - file: notebooks/09_sensitivity
   - caption: Using mcexp
     chapters:
       - file: reproduce

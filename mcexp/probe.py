@@ -21,7 +21,7 @@ from mcexp.rollout import Simulator
 from mcexp.scene import SceneParams, build_scene
 from mcexp.uncertainty import PoseUncertainty
 
-__all__ = ["ROWS", "straight_insertion"]
+__all__ = ["ROWS", "straight_insertion", "straight_trials"]
 
 ROWS = (("pih", 0.385), ("pih", 0.256), ("pih", 0.128), ("mmpih", 0.192), ("mmpih", 0.128))
 
@@ -31,18 +31,27 @@ def straight_insertion(
     ratio: float,
     *,
     trials: int = 20,
-    seed: int = 2024,
+    seed: int | list[int] = 2024,
     uncertainty: PoseUncertainty | None = None,
     **overrides,
 ) -> list[dict]:
     """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion
-    under ``uncertainty`` (default: the paper's camera on the target pose)."""
+    under ``uncertainty`` (default: the paper's camera on the target pose); ``seed``: an int
+    or a list of ints, the entropy of the test poses' generator."""
     scene = build_scene(task, chamfer_ratio=ratio, **overrides)
-    dmp = DMP(4, 2, 2.0, 0.01)
-    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
     poses = trial_poses(seed, uncertainty or PoseUncertainty(), scene.params, trials)
     with Simulator(scene) as sim:
-        return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
+        return straight_trials(sim, poses)
+
+
+def straight_trials(sim: Simulator, poses: np.ndarray) -> list[dict]:
+    """Trial rows of the straight insertion (the Θ = 0 DMP toward the estimate) on the hole
+    poses ``(n, 3)`` in ``sim``'s scene: the part of :func:`straight_insertion` that a grid of
+    cells reuses with one scene and one simulator."""
+    scene = sim.scene
+    dmp = DMP(4, 2, 2.0, 0.01)
+    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+    return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
 
 
 def _value(text: str):
