@@ -22,6 +22,7 @@ CHAPTERS = [
     "notebooks/06_friction",
     "notebooks/07_stability",
     "notebooks/08_success_maps",
+    "notebooks/09_sensitivity",
     "reproduce",
     "add_task",
 ]

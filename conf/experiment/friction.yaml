@@ -18,3 +18,4 @@ hydra:
       method: base
       task.mu: 0.6,0.05
       eval.mu: 0.6,0.05
+      seed: 0
