@@ -81,12 +81,27 @@ def sweep(stage: str) -> Path:
     return cache
 
 
+MISSING = {"frame": "entrance"}
+"""What a key of ``metrics.json`` means where an older job folder lacks it."""
+
+
 def by_method(folder: Path, **where) -> dict[str, Path]:
     """Job folders under ``folder`` keyed by ``method``, among those whose metrics match
-    ``where`` (e.g. ``chamfer_ratio=0.128``)."""
-    out = {}
+    ``where`` (e.g. ``chamfer_ratio=0.128, seed=0``: one training seed's policies).
+
+    Raises ``ValueError`` where more than one job of a method matches (Table I trains every
+    cell with several seeds: pass ``seed=``).
+    """
+    found: dict[str, list[Path]] = {}
     for job in find_jobs([folder]):
         metrics = json.loads((job / "metrics.json").read_text())
-        if all(metrics.get(k) == v for k, v in where.items()):
-            out[metrics["method"]] = job
-    return dict(sorted(out.items()))
+        if all(metrics.get(k, MISSING.get(k)) == v for k, v in where.items()):
+            found.setdefault(metrics["method"], []).append(job)
+    several = {m: jobs for m, jobs in found.items() if len(jobs) > 1}
+    if several:
+        names = "; ".join(f"{m}: {', '.join(j.name for j in jobs)}" for m, jobs in several.items())
+        raise ValueError(
+            f"several jobs per method under {folder} match {where} ({names}); narrow it, "
+            "e.g. seed=0"
+        )
+    return {m: jobs[0] for m, jobs in sorted(found.items())}

@@ -25,6 +25,7 @@ __all__ = [
     "squeeze_forces",
     "success_map",
     "success_scatter",
+    "table1_seeds",
     "trajectories",
 ]
 
@@ -55,8 +56,10 @@ def save(fig, stem: str | Path) -> list[Path]:
     return paths
 
 
-def learning_curve(curve: pd.DataFrame, title: str = ""):
-    """Each weighted component of J (Eq. J_i) of the mean policy per update."""
+def learning_curve(curve: pd.DataFrame, title: str = "", flat: bool = False):
+    """Each weighted component of J (Eq. J_i) of the mean policy per update, and the best
+    policy so far (``best_total``, dashed); ``flat``: the job's curve is flat (its best policy
+    improved on the start by < 5 %), said in the title."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for name in COMPONENTS:
         col = f"mean_{name}"
@@ -65,13 +68,25 @@ def learning_curve(curve: pd.DataFrame, title: str = ""):
                 curve["update"],
                 curve[col],
                 lw=2 if name == "total" else 1.2,
-                label=name,
+                label="total (mean policy)" if name == "total" else name,
                 color="k" if name == "total" else None,
             )
+    if "best_total" in curve:
+        ax.plot(
+            curve["update"],
+            curve["best_total"],
+            lw=2,
+            ls="--",
+            color="#7570b3",
+            label="total (best so far)",
+        )
     ax.set_yscale("symlog", linthresh=1e-2)
     ax.set_xlabel("update")
-    ax.set_ylabel(r"cost of the mean policy, $\alpha_i \times$ term")
-    ax.set_title(title, fontsize=9)
+    ax.set_ylabel(r"cost, $\alpha_i \times$ term")
+    if flat:
+        ax.set_title(f"FLAT (improved by < 5 %): {title}", fontsize=9, color="#b2182b")
+    else:
+        ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, ncol=3)
     return fig
 
@@ -214,6 +229,89 @@ def success_map(grids: dict[str, pd.DataFrame], title: str = ""):
         ax.grid(False)
     axes[0].set_ylabel(r"$\delta\theta$ (deg)")
     fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def _spread_ties(values: np.ndarray, step: float) -> np.ndarray:
+    """Horizontal offsets that put equal values side by side, centred."""
+    out = np.zeros(len(values))
+    for v in np.unique(values):
+        idx = np.flatnonzero(values == v)
+        out[idx] = (np.arange(idx.size) - (idx.size - 1) / 2) * step
+    return out
+
+
+def table1_seeds(table: pd.DataFrame, title: str = ""):
+    """Table I over training seeds, one group per row of ``table`` (:func:`mcexp.report.
+    table1`): each seed's successes (points, ties side by side), the pooled count per seed with its
+    Wilson 95 % interval (bar), the paper's count (star), base and robust side by side, and
+    McNemar's p of robust against base above each group."""
+    n_rows = len(table)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.7 * n_rows + 1.5), 4.2))
+    top = 20
+    for i, (_, row) in enumerate(table.iterrows()):
+        for side, method in ((-1, "base"), (1, "robust")):
+            color = _COLORS[method]
+            x = i + 0.24 * side
+            counts = np.asarray(row[f"{method}_counts"], dtype=float)
+            seeds = max(int(row[f"{method}_n_seeds"]), 1)
+            per = row[f"{method}_n"] / seeds if row[f"{method}_n"] else 20
+            top = max(top, per)
+            ax.scatter(
+                x + _spread_ties(counts, 0.045),
+                counts,
+                s=22,
+                color=color,
+                alpha=0.75,
+                edgecolor="none",
+                label=f"{method}: one training seed" if i == 0 else None,
+                zorder=3,
+            )
+            if row[f"{method}_n"]:
+                rate, lo, hi = row[f"{method}_rate"], row[f"{method}_lo"], row[f"{method}_hi"]
+                ax.errorbar(
+                    x + 0.12 * side,
+                    rate * per,
+                    yerr=[[(rate - lo) * per], [(hi - rate) * per]],
+                    fmt="s",
+                    ms=5,
+                    color=color,
+                    capsize=3,
+                    label=f"{method}: pooled, Wilson 95 %" if i == 0 else None,
+                    zorder=4,
+                )
+            paper = row.get(f"paper_{method}_k", np.nan)
+            if pd.notna(paper):
+                ax.scatter(
+                    x - 0.12 * side,
+                    paper,
+                    marker="*",
+                    s=90,
+                    facecolor="white",
+                    edgecolor=color,
+                    linewidth=1.2,
+                    label=f"{method}: paper" if i == 0 else None,
+                    zorder=5,
+                )
+        p = row.get("mcnemar_p", np.nan)
+        if pd.notna(p):
+            text = f"p = {p:.2g}\nb:c = {int(row['b'])}:{int(row['c'])}"
+            ax.annotate(text, (i, top + 0.6), ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(
+        range(n_rows),
+        [f"{t} {r:g}" for t, r in zip(table["task"], table["chamfer_ratio"], strict=True)],
+    )
+    ax.set_xlim(-0.6, n_rows - 0.4)
+    ax.set_ylim(-0.5, top + 3.2)
+    ax.set_yticks(range(0, int(top) + 1, 2))
+    ax.set_xlabel("task, chamfer-to-peg ratio")
+    ax.set_ylabel(f"successes of {top:g}")
+    what = (
+        "each training seed's successes (dots), pooled over seeds with Wilson 95 % (squares),"
+        " the paper (stars); p: McNemar, robust vs base"
+    )
+    ax.set_title(f"{title}\n{what}" if title else f"Table I: {what}", fontsize=9)
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     return fig
 
 

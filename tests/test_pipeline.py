@@ -79,6 +79,8 @@ def synthetic_rows(successes):
     return [
         {
             "study": "table1",
+            "frame": "target",
+            "seed": 0,
             "task": task,
             "chamfer_ratio": ratio,
             "method": method,
@@ -136,8 +138,13 @@ def test_tiny_paper_draws_every_figure(tiny_results):
 def test_targets_are_judged_from_the_table():
     rows = synthetic_rows(lambda i, m: 15 - 3 * (i % 3) if m == "base" else 18)
     text = "\n".join(_targets(table1(pd.DataFrame(rows))))
-    assert "- met: robust >= 17/20" in text and "- met: robust > base" in text
-    assert "- met: base declines" in text
+    assert "- met: robust median over seeds >= 16/20" in text
+    # no trials.csv to pair: the McNemar test cannot be met
+    assert "- NOT met: robust > base" in text and "p = n/a" in text
+    assert "each task: yes" in text
     rows[0]["success"] = 2  # pih 0.385 base now below pih 0.256 base
     text = "\n".join(_targets(table1(pd.DataFrame(rows))))
-    assert "- NOT met: base declines" in text
+    assert "each task: no" in text and "pih no" in text
+    rows[1]["success"] = 15  # pih 0.385 robust below 16/20
+    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    assert "- NOT met: robust median over seeds >= 16/20" in text
