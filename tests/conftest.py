@@ -18,7 +18,7 @@ TINY = [
     "policy.n_basis=2",
     "eval.trials=2",
 ]
-EXPERIMENTS = ("pih", "mmpih", "friction", "stability")
+EXPERIMENTS = ("pih", "mmpih", "pih_entrance", "mmpih_entrance", "friction", "stability")
 
 
 @pytest.fixture

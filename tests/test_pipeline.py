@@ -16,7 +16,15 @@ from mcexp.report import PAPER_TABLE1, _targets, table1, wilson
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-SWEEPS = {"pih": 6, "mmpih": 4, "friction": 4, "stability": 2}
+# chamfers x methods x training seeds; the entrance tables train one seed
+SWEEPS = {
+    "pih": 18,
+    "mmpih": 12,
+    "pih_entrance": 6,
+    "mmpih_entrance": 4,
+    "friction": 4,
+    "stability": 2,
+}
 
 
 def stage_args(name):
@@ -108,6 +116,9 @@ def test_tiny_paper_writes_every_table(tiny_results):
     assert {"base", "robust", "base_lo", "robust_hi", "paper_base", "paper_robust"} <= set(t1)
     assert "Robust DMP (paper)" in (report / "table1.md").read_text()
     assert "\\begin{tabular}" in (report / "table1.tex").read_text()
+    entrance = pd.read_csv(report / "table1_entrance.csv")
+    assert len(entrance) == 5 and (entrance["frame"] == "entrance").all()
+    assert (entrance["robust_n_seeds"] == 1).all() and (t1["robust_n_seeds"] == 3).all()
     friction = pd.read_csv(report / "friction.csv")
     assert list(friction["policy"]) == ["DMP_0.05", "DMP_0.6"] and friction.shape == (2, 3)
     stability = pd.read_csv(report / "stability.csv")
@@ -132,7 +143,7 @@ def test_tiny_paper_draws_every_figure(tiny_results):
         for suffix in (".png", ".svg"):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     assert len(list((figs / "curves").glob("*.png"))) == sum(SWEEPS.values())
-    assert len(list((tiny_results / "maps").glob("*.csv"))) == 10
+    assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
 
 
 def test_targets_are_judged_from_the_table():

@@ -7,11 +7,10 @@ defaults:
 
 study: stability
 
-# Squeezing from the start's 10 mm toward l0 = 25 mm is a 15 mm change: explore 5 mm per
-# weight (not the Table I default of 1 mm) and train longer, so that a policy without the
-# stability cost can find the crossing it is tempted by.
+# Squeezing from the start's 10 mm toward l0 = 25 mm is a 15 mm change: train longer than
+# Table I (at its 5 mm exploration), so that a policy without the stability cost can find
+# the crossing it is tempted by.
 optimizer:
-  sigma: 0.005
   updates: 100
 
 hydra:
