@@ -8,9 +8,11 @@ The training keeps an *incumbent*: the best policy evaluated so far, mean or sam
 selects the best rollout ``r*`` to update ``Θ*``).  The simulation is deterministic and the
 scenarios are fixed, so an incumbent's cost is exact, and the policy a training returns never
 costs more than the one it started from.  Training stops after ``updates`` updates, or once the
-incumbent has improved by less than ``tol`` (relative) over the last ``patience`` updates, but
-only after it has improved by at least :data:`FLAT` on its start: a plateau at the start is not
-convergence, a flat curve trains to the last update and is flagged.
+incumbent has improved by less than ``tol`` (relative) over the last ``patience`` updates *and*
+the optimiser has concentrated (its exploration shrunk to :data:`SHRUNK` of where it began)
+*and* the incumbent has improved by at least :data:`FLAT` on its start.  A plateau while the
+search is still broad is not convergence, and a flat curve trains to the last update and is
+flagged.
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ from tqdm import tqdm
 from mcexp.costs import COMPONENTS
 from mcexp.objective import Objective
 
-__all__ = ["FLAT", "TrainState", "improvement", "train"]
+__all__ = ["FLAT", "SHRUNK", "TrainState", "improvement", "train"]
 
 FLAT = 0.05
 """A learning curve whose incumbent improves by less than this fraction of its start is flat."""
+SHRUNK = 0.25
+"""Convergence needs the exploration at most this fraction of its first update's."""
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +71,8 @@ def improvement(curve: list[dict]) -> float:
 
 def _converged(curve: list[dict], tol: float, patience: int) -> bool:
     if len(curve) <= patience or improvement(curve) < FLAT:
+        return False
+    if curve[-1]["sigma"] > SHRUNK * curve[0]["sigma"]:
         return False
     then, now = curve[-patience - 1]["best_total"], curve[-1]["best_total"]
     return bool(then - now <= tol * abs(then))
