@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test lint run repro book clean
+.PHONY: install test lint run repro study book clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -36,9 +36,13 @@ lint: $(STAMP)
 run: $(STAMP)
 	$(PY) -m mcexp +task=mmpih -m
 
-# The whole paper: every experiment sweep, the success maps and the report (dvc.yaml).
-repro: $(STAMP)
-	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro
+# The whole paper: every experiment sweep, the sensitivity study, the success maps, the report
+# and the book (dvc.yaml); `study` adds the training study.
+repro: $(STAMP) $(MATHJAX)
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro book
+
+study: $(STAMP)
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training
 
 # The report as a Jupyter Book, from results/ (notebooks run small stand-ins where absent).
 book: $(STAMP) $(MATHJAX)

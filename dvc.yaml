@@ -50,6 +50,19 @@ stages:
       - conf
     outs:
       - results/mmpih_entrance
+  # The training study (not part of the book's pipeline: `make study`, about 20 min): the
+  # exploration scale, the elitist update and CMA-ES on the largest and smallest pih chamfer.
+  training:
+    cmd:
+      - python -m mcexp +experiment=training -m hydra.sweep.dir=results/training/pibb
+      - >-
+        python -m mcexp +experiment=training -m optimizer=cmaes optimizer.sigma=0.005
+        optimizer.elitist=false hydra.sweep.dir=results/training/cmaes
+    deps:
+      - mcexp
+      - conf
+    outs:
+      - results/training
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:
