@@ -272,6 +272,8 @@ def run_job(
         "task": cfg.task.name,
         "method": m.name,
         "optimizer": o.name,
+        "exploration_mm": o.sigma * 1e3,
+        "elitist": bool(o.name == "pibb" and o.elitist),
         "chamfer_ratio": cfg.task.chamfer_ratio,
         "mu": cfg.task.mu,
         "mu_hole": cfg.task.mu_hole,
