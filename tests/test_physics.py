@@ -116,8 +116,9 @@ def test_straight_insertion_at_the_estimate_succeeds_and_beyond_the_chamfer_fail
 
 
 def test_a_lateral_error_jams_a_straight_insertion_at_a_small_chamfer():
-    """The phenomenon Table I rests on: μ = 0.6, the hole 3 mm off at a 10 mm chamfer: a stiff straight
-    insertion jams (the grasp turns the peg away instead of sliding it along the chamfer)."""
+    """The phenomenon Table I rests on: μ = 0.6, the hole 3 mm off at a 10 mm chamfer: a stiff
+    straight insertion jams (the grasp turns the peg away instead of sliding it along the
+    chamfer)."""
     scene = build_scene("pih", chamfer_ratio=0.128, mu=0.6, mu_hole=0.6)
     with Simulator(scene) as sim:
         traj = sim.rollout(straight_insertion(sim)[None], [0.003, 0, 0])
