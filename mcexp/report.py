@@ -79,7 +79,7 @@ def mcnemar(b: int, c: int) -> float:
     return float(binomtest(int(b), int(b + c), 0.5).pvalue)
 
 
-def _as_bool(values: pd.Series) -> pd.Series:
+def as_bool(values: pd.Series) -> pd.Series:
     if values.dtype == object:
         return values.astype(str).str.strip().str.lower().isin(["true", "1", "1.0"])
     return values.astype(bool)
@@ -103,7 +103,7 @@ def paired_discordant(base: pd.DataFrame, robust: pd.DataFrame) -> tuple[int, in
                 stacklevel=2,
             )
             break
-    ok_b, ok_r = _as_bool(pairs["success_base"]), _as_bool(pairs["success_robust"])
+    ok_b, ok_r = as_bool(pairs["success_base"]), as_bool(pairs["success_robust"])
     return int((ok_r & ~ok_b).sum()), int((ok_b & ~ok_r).sum()), len(pairs)
 
 

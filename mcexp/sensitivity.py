@@ -38,6 +38,7 @@ from mcexp import checkpoint
 from mcexp.evaluate import trial_poses
 from mcexp.maps import find_jobs
 from mcexp.probe import ROWS, straight_trials
+from mcexp.report import as_bool, mcnemar, paired_discordant
 from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
 from mcexp.success import REASONS
@@ -60,7 +61,6 @@ __all__ = [
     "chamfer_effect",
     "grid_cells",
     "heatmaps",
-    "mcnemar_p",
     "notebook_results",
     "probe_grid",
     "run_probe",
@@ -226,13 +226,6 @@ def chamfer_effect(df: pd.DataFrame) -> pd.DataFrame:
 # ---------------------------------------------------------------------------- trained cells
 
 
-def mcnemar_p(b: int, c: int) -> float:
-    """The exact (binomial) McNemar p of ``b`` against ``c`` discordant pairs; 1 if none."""
-    from scipy.stats import binomtest
-
-    return 1.0 if b + c == 0 else float(binomtest(b, b + c, 0.5).pvalue)
-
-
 def _job(path: Path) -> dict:
     metrics = json.loads((path / "metrics.json").read_text())
     cfg = yaml.safe_load((path / "config.yaml").read_text())
@@ -267,15 +260,6 @@ _KEY = (
 )
 
 
-def _trials(job: Path) -> pd.DataFrame:
-    """``trial`` and ``success`` (bool) of a job's ``trials.csv``."""
-    df = pd.read_csv(job / "trials.csv", usecols=["trial", "success"])
-    success = df["success"].astype(str).str.strip().str.lower()
-    if not success.isin(["true", "false", "1", "0"]).all():
-        raise ValueError(f"{job / 'trials.csv'}: success must be True/False")
-    return df.assign(success=success.isin(["true", "1"]))
-
-
 def trained_table(paths) -> pd.DataFrame:
     """One row per trained cell under ``paths`` (job or sweep folders): base against robust.
 
@@ -301,20 +285,12 @@ def trained_table(paths) -> pd.DataFrame:
     for key, cell in cells.items():
         row = dict(zip(_KEY, key, strict=True))
         row["sigma_xy_mm"] *= 1e3
-        trials = {m: _trials(job["path"]) for m, job in cell.items()}
+        trials = {m: pd.read_csv(job["path"] / "trials.csv") for m, job in cell.items()}
         for m in ("base", "robust"):
-            row[m] = int(trials[m]["success"].sum()) if m in trials else pd.NA
+            row[m] = int(as_bool(trials[m]["success"]).sum()) if m in trials else pd.NA
         if len(trials) == 2:
-            base, robust = trials["base"], trials["robust"]
-            if sorted(base["trial"]) != sorted(robust["trial"]) or base["trial"].duplicated().any():
-                raise ValueError(
-                    f"the base and robust jobs of {cell['base']['path']} and "
-                    f"{cell['robust']['path']} were tested on different trials"
-                )
-            pair = base.merge(robust, on="trial", suffixes=("_base", "_robust"))
-            ok_b, ok_r = pair["success_base"], pair["success_robust"]
-            b, c = int((ok_r & ~ok_b).sum()), int((ok_b & ~ok_r).sum())
-            row.update(trials=len(pair), b=b, c=c, p=mcnemar_p(b, c))
+            b, c, pairs = paired_discordant(trials["base"], trials["robust"])
+            row.update(trials=pairs, b=b, c=c, p=mcnemar(b, c))
         else:
             (only,) = trials.values()
             row.update(trials=len(only), b=pd.NA, c=pd.NA, p=math.nan)

@@ -12,8 +12,9 @@ import yaml
 
 from mcexp import sensitivity
 from mcexp.probe import straight_insertion
+from mcexp.report import mcnemar
 from mcexp.scene import TASKS, build_scene
-from mcexp.sensitivity import Cell, grid_cells, mcnemar_p, probe_grid, trained_table
+from mcexp.sensitivity import Cell, grid_cells, probe_grid, trained_table
 
 
 def test_a_grid_cell_equals_the_probe_run_directly():
@@ -141,7 +142,7 @@ def test_trained_table_pairs_trials_by_index(tmp_path):
     assert row["sigma_theta_deg"] == pytest.approx(3.63) and np.isnan(row["pivot_depth"])
     tie = table[table["frame"] == "entrance"].iloc[0]
     assert (tie["b"], tie["c"], tie["p"]) == (0, 0, 1.0)
-    assert mcnemar_p(1, 8) == pytest.approx(row["p"])
+    assert mcnemar(1, 8) == pytest.approx(row["p"])
 
 
 def test_trained_cli_writes_trained_csv(tmp_path):
