@@ -200,9 +200,10 @@ def success_scatter(trials: dict[str, pd.DataFrame]):
             label="failure",
         )
         ax.set_title(f"{label}: {int(ok.sum())}/{len(df)}", fontsize=9)
-        ax.set_xlabel(r"$\delta x$ (mm)")
-    axes[0].set_ylabel(r"$\delta\theta$ (deg)")
+        ax.set_xlabel(r"bore entrance's offset $\delta x$ (mm)")
+    axes[0].set_ylabel(r"hole's rotation $\delta\theta$ (deg)")
     axes[0].legend(fontsize=8)
+    fig.suptitle("Test trials: the hole's pose error, success or failure", fontsize=9)
     return fig
 
 
@@ -225,9 +226,9 @@ def success_map(grids: dict[str, pd.DataFrame], title: str = ""):
             shading="nearest",
         )
         ax.set_title(f"{label}: {int(df['success'].sum())}/{len(df)}", fontsize=9)
-        ax.set_xlabel(r"$\delta x$ (mm)")
+        ax.set_xlabel(r"bore entrance's offset $\delta x$ (mm)")
         ax.grid(False)
-    axes[0].set_ylabel(r"$\delta\theta$ (deg)")
+    axes[0].set_ylabel(r"hole's rotation $\delta\theta$ (deg)")
     fig.suptitle(title, fontsize=9)
     return fig
 
