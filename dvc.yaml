@@ -134,6 +134,8 @@ stages:
       - book/_toc.yml
       - book/intro.md
       - book/reproduce.md
+      - book/findings.md
+      - README.md
       - book/add_task.md
       - results/report
       - results/pih

@@ -23,6 +23,7 @@ CHAPTERS = [
     "notebooks/07_stability",
     "notebooks/08_success_maps",
     "notebooks/09_sensitivity",
+    "findings",
     "reproduce",
     "add_task",
 ]
