@@ -5,7 +5,8 @@ copyright: "2026"
 only_build_toc_files: true
 
 execute:
-  execute_notebooks: cache
+  # force: the notebooks read results/, which the execution cache does not see change
+  execute_notebooks: force
   timeout: 900
   allow_errors: false
 
