@@ -112,8 +112,8 @@ stages:
   report:
     cmd: >-
       python -m mcexp.report results/pih results/mmpih results/pih_entrance
-      results/mmpih_entrance results/friction results/stability --maps results/maps
-      --out results/report
+      results/mmpih_entrance results/friction results/stability results/sensitivity
+      --maps results/maps --out results/report
     deps:
       - mcexp
       - results/pih
@@ -122,6 +122,7 @@ stages:
       - results/mmpih_entrance
       - results/friction
       - results/stability
+      - results/sensitivity
       - results/maps
     outs:
       - results/report

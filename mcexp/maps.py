@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import time
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> None:
     if not jobs:
         parser.error(f"no finished job folders under {', '.join(args.paths)}")
     out = Path(args.out)
+    started = time.perf_counter()
     for job in jobs:
         grid = success_grid(job, args.grid, args.span)
         name = f"{job.parent.name}__{job.name}.csv"
@@ -88,6 +90,8 @@ def main(argv: list[str] | None = None) -> None:
         grid.to_csv(buf, index=False)
         checkpoint.atomic_write_bytes(out / name, buf.getvalue().encode())
         print(f"{name}: {int(grid['success'].sum())}/{len(grid)} grid points succeed")
+    timing = {"stage": "maps", "jobs": len(jobs), "wall_s": time.perf_counter() - started}
+    checkpoint.save_json(out / "timing.json", timing)  # the report's times table reads it
 
 
 if __name__ == "__main__":

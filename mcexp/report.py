@@ -429,6 +429,22 @@ def _times(df: pd.DataFrame) -> list[str]:
     return lines
 
 
+def _stage_times(paths, maps: Path | None) -> list[str]:
+    """Rows of the times table for the stages that are not sweeps: each probe grid
+    (``probe.csv`` at or below ``paths``: its cells' summed wall time) and the success maps
+    (``timing.json`` written by :mod:`mcexp.maps`)."""
+    lines = []
+    grids = {p for path in map(Path, paths) for p in [path, *path.glob("**/")]}
+    for folder in sorted(g for g in grids if (g / "probe.csv").exists()):
+        probe = pd.read_csv(folder / "probe.csv")
+        minutes = probe["wall_s"].sum() / 60
+        lines.append(f"| {folder.name} probe grid | {len(probe)} cells | {minutes:.1f} | – |")
+    if maps is not None and (maps / "timing.json").exists():
+        timing = json.loads((maps / "timing.json").read_text())
+        lines.append(f"| maps | {timing['jobs']} | {timing['wall_s'] / 60:.1f} | – |")
+    return lines
+
+
 def _rows(t1: pd.DataFrame) -> list[str]:
     return [f"{t} {r:g}" for t, r in zip(t1["task"], t1["chamfer_ratio"], strict=True)]
 
@@ -645,7 +661,9 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
         raise ValueError(f"no finished job folders under {', '.join(map(str, paths))}")
     _write(out / "jobs.csv", _csv(df))
     written = {"jobs": len(df)}
-    lines = ["# mcexp report", "", f"{len(df)} job folders.", "", *_times(df), ""]
+    maps = None if maps is None else Path(maps)
+    times = [*_times(df), *_stage_times(paths, maps)]
+    lines = ["# mcexp report", "", f"{len(df)} job folders.", "", *times, ""]
     figures = []
     t1 = table1(df, "target")
     if not t1.empty:

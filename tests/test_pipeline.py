@@ -126,6 +126,8 @@ def test_tiny_paper_writes_every_table(tiny_results):
     assert stability["crossed_fraction"].between(0, 1).all()
     text = (report / "report.md").read_text()
     assert "## Table I" in text and "elapsed (min)" in text
+    maps_row = next(line for line in text.splitlines() if line.startswith("| maps |"))
+    assert maps_row.startswith(f"| maps | {SWEEPS['pih'] + SWEEPS['mmpih']} |")
 
 
 def test_tiny_paper_draws_every_figure(tiny_results):

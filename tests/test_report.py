@@ -461,3 +461,21 @@ def test_by_method_picks_one_seed(tmp_path):
         by_method(tmp_path / "pih", chamfer_ratio=0.385)
     write_job(tmp_path, "old", method="base", success=outcomes(3), frame=None)
     assert set(by_method(tmp_path / "old", frame="entrance")) == {"base"}
+
+
+def test_the_times_table_sums_a_probe_grid_and_reads_the_maps_timing(tmp_path):
+    from mcexp.report import _stage_times
+
+    grid = tmp_path / "results" / "sensitivity"
+    grid.mkdir(parents=True)
+    walls = [12.0, 30.0, 48.0]
+    pd.DataFrame({"task": ["pih"] * 3, "wall_s": walls}).to_csv(grid / "probe.csv", index=False)
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    (maps / "timing.json").write_text(json.dumps({"stage": "maps", "jobs": 7, "wall_s": 150.0}))
+    rows = _stage_times([tmp_path / "results"], maps)
+    assert rows == [
+        f"| sensitivity probe grid | 3 cells | {sum(walls) / 60:.1f} | – |",
+        "| maps | 7 | 2.5 | – |",
+    ]
+    assert _stage_times([tmp_path / "results"], None) == rows[:1]
