@@ -365,11 +365,26 @@ def run_probe(
     return df
 
 
+def _stand_in(args: list[str]) -> None:
+    """Run ``python -m ARGS`` from the project's root; its stderr's tail on failure."""
+    from mcexp.notebook import project_root
+
+    proc = subprocess.run(
+        [sys.executable, "-m", *args],
+        capture_output=True,
+        text=True,
+        cwd=project_root(),
+        check=False,
+    )
+    if proc.returncode:
+        raise RuntimeError(proc.stderr[-2000:])
+
+
 def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
     """For the book: the folders of ``probe.csv`` (``probe``) and of the trained sweeps
     (``trained``), from ``$MCEXP_RESULTS``/``results``; where absent, a stand-in run (the quick
     probe; the trained sweeps at :data:`mcexp.notebook.SMALL` size) into the notebooks' cache."""
-    from mcexp.notebook import SMALL, project_root, results_dir
+    from mcexp.notebook import SMALL, results_dir
 
     results = results_dir() / stage
     cache = (
@@ -384,15 +399,7 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
         found["probe"] = results
     else:
         if not (cache / "probe.csv").exists():
-            proc = subprocess.run(
-                [sys.executable, "-m", "mcexp.sensitivity", "--out", str(cache), "--quick"],
-                capture_output=True,
-                text=True,
-                cwd=project_root(),
-                check=False,
-            )
-            if proc.returncode:
-                raise RuntimeError(proc.stderr[-2000:])
+            _stand_in(["mcexp.sensitivity", "--out", str(cache), "--quick"])
         print(
             f"{results / 'probe.csv'} is absent: ran the quick probe grid instead into {cache}; "
             "run `dvc repro sensitivity` for the full grid"
@@ -405,23 +412,15 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
         return found
     for name, experiment in sweeps.items():
         if not find_jobs([cache / name]):
-            proc = subprocess.run(
+            _stand_in(
                 [
-                    sys.executable,
-                    "-m",
                     "mcexp",
                     f"+experiment={experiment}",
                     "-m",
                     *SMALL,
                     f"hydra.sweep.dir={cache / name}",
-                ],
-                capture_output=True,
-                text=True,
-                cwd=project_root(),
-                check=False,
+                ]
             )
-            if proc.returncode:
-                raise RuntimeError(proc.stderr[-2000:])
     print(
         f"{results / 'trained'} is absent: trained a small configuration instead "
         f"({' '.join(SMALL)}) into {cache}; run `dvc repro sensitivity` for the full results"
