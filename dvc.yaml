@@ -50,6 +50,30 @@ stages:
       - conf
     outs:
       - results/mmpih_entrance
+  # Robust training with domain randomisation (not in the paper): the Table I rows and seeds,
+  # each scenario with its own physics from the proxy world's ranges; tested in sim and proxy.
+  pih_dr:
+    cmd: >-
+      python -m mcexp +task=pih -m method=robust_dr world=proxy
+      hydra.sweep.dir=results/pih_dr
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/world/proxy.yaml:
+    outs:
+      - results/pih_dr
+  mmpih_dr:
+    cmd: >-
+      python -m mcexp +task=mmpih -m method=robust_dr world=proxy
+      hydra.sweep.dir=results/mmpih_dr
+    deps:
+      - mcexp
+      - conf
+    params:
+      - conf/world/proxy.yaml:
+    outs:
+      - results/mmpih_dr
   # The training study (not part of the book's pipeline: `make study`, about 20 min): the
   # exploration scale, the elitist update and CMA-ES on the largest and smallest pih chamfer.
   training:

@@ -9,6 +9,7 @@ defaults:
   - cost: paper
   - uncertainty: camera
   - eval: default
+  - world: sim
   - override hydra/launcher: local_cores
   - _self_
 

@@ -4,12 +4,14 @@ simulation.
 Groups and their public keys (documented contract): ``task`` (the scene: ``task.name``,
 ``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric field
 of :class:`~mcexp.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
-``method`` (``method.name`` base or robust, ``method.scenarios`` = S), ``optimizer``
+``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
 (``optimizer.name``, ``optimizer.rollouts`` = R, ``optimizer.updates``, ``optimizer.sigma``
 …), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``,
 ``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``,
 ``uncertainty.frame`` and ``uncertainty.pivot_depth``: :mod:`mcexp.uncertainty`),
-``eval`` (``eval.trials``, ``eval.seed``, success thresholds), and the top-level ``seed``.
+``eval`` (``eval.trials``, ``eval.seed``, success thresholds), ``world`` (the test world:
+``world.name`` sim or proxy and the proxy's ranges, :mod:`mcexp.world`), and the top-level
+``seed``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from mcexp.costs import CostParams
 from mcexp.scene import SceneParamError, SceneParams
 from mcexp.success import SuccessCriteria
 from mcexp.uncertainty import PoseUncertainty, UncertaintyError
+from mcexp.world import WorldError, WorldRanges
 
 __all__ = [
     "Config",
@@ -38,6 +41,7 @@ __all__ = [
     "register",
     "scene_params",
     "validate",
+    "world_ranges",
 ]
 
 PHYSICS_FIELDS = ("kc", "damping", "gravity", "timestep", "contact_timeconst", "settle_time")
@@ -121,6 +125,21 @@ class UncertaintyConfig:
 
 
 @dataclass
+class WorldConfig:
+    name: str = "sim"  # sim: the model; proxy: per-trial physics from the ranges below
+    pad_mu: float = 0.0  # relative half-ranges (0.3 is ±30 %)
+    hole_mu: float = 0.0
+    kc: float = 0.0
+    damping: float = 0.0
+    mass: float = 0.0
+    grasp_offset: float = 0.0  # m along the peg
+    latency: float = 0.0  # s, the largest delay of the set points
+    setpoint_noise: float = 0.0  # m, standard deviation per physics step
+    camera_bias_xy: float = 0.0  # m, half-range of the run's one bias
+    camera_bias_theta_deg: float = 0.0  # degrees
+
+
+@dataclass
 class EvalConfig:
     trials: int = 20
     seed: int = 2024
@@ -142,6 +161,7 @@ class Config:
     cost: CostConfig = field(default_factory=CostConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
     seed: int = 0
     study: str = "table1"  # which table of the report a job belongs to (set by experiments)
 
@@ -159,6 +179,7 @@ def register() -> None:
         ("cost", CostConfig),
         ("uncertainty", UncertaintyConfig),
         ("eval", EvalConfig),
+        ("world", WorldConfig),
     ):
         cs.store(group="schema", name=group, node=node)
     if not OmegaConf.has_resolver("jobdir"):
@@ -201,6 +222,15 @@ def pose_uncertainty(cfg: DictConfig) -> PoseUncertainty:
         raise ConfigError(err.args[0]) from None
 
 
+def world_ranges(cfg: DictConfig) -> WorldRanges:
+    """The test world of ``cfg.world``; bad values raise ConfigError naming the key."""
+    w = OmegaConf.to_container(cfg.world)
+    try:
+        return WorldRanges(**w)
+    except WorldError as err:
+        raise ConfigError(err.args[0]) from None
+
+
 def criteria(cfg: DictConfig) -> SuccessCriteria:
     e = cfg.eval
     return SuccessCriteria(
@@ -219,7 +249,12 @@ def _need(ok: bool, key: str, value, accepted: str) -> None:
 def validate(cfg: DictConfig) -> SceneParams:
     """Check every value a job uses; raise ConfigError (one line) at the first bad one."""
     m, o, p, e = cfg.method, cfg.optimizer, cfg.policy, cfg.eval
-    _need(m.name in ("base", "robust"), "method.name", m.name, "'base' or 'robust'")
+    _need(
+        m.name in ("base", "robust", "robust_dr"),
+        "method.name",
+        m.name,
+        "'base', 'robust' or 'robust_dr'",
+    )
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
     _need(o.name in ("pibb", "cmaes"), "optimizer.name", o.name, "'pibb' or 'cmaes'")
     _need(o.rollouts >= 2, "optimizer.rollouts", o.rollouts, "an integer >= 2 (R)")
@@ -238,6 +273,20 @@ def validate(cfg: DictConfig) -> SceneParams:
         f"a whole multiple of policy.dt={p.dt}",
     )
     pose_uncertainty(cfg)
+    world = world_ranges(cfg)
+    _need(
+        m.name != "robust_dr" or not world.is_model,
+        "method.name",
+        m.name,
+        "used with world=proxy: robust_dr draws its scenarios' physics from the world's "
+        "ranges, and world=sim has none",
+    )
+    _need(
+        world.latency < p.duration,
+        "world.latency",
+        world.latency,
+        f"shorter than the policy's duration ({p.duration} s)",
+    )
     _need(e.trials >= 1, "eval.trials", e.trials, "an integer >= 1")
     _need(e.mu is None or e.mu >= 0, "eval.mu", e.mu, "null (the training task.mu) or >= 0")
     _need(

@@ -1,8 +1,10 @@
 """One job of the Hydra app: train, evaluate and write a job folder; resumable.
 
 The job folder holds ``config.yaml`` (the resolved config), ``checkpoint.json/.npz`` (after
-every update), and at the end ``policy.npz``, ``curve.csv``, ``trials.csv`` and, written last
-as the mark of completion, ``metrics.json``.  Every file is written atomically.
+every update), and at the end ``policy.npz``, ``curve.csv``, ``trials.csv`` (the test trials in
+the model's world), ``trials_proxy.csv`` (the same trials in the proxy world, when
+``world=proxy``) and, written last as the mark of completion, ``metrics.json``.  Every file is
+written atomically.
 
 Run again with the same config, a complete job is skipped, an interrupted one resumes from
 its last checkpoint (same numbers as an uninterrupted run), and a job whose checkpoint or
@@ -25,7 +27,14 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from mcexp import checkpoint
-from mcexp.config import cost_params, criteria, pose_uncertainty, threads_for_job, validate
+from mcexp.config import (
+    cost_params,
+    criteria,
+    pose_uncertainty,
+    threads_for_job,
+    validate,
+    world_ranges,
+)
 from mcexp.dmp import DMP
 from mcexp.evaluate import evaluate_policy, trial_poses
 from mcexp.objective import Objective
@@ -34,6 +43,7 @@ from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
 from mcexp.train import FLAT, TrainState, improvement, train
 from mcexp.uncertainty import sample_hole_poses
+from mcexp.world import TrialPhysics, apply_bias, sample_bias, sample_physics
 
 __all__ = ["RESULT_FILES", "load_policy", "run_job"]
 
@@ -54,7 +64,10 @@ def _complete(out: Path, digest: str) -> dict | None:
         if metrics.get("config_digest") != digest:
             return None
         checkpoint.load_npz(out / "policy.npz")
-        for name in ("curve.csv", "trials.csv"):
+        names = ["curve.csv", "trials.csv"]
+        if metrics.get("world") == "proxy":
+            names.append("trials_proxy.csv")
+        for name in names:
             pd.read_csv(out / name)
     except (checkpoint.CheckpointError, OSError, ValueError, AttributeError):
         return None
@@ -129,20 +142,53 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
     return dmp, data["theta"], data["u0"], data["uT"]
 
 
-def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path) -> list[dict]:
-    """The policy on the paired test trials of ``(eval.seed, seed)`` in the world ``scene``:
-    every method trained with one seed faces the same trials, and each training seed its own
-    held-out set."""
-    poses = trial_poses(
-        [cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), scene.params, cfg.eval.trials
-    )
-    test = Objective(sim, dmp, poses, goal, params=costs_cfg)
+PROXY_STREAM = 1
+"""The proxy's draws come from ``default_rng([eval.seed, seed, PROXY_STREAM])``: independent of
+the trial poses (``[eval.seed, seed]``), so a trial has the same hole in both worlds."""
+
+
+def proxy_trials(cfg, geometry, timestep: float) -> tuple[np.ndarray, TrialPhysics, np.ndarray]:
+    """The proxy's test trials of ``(eval.seed, seed)``: hole poses ``(trials, 3)`` (the sim
+    trials moved by the run's camera bias), each trial's physics, and the bias ``(3,)``."""
+    unc, ranges = pose_uncertainty(cfg), world_ranges(cfg)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], unc, geometry, cfg.eval.trials)
+    rng = np.random.default_rng([cfg.eval.seed, cfg.seed, PROXY_STREAM])
+    bias = sample_bias(rng, ranges)
+    physics = sample_physics(rng, ranges, cfg.eval.trials, timestep)
+    return apply_bias(poses, bias, unc.lever(geometry)), physics, bias
+
+
+def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path, proxy: bool = False):
+    """The policy on the paired test trials of ``(eval.seed, seed)`` in the world ``scene``
+    (and, with ``proxy``, the proxy's physics): every method trained with one seed faces the
+    same trials, and each training seed its own held-out set."""
+    physics = None
+    if proxy:
+        poses, physics, _ = proxy_trials(cfg, scene.params, scene.params.timestep)
+    else:
+        poses = trial_poses(
+            [cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), scene.params, cfg.eval.trials
+        )
+    test = Objective(sim, dmp, poses, goal, params=costs_cfg, physics=physics)
     rows = evaluate_policy(test, theta, criteria(cfg))
-    if cfg.eval.video:
+    if physics is not None:
+        columns = physics.as_columns()
+        for i, row in enumerate(rows):
+            row.update({k: v[i].item() for k, v in columns.items()})
+    if cfg.eval.video and not proxy:
         from mcexp.replay import render_trial
 
         render_trial(scene, test, theta, 0, out / "trial0.mp4")
     return rows
+
+
+def training_physics(cfg, n: int, timestep: float) -> TrialPhysics | None:
+    """The scenarios' physics: drawn from the world's ranges for ``robust_dr`` (its own stream
+    of the seed, so its hole poses are robust's), the model's otherwise."""
+    if cfg.method.name != "robust_dr":
+        return None
+    stream = np.random.SeedSequence(cfg.seed).spawn(3)[2]
+    return sample_physics(np.random.default_rng(stream), world_ranges(cfg), n, timestep)
 
 
 def exploration(dmp: DMP, sigma: float) -> np.ndarray:
@@ -194,9 +240,11 @@ def run_job(
     dmp = DMP(4, p.n_basis, p.duration, p.dt, alpha=p.alpha)
     costs_cfg = cost_params(cfg)
     threads = threads_for_job(cfg, parallel_jobs)
+    physics = training_physics(cfg, poses.shape[0], params.timestep)
+    proxy = cfg.world.name == "proxy"
 
     with Simulator(scene, nthread=threads) as sim:
-        objective = Objective(sim, dmp, poses, goal, params=costs_cfg)
+        objective = Objective(sim, dmp, poses, goal, params=costs_cfg, physics=physics)
         resumed = _resume(out, digest)
         if resumed is None:
             opt = make_optimizer(
@@ -240,13 +288,19 @@ def run_job(
         world = params if cfg.eval.mu is None else params.with_(mu=cfg.eval.mu)
         if world == params:
             rows = _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out)
+            if proxy:
+                proxy_rows = _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out, True)
     if world != params:
         world_scene = build_scene(world)
         with Simulator(world_scene, nthread=threads) as world_sim:
             rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out)
+            if proxy:
+                proxy_rows = _evaluate(
+                    cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out, True
+                )
 
     s = poses.shape[0]
-    simulated = state.updates_done * (o.rollouts + 1) * s + s + len(rows)
+    simulated = state.updates_done * (o.rollouts + 1) * s + s + len(rows) * (1 + proxy)
     start = state.curve[0]["mean_total"]
     checkpoint.save_npz(
         out / "policy.npz",
@@ -266,6 +320,8 @@ def run_job(
     )
     _write_csv(out / "curve.csv", state.curve)
     _write_csv(out / "trials.csv", rows)
+    if proxy:
+        _write_csv(out / "trials_proxy.csv", proxy_rows)
     reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
     metrics = {
         "study": cfg.study,
@@ -282,6 +338,8 @@ def run_job(
         "success": int(sum(r["success"] for r in rows)),
         "trials": len(rows),
         "reasons": {str(k): int(v) for k, v in reasons.items()},
+        "world": str(cfg.world.name),
+        "success_proxy": int(sum(r["success"] for r in proxy_rows)) if proxy else None,
         "final_cost": {
             k: float(v[0] @ objective.weights)
             for k, v in {**final.components, "total": final.total}.items()

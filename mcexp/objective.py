@@ -14,6 +14,7 @@ import numpy as np
 from mcexp import costs
 from mcexp.dmp import DMP
 from mcexp.rollout import Simulator, Trajectories
+from mcexp.world import TrialPhysics
 
 __all__ = ["Evaluation", "Objective", "divergence_penalty", "trajectory_costs"]
 
@@ -95,6 +96,9 @@ class Objective:
         weights: ``p_s`` ``(S,)``; default uniform.  Normalised to sum to one.
         goal: the DMP goal ``uT`` ``(K,)``, from the estimated hole pose (Section II-D).
         params: the cost's weights and constants.
+        physics: each scenario's physics (``S`` trials of :class:`~mcexp.world.TrialPhysics`);
+            default: the model's.  The cost's model (contact points, ``k_c``) stays the
+            planner's: the physics is what the world does, not what the planner knows.
     """
 
     def __init__(
@@ -106,6 +110,7 @@ class Objective:
         *,
         weights: np.ndarray | None = None,
         params: costs.CostParams | None = None,
+        physics: TrialPhysics | None = None,
     ):
         ratio = dmp.dt / sim.scene.params.timestep
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -123,6 +128,9 @@ class Objective:
         self.goal = np.asarray(goal, dtype=float)
         self.params = params or costs.CostParams(mu=sim.scene.params.mu)
         self.targets = sim.scene.target_pose(self.poses)
+        if physics is not None and len(physics) != s:
+            raise ValueError(f"physics has {len(physics)} trials for {s} scenarios")
+        self.physics = physics
 
     def controls(self, theta: np.ndarray) -> np.ndarray:
         """Physics-rate controls ``(R, (n_steps − 1)·substeps, K)``: ``u(t_1) … u(T)``, each
@@ -135,7 +143,8 @@ class Objective:
         """All ``R × S`` rollouts in one batch (scenario index fastest)."""
         u = self.controls(theta)
         r, s = u.shape[0], self.poses.shape[0]
-        return self.sim.rollout(np.repeat(u, s, axis=0), np.tile(self.poses, (r, 1)))
+        physics = None if self.physics is None else self.physics.take(np.tile(np.arange(s), r))
+        return self.sim.rollout(np.repeat(u, s, axis=0), np.tile(self.poses, (r, 1)), physics)
 
     def evaluate(self, theta: np.ndarray) -> Evaluation:
         """Costs of ``theta (R, K, P)`` over every scenario."""

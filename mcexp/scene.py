@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -498,11 +499,51 @@ class Scene:
         p = self.params
         return np.array([0.0, p.tip_drop + p.chamfer + p.start_gap, 0.0])
 
+    def set_physics(
+        self,
+        model: mujoco.MjModel,
+        *,
+        pad_mu=(1.0, 1.0),
+        hole_mu: float = 1.0,
+        kc=(1.0, 1.0),
+        damping=(1.0, 1.0),
+        mass: float = 1.0,
+    ) -> None:
+        """Scale the physics of ``model`` (a copy of this scene's model; model parameters, no
+        recompilation): each pad's friction, the holes' friction, each arm's impedance
+        stiffness and damping (both axes), and the object's mass with its inertia."""
+        pads, arms, holes, obj = self._physics_index
+        m0 = self.model
+        friction = np.asarray(pad_mu, dtype=float)
+        model.geom_friction[pads, 0] = m0.geom_friction[pads, 0] * friction
+        per_actuator = np.repeat(np.asarray(kc, dtype=float), 2)  # (x, z) of arm 1, then arm 2
+        kp = m0.actuator_gainprm[arms, 0] * per_actuator
+        model.actuator_gainprm[arms, 0] = kp
+        model.actuator_biasprm[arms, 1] = -kp
+        model.actuator_biasprm[arms, 2] = m0.actuator_biasprm[arms, 2] * np.repeat(
+            np.asarray(damping, dtype=float), 2
+        )
+        model.geom_friction[holes, 0] = m0.geom_friction[holes, 0] * hole_mu
+        model.body_mass[obj] = m0.body_mass[obj] * mass
+        model.body_inertia[obj] = m0.body_inertia[obj] * mass
+
+    @cached_property
+    def _physics_index(self):
+        m = self.model
+        pads = np.array([int(m.geom(f"pad{k}").id) for k in (1, 2)])
+        arms = np.array([int(m.actuator(f"pad{k}_{a}").id) for k in (1, 2) for a in ("x", "z")])
+        return pads, arms, _fixture_geoms(m), int(m.body("object").id)
+
     def set_fixture(self, model: mujoco.MjModel, pose) -> None:
         """Place the fixture of ``model`` (this scene's model or a copy) at ``(x, y, θ)``."""
         x, y, th = np.asarray(pose, dtype=float)
         model.body_pos[self.fixture_id] = [x, 0.0, y]
         model.body_quat[self.fixture_id] = fixture_quat(th)
+
+
+def _fixture_geoms(model: mujoco.MjModel) -> np.ndarray:
+    bodies = {int(model.body("fixture").id), int(model.body("fixture_top").id)}
+    return np.array([g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies])
 
 
 def build_scene(task: str | SceneParams = "pih", **overrides) -> Scene:

@@ -36,7 +36,8 @@ def compose_cfg(overrides):
 
 @pytest.mark.parametrize(("group", "option"), [(g, o) for g, opts in GROUPS.items() for o in opts])
 def test_every_group_option_composes_and_instantiates(group, option):
-    cfg = compose_cfg(["+task=pih", f"{group}={option}"])
+    extra = ["world=proxy"] if (group, option) == ("method", "robust_dr") else []
+    cfg = compose_cfg(["+task=pih", f"{group}={option}", *extra])
     validate(cfg)
     cost_params(cfg), criteria(cfg)
     dmp = DMP(4, cfg.policy.n_basis, cfg.policy.duration, cfg.policy.dt, alpha=cfg.policy.alpha)

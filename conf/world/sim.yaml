@@ -1,0 +1,2 @@
+# The test world is the model itself (every range zero).
+name: sim
