@@ -39,6 +39,8 @@ __all__ = [
     "WorldRanges",
     "apply_bias",
     "delay",
+    "extremes",
+    "physics_at",
     "sample_bias",
     "sample_physics",
     "setpoint_noise",
@@ -284,3 +286,44 @@ def setpoint_noise(shape, seeds: np.ndarray, std: float) -> np.ndarray:
     for b, seed in enumerate(np.asarray(seeds, dtype=np.uint64)):
         out[b] = std * np.random.default_rng(int(seed)).standard_normal(shape[1:])
     return out
+
+
+def extremes(ranges: WorldRanges, key: str) -> list[tuple[str, float]]:
+    """The one-at-a-time levels of ``key``: ``(label, signed value)`` at each end of its range
+    (latency and set-point noise have one end that is not the model: their largest)."""
+    r = getattr(ranges, key)
+    if r == 0:
+        return []
+    if key in ("latency", "setpoint_noise"):
+        return [("high", r)]
+    return [("low", -r), ("high", r)]
+
+
+def physics_at(
+    key: str, value: float, n: int, timestep: float, rng: np.random.Generator
+) -> tuple[TrialPhysics, np.ndarray]:
+    """``n`` trials with the model's physics except ``key`` at ``value`` (a signed offset as
+    :func:`extremes` gives it; both arms or pads alike), and the camera bias ``(3,)``.  The
+    bias ``camera_bias_xy`` is sideways (x), the direction a peg must find the bore in."""
+    ph = TrialPhysics.nominal(n)
+    change: dict = {}
+    bias = np.zeros(3)
+    if key in ("pad_mu", "kc", "damping"):
+        change[key] = np.full((n, 2), 1.0 + value)
+    elif key in ("hole_mu", "mass"):
+        change[key] = np.full(n, 1.0 + value)
+    elif key == "grasp_offset":
+        change["grasp"] = np.full(n, float(value))
+    elif key == "latency":
+        change["latency"] = np.full(n, math.floor(value / timestep + 1e-9), dtype=int)
+    elif key == "setpoint_noise":
+        change["noise_seed"] = rng.integers(0, 2**63, size=n, dtype=np.uint64)
+        change["noise_std"] = float(value)
+    elif key == "camera_bias_xy":
+        bias[0] = value
+    elif key == "camera_bias_theta_deg":
+        bias[2] = np.deg2rad(value)
+    else:
+        raise WorldError(key, f"{key}: unknown; accepted: {', '.join(WorldRanges.keys())}")
+    fields_ = {f.name: getattr(ph, f.name) for f in fields(ph)}
+    return TrialPhysics(**{**fields_, **change}), bias

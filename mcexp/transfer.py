@@ -1,0 +1,225 @@
+"""``python -m mcexp.transfer SWEEP_DIR... [--out DIR] [--gaps] [--set KEY=VALUE ...]``.
+
+Tests finished policies in the proxy world (:mod:`mcexp.world`), the stand-in for the paper's
+hardware: every job folder's policy runs on its own paired test trials (the hole poses of
+``(eval.seed, seed)``, moved by the run's camera bias) with each trial's physics drawn from the
+proxy's ranges (``conf/world/proxy.yaml``, or the job's own ``world`` when it was trained with
+one, e.g. ``robust_dr``).  No training: the policy, its start and its goal come from the job.
+Policies trained with one seed face the same proxy trials whatever their method, so base,
+robust and robust_dr are paired in the proxy as in simulation.
+
+With ``--gaps`` every policy is also tested with each range alone at its extremes (the
+one-at-a-time sensitivity): which gap hurts which policy.
+
+Writes into ``--out`` (default ``results/transfer``):
+
+- ``trials_proxy.csv``: one row per job and trial (the job's keys, then the trial as in a
+  job's ``trials.csv``, with the trial's drawn physics);
+- ``gaps.csv`` (``--gaps``): one row per job, range and level: ``key``, ``level`` (low or
+  high), ``value`` (the signed offset: a fraction for relative ranges, m, s, degrees), the
+  successes and the trials, and the job's successes in ``sim`` on the same trials;
+- ``transfer.json``: the ranges used, the jobs, the wall time, and how many robust_dr jobs'
+  own proxy trials this reproduced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from mcexp import checkpoint
+from mcexp.config import (
+    ConfigError,
+    WorldConfig,
+    cost_params,
+    criteria,
+    pose_uncertainty,
+    world_ranges,
+)
+from mcexp.evaluate import evaluate_policy, trial_poses
+from mcexp.job import proxy_trials
+from mcexp.maps import find_jobs
+from mcexp.objective import Objective
+from mcexp.replay import load_job
+from mcexp.rollout import Simulator
+from mcexp.world import WorldRanges, apply_bias, extremes, physics_at
+
+__all__ = ["PROXY_CONFIG", "main", "proxy_ranges", "transfer"]
+
+PROXY_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "world" / "proxy.yaml"
+KEYS = ("study", "task", "chamfer_ratio", "method", "seed", "mu", "eval_mu", "frame")
+GAP_STREAM = 2
+"""The one-at-a-time set-point noise draws from ``default_rng([eval.seed, seed,
+GAP_STREAM])``."""
+
+
+def proxy_ranges(overrides: dict | None = None) -> dict:
+    """The proxy world's config (``conf/world/proxy.yaml`` over the schema), with
+    ``overrides``; a bad key or value raises ConfigError naming it."""
+    base = OmegaConf.merge(OmegaConf.structured(WorldConfig), OmegaConf.load(PROXY_CONFIG))
+    for key, value in (overrides or {}).items():
+        if key not in base:
+            accepted = ", ".join(k for k in base if k != "name")
+            raise ConfigError(f"world.{key}: unknown range; accepted: {accepted}")
+        try:
+            base[key] = value
+        except Exception as err:  # omegaconf's type check
+            raise ConfigError(f"world.{key}={value!r}: must be a number") from err
+    world_ranges(OmegaConf.create({"world": base}))  # refuses a bad range, naming it
+    return OmegaConf.to_container(base)
+
+
+def _job_cfg(job: Path, world: dict):
+    """The job's config with the proxy world (the job's own, if it was tested in one)."""
+    cfg = OmegaConf.load(job / "config.yaml")
+    if cfg.get("world") is None or cfg.world.get("name", "sim") != "proxy":
+        cfg.world = world
+    return cfg
+
+
+def _keys(job: Path, metrics: dict) -> dict:
+    row = {"sweep": job.parent.name, "job": job.name}
+    row.update({k: metrics.get(k) for k in KEYS})
+    row["frame"] = metrics.get("frame", "entrance")
+    row["eval_mu"] = metrics.get("eval_mu", metrics.get("mu"))
+    return row
+
+
+def _csv(path: Path, df: pd.DataFrame) -> None:
+    buf = io.StringIO()
+    df.to_csv(buf, index=False)
+    checkpoint.atomic_write_bytes(path, buf.getvalue().encode())
+
+
+def transfer(
+    paths, out: str | Path = "results/transfer", *, world: dict | None = None, with_gaps=False
+) -> dict:
+    """Test every finished job under ``paths`` in the proxy world; returns the summary."""
+    started = time.perf_counter()
+    world = world or proxy_ranges()
+    out = Path(out)
+    trial_rows, gap_rows, reproduced, compared = [], [], 0, 0
+    jobs = find_jobs(paths)
+    for job in jobs:
+        metrics = checkpoint.load_json(job / "metrics.json")
+        cfg = _job_cfg(job, world)
+        keys = _keys(job, metrics)
+        _, scene, dmp, theta, _, goal = load_job(job)
+        with Simulator(scene) as sim:
+            poses, physics, _ = proxy_trials(cfg, scene.params, scene.params.timestep)
+            test = Objective(sim, dmp, poses, goal, params=cost_params(cfg), physics=physics)
+            rows = evaluate_policy(test, theta, criteria(cfg))
+            columns = physics.as_columns()
+            for i, row in enumerate(rows):
+                row.update({k: v[i].item() for k, v in columns.items()})
+            own = job / "trials_proxy.csv"
+            if own.exists():
+                compared += 1
+                mine = pd.read_csv(own)["success"].astype(bool).to_numpy()
+                reproduced += int(np.array_equal(mine, [r["success"] for r in rows]))
+            trial_rows += [{**keys, **row} for row in rows]
+            if with_gaps:
+                gap_rows += _gap_rows(cfg, keys, sim, dmp, theta, goal, job)
+    _csv(out / "trials_proxy.csv", pd.DataFrame(trial_rows))
+    if with_gaps:
+        _csv(out / "gaps.csv", pd.DataFrame(gap_rows))
+    summary = {
+        "world": world,
+        "jobs": len(jobs),
+        "sweeps": sorted({j.parent.name for j in jobs}),
+        "gaps": bool(with_gaps),
+        "own_proxy_trials_compared": compared,
+        "own_proxy_trials_reproduced": reproduced,
+        "wall_s": time.perf_counter() - started,
+    }
+    checkpoint.save_json(out / "transfer.json", summary)
+    return summary
+
+
+def _gap_rows(cfg, keys, sim, dmp, theta, goal, job: Path) -> list[dict]:
+    """One row per range and extreme: the policy's successes with that range alone there."""
+    ranges = world_ranges(cfg)
+    unc = pose_uncertainty(cfg)
+    scene = sim.scene
+    poses = trial_poses([cfg.eval.seed, cfg.seed], unc, scene.params, cfg.eval.trials)
+    sim_trials = pd.read_csv(job / "trials.csv")
+    sim_success = int(sim_trials["success"].astype(str).str.lower().isin(["true", "1"]).sum())
+    rows = []
+    for key in WorldRanges.keys():
+        for level, value in extremes(ranges, key):
+            rng = np.random.default_rng([cfg.eval.seed, cfg.seed, GAP_STREAM])
+            physics, bias = physics_at(key, value, len(poses), scene.params.timestep, rng)
+            moved = apply_bias(poses, bias, unc.lever(scene.params))
+            test = Objective(sim, dmp, moved, goal, params=cost_params(cfg), physics=physics)
+            result = evaluate_policy(test, theta, criteria(cfg))
+            rows.append(
+                {
+                    **keys,
+                    "key": key,
+                    "level": level,
+                    "value": value,
+                    "success": int(sum(r["success"] for r in result)),
+                    "trials": len(result),
+                    "sim_success": sim_success,
+                }
+            )
+    return rows
+
+
+def _parse_set(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--set {item!r}: must be KEY=VALUE, e.g. --set kc=0.3")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise ConfigError(f"world.{key}={value!r}: must be a number") from None
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.transfer", description=__doc__.split("\n")[2]
+    )
+    parser.add_argument("paths", nargs="+", help="sweep or job folders written by python -m mcexp")
+    parser.add_argument("--out", default="results/transfer", help="output folder")
+    parser.add_argument("--gaps", action="store_true", help="one range at a time, at its ends")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="change a proxy range"
+    )
+    args = parser.parse_args(argv)
+    try:
+        world = proxy_ranges(_parse_set(args.set))
+    except ConfigError as err:
+        print(f"mcexp.transfer: error: {err}", file=sys.stderr)
+        sys.exit(2)
+    missing = [p for p in args.paths if not Path(p).exists()]
+    if missing:
+        print(f"mcexp.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
+        sys.exit(2)
+    if not find_jobs(args.paths):
+        print(
+            f"mcexp.transfer: error: no finished job folder (with metrics.json) under "
+            f"{', '.join(args.paths)}",
+            file=sys.stderr,
+        )
+        sys.exit(2)
+    summary = transfer(args.paths, args.out, world=world, with_gaps=args.gaps)
+    print(
+        f"{summary['jobs']} jobs tested in the proxy world in {summary['wall_s']:.0f} s "
+        f"-> {Path(args.out) / 'trials_proxy.csv'}"
+        + (f" and {Path(args.out) / 'gaps.csv'}" if args.gaps else "")
+    )
+
+
+if __name__ == "__main__":
+    main()
