@@ -133,15 +133,34 @@ stages:
       - results/mmpih
     outs:
       - results/maps
+  # Every Table I and friction policy tested in the proxy world (no training), and each of the
+  # proxy's ranges alone at its extremes: the reality-gap rows and the gap sensitivity.
+  transfer:
+    cmd: >-
+      python -m mcexp.transfer results/pih results/mmpih results/pih_dr results/mmpih_dr
+      results/friction --gaps --out results/transfer
+    deps:
+      - mcexp
+      - conf/world/proxy.yaml
+      - results/pih
+      - results/mmpih
+      - results/pih_dr
+      - results/mmpih_dr
+      - results/friction
+    outs:
+      - results/transfer
   report:
     cmd: >-
-      python -m mcexp.report results/pih results/mmpih results/pih_entrance
-      results/mmpih_entrance results/friction results/stability results/sensitivity
-      --maps results/maps --out results/report
+      python -m mcexp.report results/pih results/mmpih results/pih_dr results/mmpih_dr
+      results/pih_entrance results/mmpih_entrance results/friction results/stability
+      results/sensitivity --maps results/maps --transfer results/transfer --out results/report
     deps:
       - mcexp
       - results/pih
       - results/mmpih
+      - results/pih_dr
+      - results/mmpih_dr
+      - results/transfer
       - results/pih_entrance
       - results/mmpih_entrance
       - results/friction
@@ -165,6 +184,9 @@ stages:
       - results/report
       - results/pih
       - results/mmpih
+      - results/pih_dr
+      - results/mmpih_dr
+      - results/transfer
       - results/friction
       - results/stability
       - results/sensitivity

@@ -14,6 +14,7 @@ parts:
       - file: notebooks/07_stability
       - file: notebooks/08_success_maps
       - file: notebooks/09_sensitivity
+      - file: notebooks/10_reality_gap
       - file: findings
   - caption: Using mcexp
     chapters:

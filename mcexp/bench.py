@@ -8,7 +8,10 @@ On the default ``pih`` scene and horizon it times, in one process:
 (c) a sequential reference: one rollout at a time, ``mj_step`` in a Python loop;
 
 and prints steps/s for each, the ratios b/a and b/c, how (b) scales with R × S, and the time of
-one PI-BB update with R = 15, S = 20.  The last line is one JSON object.  Each figure is the
+one PI-BB update with R = 15, S = 20.  Then (d) evaluating a policy on 20 test trials in the
+proxy world (``conf/world/proxy.yaml``: per-trial physics, latency, noise, a camera bias)
+against (e) the same in ``sim``, each round on fresh trials so neither reuses models or settled
+starts, and prints d/e.  The last line is one JSON object.  Each figure is the
 best of ``--repeat`` runs, the usual way to time on a shared machine.
 """
 
@@ -23,11 +26,13 @@ import mujoco
 import numpy as np
 
 from mcexp.dmp import DMP
+from mcexp.evaluate import evaluate_policy
 from mcexp.objective import Objective
 from mcexp.optim import PIBB
 from mcexp.rollout import Simulator
 from mcexp.scene import build_scene
 from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
+from mcexp.world import WorldRanges, apply_bias, sample_bias, sample_physics
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -53,6 +58,27 @@ def _sequential(sim: Simulator, controls: np.ndarray, poses: np.ndarray) -> None
         for ctrl in u:
             d.ctrl[:] = ctrl
             mujoco.mj_step(m, d)
+
+
+def _proxy_against_sim(sim, dmp, goal, rng, *, repeat: int, trials: int = 20):
+    """Best times of evaluating one policy on ``trials`` fresh trials in the proxy and in sim."""
+    from mcexp.transfer import proxy_ranges
+
+    ranges = WorldRanges(**proxy_ranges())
+    unc, params = PoseUncertainty(), sim.scene.params
+    theta = rng.normal(scale=0.002, size=dmp.shape)
+
+    def in_sim():
+        poses = sample_hole_poses(rng, unc, params, trials)
+        evaluate_policy(Objective(sim, dmp, poses, goal), theta)
+
+    def in_proxy():
+        poses = sample_hole_poses(rng, unc, params, trials)
+        poses = apply_bias(poses, sample_bias(rng, ranges), unc.lever(params))
+        physics = sample_physics(rng, ranges, trials, params.timestep)
+        evaluate_policy(Objective(sim, dmp, poses, goal, physics=physics), theta)
+
+    return tuple(_best(in_proxy, in_sim, repeat=max(3, repeat)))
 
 
 def run(
@@ -121,6 +147,7 @@ def run(
             opt.tell(samples, ev.weighted)
 
         (update_s,) = _best(update, repeat=max(1, repeat - 1))
+        proxy_s, sim_s = _proxy_against_sim(sim, dmp, goal, rng, repeat=repeat)
 
     raw_rate, project_rate = steps / raw_s, steps / project_s
     seq_rate = n_seq * controls.shape[1] / seq_s
@@ -139,6 +166,10 @@ def run(
         )
     )
     print(f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s")
+    print(
+        f"(d) a policy on 20 trials in the proxy world: {proxy_s:.3f} s; (e) in sim: "
+        f"{sim_s:.3f} s; d/e = {proxy_s / sim_s:.3f}"
+    )
     result = {
         "raw_steps_per_s": raw_rate,
         "project_steps_per_s": project_rate,
@@ -148,6 +179,9 @@ def run(
         "b_over_a": project_rate / raw_rate,
         "b_over_c": project_rate / seq_rate,
         "growth_steps_per_s": {str(k): v for k, v in growth.items()},
+        "proxy_eval_s": proxy_s,
+        "sim_eval_s": sim_s,
+        "proxy_over_sim": proxy_s / sim_s,
         "quick": quick,
     }
     print(json.dumps(result))

@@ -19,7 +19,7 @@ import yaml
 
 from mcexp.maps import find_jobs
 
-__all__ = ["SMALL", "by_method", "project_root", "results_dir", "sweep"]
+__all__ = ["SMALL", "by_method", "project_root", "results_dir", "sweep", "transferred"]
 
 SMALL = [
     "optimizer.rollouts=6",
@@ -54,12 +54,7 @@ def sweep(stage: str) -> Path:
     if find_jobs([path]):
         print(f"results: {path}")
         return path
-    cache = (
-        Path(
-            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
-        )
-        / stage
-    )
+    cache = _cache() / stage
     if not find_jobs([cache]):
         subprocess.run(
             [
@@ -79,6 +74,38 @@ def sweep(stage: str) -> Path:
         f"into {cache}; run `make repro` for the full results"
     )
     return cache
+
+
+def _cache() -> Path:
+    return Path(
+        os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
+    )
+
+
+TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
+"""The sweeps the ``transfer`` stage tests in the proxy world."""
+
+
+def transferred() -> tuple[Path, list[Path]]:
+    """``(transfer folder, its sweeps)``: ``results/transfer`` (the proxy world's trials and
+    gaps of :data:`TRANSFERRED`), or, where it is absent, ``python -m mcexp.transfer --gaps``
+    run on the sweeps at hand (small stand-ins where those are absent too)."""
+    path = results_dir() / "transfer"
+    sweeps = [sweep(stage) for stage in TRANSFERRED]
+    if (path / "trials_proxy.csv").exists() and (path / "gaps.csv").exists():
+        print(f"results: {path}")
+        return path, sweeps
+    cache = _cache() / "transfer"
+    if not (cache / "gaps.csv").exists():
+        subprocess.run(
+            [sys.executable, "-m", "mcexp.transfer", *map(str, sweeps), "--gaps"]
+            + ["--out", str(cache)],
+            check=True,
+            capture_output=True,
+            cwd=project_root(),
+        )
+    print(f"{path} is absent: tested the sweeps above in the proxy world into {cache}")
+    return cache, sweeps
 
 
 MISSING = {"frame": "entrance"}

@@ -51,7 +51,7 @@ from mcexp.replay import load_job
 from mcexp.rollout import Simulator
 from mcexp.world import WorldRanges, apply_bias, extremes, physics_at
 
-__all__ = ["PROXY_CONFIG", "main", "proxy_ranges", "transfer"]
+__all__ = ["PROXY_CONFIG", "in_both_worlds", "main", "proxy_ranges", "side_by_side", "transfer"]
 
 PROXY_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "world" / "proxy.yaml"
 KEYS = ("study", "task", "chamfer_ratio", "method", "seed", "mu", "eval_mu", "frame")
@@ -171,6 +171,50 @@ def _gap_rows(cfg, keys, sim, dmp, theta, goal, job: Path) -> list[dict]:
                 }
             )
     return rows
+
+
+def in_both_worlds(job_dir: str | Path, trial: int = 0, world: dict | None = None):
+    """Trial ``trial`` of a job in sim and in the proxy: ``(scene, (sim, proxy)
+    trajectories, (sim, proxy) outcomes)`` (each outcome a :class:`~mcexp.success.Outcome`
+    of one rollout)."""
+    from mcexp.success import judge
+
+    job_dir = Path(job_dir)
+    cfg = _job_cfg(job_dir, world or proxy_ranges())
+    _, scene, dmp, theta, _, goal = load_job(job_dir)
+    if not 0 <= trial < cfg.eval.trials:
+        raise ValueError(f"trial must be in [0, {cfg.eval.trials}), got {trial}")
+    unc = pose_uncertainty(cfg)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], unc, scene.params, cfg.eval.trials)
+    moved, physics, _ = proxy_trials(cfg, scene.params, scene.params.timestep)
+    with Simulator(scene) as sim:
+        test = Objective(sim, dmp, poses[trial : trial + 1], goal)
+        controls = test.controls(np.asarray(theta)[None])
+        plain = sim.rollout(controls, poses[trial])
+        proxy = sim.rollout(controls, moved[trial], physics.take([trial]))
+    c = criteria(cfg)
+    return scene, (plain, proxy), (judge(plain, scene.params, c), judge(proxy, scene.params, c))
+
+
+def side_by_side(
+    job_dir: str | Path,
+    path: str | Path,
+    trial: int = 0,
+    *,
+    fps: float = 25.0,
+    width: int = 320,
+    height: int = 240,
+) -> tuple[Path, tuple[str, str]]:
+    """A video of trial ``trial`` in sim (left) and in the proxy (right), the same policy and
+    hole estimate; returns the path and the two outcomes' reasons."""
+    from mcexp.render import render_frames, save_video
+
+    scene, trajs, outcomes = in_both_worlds(job_dir, trial)
+    stride = max(1, round(1.0 / (fps * scene.params.timestep)))
+    frames = [render_frames(scene, t, stride=stride, width=width, height=height) for t in trajs]
+    gap = np.full((frames[0].shape[0], height, 8, 3), 255, dtype=np.uint8)
+    video = save_video(path, np.concatenate([frames[0], gap, frames[1]], axis=2), fps=fps)
+    return video, (str(outcomes[0].reason[0]), str(outcomes[1].reason[0]))
 
 
 def _parse_set(items: list[str]) -> dict:

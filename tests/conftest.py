@@ -18,7 +18,17 @@ TINY = [
     "policy.n_basis=2",
     "eval.trials=2",
 ]
-EXPERIMENTS = ("pih", "mmpih", "pih_entrance", "mmpih_entrance", "friction", "stability")
+EXPERIMENTS = (
+    "pih",
+    "mmpih",
+    "pih_dr",
+    "mmpih_dr",
+    "pih_entrance",
+    "mmpih_entrance",
+    "friction",
+    "stability",
+)
+TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
 
 
 @pytest.fixture
@@ -76,9 +86,16 @@ def tiny_results(tmp_path_factory):
         root,
     )
     run(
+        "mcexp.transfer",
+        [f"{root}/results/{s}" for s in TRANSFERRED]
+        + ["--gaps", "--out", f"{root}/results/transfer"],
+        root,
+    )
+    run(
         "mcexp.report",
         [f"{root}/results/{s}" for s in EXPERIMENTS]
-        + ["--maps", f"{root}/results/maps", "--out", f"{root}/results/report"],
+        + ["--maps", f"{root}/results/maps", "--transfer", f"{root}/results/transfer"]
+        + ["--out", f"{root}/results/report"],
         root,
     )
     return root / "results"

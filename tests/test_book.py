@@ -23,6 +23,7 @@ CHAPTERS = [
     "notebooks/07_stability",
     "notebooks/08_success_maps",
     "notebooks/09_sensitivity",
+    "notebooks/10_reality_gap",
     "findings",
     "reproduce",
     "add_task",
@@ -72,6 +73,8 @@ def test_every_chapter_is_built_without_warnings(built):
     assert "is absent" not in (html / "notebooks" / "05_table1.html").read_text()
     physics = (html / "notebooks" / "04_physics.html").read_text()
     assert physics.count("<video") == 2 and "base: <b>" in physics and "robust: <b>" in physics
+    gap = (html / "notebooks" / "10_reality_gap.html").read_text()
+    assert gap.count("<video") == 1 and ", proxy <b>" in gap and "is absent" not in gap
 
 
 def test_the_book_needs_no_network(built):

@@ -83,6 +83,10 @@ def test_bench_quick_reports_its_figures():
         "sequential_steps_per_s",
         "update_s",
         "threads",
+        "proxy_eval_s",
+        "sim_eval_s",
     ):
         assert result[key] > 0
     assert "b/a = " in proc.stdout and "b/c = " in proc.stdout
+    assert result["proxy_over_sim"] == pytest.approx(result["proxy_eval_s"] / result["sim_eval_s"])
+    assert f"d/e = {result['proxy_over_sim']:.3f}" in proc.stdout

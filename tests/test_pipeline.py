@@ -20,6 +20,8 @@ STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
 SWEEPS = {
     "pih": 18,
     "mmpih": 12,
+    "pih_dr": 9,
+    "mmpih_dr": 6,
     "pih_entrance": 6,
     "mmpih_entrance": 4,
     "friction": 4,
