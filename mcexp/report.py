@@ -1,4 +1,4 @@
-"""``python -m mcexp.report SWEEP_DIR... [--maps DIR] [--out DIR]``: tables and figures.
+"""``python -m mcexp.report SWEEP... [--maps DIR] [--transfer DIR] [--out DIR]``: tables, figures.
 
 Aggregates job folders (pandas) into Table I as CSV, Markdown and LaTeX: per (task, chamfer
 ratio) and method the success counts of every training seed (median, min–max), the counts
@@ -9,6 +9,13 @@ with the error on the bore entrance get a second table.  Also the friction cross
 stability study when their jobs are among the inputs, every learning curve, the friction-cone
 regions, squeeze forces and trajectories, success scatters and success maps, and a
 ``report.md`` with the targets, the flat training curves and the wall times.
+
+With ``--transfer DIR`` (written by ``python -m mcexp.transfer``) the report also tests the
+policies' transfer: Table I in the proxy world (``trials_proxy.csv``: sim beside proxy per
+method, base, robust and robust_dr, the paired McNemar tests in the proxy, the cost of domain
+randomisation, the paper's real-world numbers), the friction cross-test in the proxy, and the
+one-at-a-time gap sensitivity (``gaps.csv``: which range hurts which policy, ``gaps.png``).
+None of it simulates.
 """
 
 from __future__ import annotations
@@ -34,11 +41,16 @@ from mcexp.scene import TASKS
 from mcexp.train import FLAT, improvement
 
 __all__ = [
+    "PAPER_REAL",
     "PAPER_TABLE1",
     "collect",
+    "friction_proxy_table",
     "friction_table",
+    "gap_table",
     "mcnemar",
     "paired_discordant",
+    "proxy_table",
+    "proxy_views",
     "report",
     "stability_table",
     "table1",
@@ -55,7 +67,33 @@ PAPER_TABLE1 = {
 }
 """The paper's Table I, simulation rows: (task, chamfer ratio) → (base, robust) of 20."""
 
+PAPER_REAL = {
+    ("pih", 0.128): (2, 18),
+    ("mmpih", 0.192): (7, 17),
+    ("mmpih", 0.128): (1, 16),
+}
+"""The paper's Table I, real-world rows (hardware): (task, chamfer ratio) → (base, robust)
+of 20; the other rows have no real-world number."""
+
 METHODS = ("base", "robust")
+PROXY_METHODS = ("base", "robust", "robust_dr")
+"""The methods of Table I in the proxy world: robust_dr is robust trained with the proxy's
+physics randomised over its scenarios."""
+METHOD_NAMES = {"base": "Base DMP", "robust": "Robust DMP", "robust_dr": "Robust DMP + DR"}
+PHYSICS = (
+    "pad1_mu_factor",
+    "pad2_mu_factor",
+    "hole_mu_factor",
+    "kc1_factor",
+    "kc2_factor",
+    "damping1_factor",
+    "damping2_factor",
+    "mass_factor",
+    "grasp_offset_mm",
+    "latency_steps",
+)
+"""The drawn physics columns of a proxy trial (``trials_proxy.csv``)."""
+DASH = "–"
 LEGACY_FRAME = "entrance"
 """The frame of job folders written before ``metrics.json`` recorded one."""
 TARGET_MEDIAN = 16
@@ -85,24 +123,31 @@ def as_bool(values: pd.Series) -> pd.Series:
     return values.astype(bool)
 
 
-def paired_discordant(base: pd.DataFrame, robust: pd.DataFrame) -> tuple[int, int, int]:
+def paired_discordant(
+    base: pd.DataFrame, robust: pd.DataFrame, names: tuple[str, str] = ("base", "robust")
+) -> tuple[int, int, int]:
     """Pair two ``trials.csv`` tables on ``trial``: ``(b, c, pairs)`` with ``b`` trials where
-    robust succeeds and base fails, ``c`` where base succeeds and robust fails."""
+    robust succeeds and base fails, ``c`` where base succeeds and robust fails.
+
+    Warns where the pairs' hole poses (or, for proxy trials, their drawn physics) differ;
+    ``names`` name the two in the warning."""
     pose = [c for c in ("dx_mm", "dy_mm", "dtheta_deg") if c in base and c in robust]
-    pairs = base[["trial", "success", *pose]].merge(
-        robust[["trial", "success", *pose]],
+    physics = [c for c in PHYSICS if c in base and c in robust]
+    pairs = base[["trial", "success", *pose, *physics]].merge(
+        robust[["trial", "success", *pose, *physics]],
         on="trial",
         suffixes=("_base", "_robust"),
         validate="1:1",
     )
-    for c in pose:
-        if not np.allclose(pairs[f"{c}_base"], pairs[f"{c}_robust"], atol=1e-6):
-            warnings.warn(
-                f"paired trials differ in {c}: base and robust were not tested on the same "
-                "hole poses",
-                stacklevel=2,
-            )
-            break
+    for columns, what in ((pose, "hole poses"), (physics, "proxy physics")):
+        for c in columns:
+            if not np.allclose(pairs[f"{c}_base"], pairs[f"{c}_robust"], atol=1e-6):
+                warnings.warn(
+                    f"paired trials differ in {c}: {names[0]} and {names[1]} were not tested "
+                    f"on the same {what}",
+                    stacklevel=2,
+                )
+                break
     ok_b, ok_r = as_bool(pairs["success_base"]), as_bool(pairs["success_robust"])
     return int((ok_r & ~ok_b).sum()), int((ok_b & ~ok_r).sum()), len(pairs)
 
@@ -246,8 +291,13 @@ def table1(df: pd.DataFrame, frame: str = "target") -> pd.DataFrame:
             row[f"paper_{method}"] = f"{paper[i]}/20" if paper else ""
             row[f"paper_{method}_k"] = paper[i] if paper else math.nan
         out.append(row)
+    return _paper_order(pd.DataFrame(out))
+
+
+def _paper_order(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows (task, chamfer ratio) in the paper's order, any other after them."""
     order = {key: i for i, key in enumerate(PAPER_TABLE1)}
-    table = pd.DataFrame(out)
+    table = table.copy()
     table["_order"] = [
         order.get((t, round(float(r), 3)), len(order))
         for t, r in zip(table["task"], table["chamfer_ratio"], strict=True)
@@ -315,6 +365,248 @@ def stability_table(df: pd.DataFrame) -> pd.DataFrame:
         .sort_values("policy")
         .reset_index(drop=True)
     )
+
+
+def _proxy_groups(trials_proxy: pd.DataFrame) -> dict[tuple[str, str], pd.DataFrame]:
+    """The rows of ``trials_proxy.csv`` per job folder ``(sweep, job)``."""
+    if trials_proxy is None or trials_proxy.empty:
+        return {}
+    return {
+        (str(sweep), str(job)): g.reset_index(drop=True)
+        for (sweep, job), g in trials_proxy.groupby(["sweep", "job"], sort=False)
+    }
+
+
+def _mean(m: pd.DataFrame, column: str) -> float:
+    if column not in m or m.empty or m[column].isna().all():
+        return math.nan
+    return float(m[column].mean())
+
+
+def _proxy_pairs(first: dict, second: dict, names: tuple[str, str], prefix: str = "") -> dict:
+    """Discordant proxy trials of ``second`` against ``first`` (per seed their proxy trials,
+    paired on ``(seed, trial)``), pooled over the seeds both have: ``b`` where the second
+    succeeds and the first fails, ``c`` the reverse, and the exact McNemar ``p``."""
+    seeds = sorted(set(first) & set(second))
+    row = {"paired_seeds": len(seeds), "paired_trials": 0, "b": 0, "c": 0}
+    if not seeds:
+        row.update(b=math.nan, c=math.nan)
+    for seed in seeds:
+        b, c, pairs = paired_discordant(first[seed], second[seed], names=names)
+        row["b"] += b
+        row["c"] += c
+        row["paired_trials"] += pairs
+    row["p"] = mcnemar(row["b"], row["c"]) if seeds else math.nan
+    return {f"{prefix}{k}": v for k, v in row.items()}
+
+
+def proxy_table(df: pd.DataFrame, trials_proxy: pd.DataFrame) -> pd.DataFrame:
+    """Table I in the proxy world, in the paper's row order, from the target-frame Table I
+    jobs of ``df`` (:func:`collect`) and the rows of ``trials_proxy.csv`` (matched on the
+    job folder: ``sweep`` and ``job``).
+
+    Per row (task, chamfer ratio) and method ``M`` in base, robust, robust_dr: in sim
+    ``M_n_seeds``, ``M_sim_counts``, pooled ``M_sim_k``/``M_sim_n``; in the proxy
+    ``M_proxy_seeds``, ``M_proxy_counts`` (successes per seed, seed order), pooled
+    ``M_proxy_k``/``M_proxy_n``, ``M_proxy_rate`` and its Wilson 95 % interval
+    ``M_proxy_lo``/``M_proxy_hi``; the mean training time ``M_wall_s_mean`` and rollouts
+    ``M_rollouts_mean`` of its jobs.  A method without jobs (or without proxy trials) has
+    NaN counts.  The exact McNemar tests in the proxy, pairs matched on (seed, trial) and
+    pooled over the seeds both have: robust against base (``paired_seeds``,
+    ``paired_trials``, ``b`` where robust succeeds and base fails, ``c`` the reverse, ``p``)
+    and robust_dr against robust (the same with ``dr_``: ``dr_b`` where robust_dr succeeds
+    and robust fails).  The paper's real-world numbers (:data:`PAPER_REAL`):
+    ``paper_real_base``/``paper_real_robust`` ("k/20", "–" where it has none) and
+    ``paper_real_base_k``/``paper_real_robust_k``.
+    """
+    sel = table1_jobs(df, "target")
+    if sel.empty:
+        return pd.DataFrame()
+    groups = _proxy_groups(trials_proxy)
+    out, missing = [], []
+    for (task, ratio), g in sel.groupby(["task", "chamfer_ratio"], sort=False):
+        row = {"task": task, "chamfer_ratio": float(ratio), "frame": "target"}
+        proxy = {}
+        for method in PROXY_METHODS:
+            m = _one_per_seed(g[g["method"] == method])
+            trials = {}
+            for _, job in m.iterrows():
+                found = groups.get((str(job.get("sweep")), str(job.get("job"))))
+                if found is None:
+                    missing.append(_label(job))
+                else:
+                    trials[int(job["seed"])] = found
+            proxy[method] = trials
+            counts = [int(as_bool(t["success"]).sum()) for t in trials.values()]
+            k = sum(counts) if trials else math.nan
+            n = sum(len(t) for t in trials.values()) if trials else math.nan
+            lo, hi = wilson(k, n) if trials else (math.nan, math.nan)
+            row.update(
+                {
+                    f"{method}_n_seeds": len(m),
+                    f"{method}_sim_counts": [int(v) for v in m["success"]],
+                    f"{method}_sim_k": int(m["success"].sum()) if len(m) else math.nan,
+                    f"{method}_sim_n": int(m["trials"].sum()) if len(m) else math.nan,
+                    f"{method}_proxy_seeds": sorted(trials),
+                    f"{method}_proxy_counts": counts,
+                    f"{method}_proxy_k": k,
+                    f"{method}_proxy_n": n,
+                    f"{method}_proxy_rate": k / n if trials and n else math.nan,
+                    f"{method}_proxy_lo": lo,
+                    f"{method}_proxy_hi": hi,
+                    f"{method}_wall_s_mean": _mean(m, "wall_s"),
+                    f"{method}_rollouts_mean": _mean(m, "rollouts_simulated"),
+                }
+            )
+        row.update(_proxy_pairs(proxy["base"], proxy["robust"], ("base", "robust")))
+        row.update(
+            _proxy_pairs(proxy["robust"], proxy["robust_dr"], ("robust", "robust_dr"), "dr_")
+        )
+        real = PAPER_REAL.get((task, round(float(ratio), 3)))
+        for i, method in enumerate(METHODS):
+            row[f"paper_real_{method}"] = f"{real[i]}/20" if real else DASH
+            row[f"paper_real_{method}_k"] = real[i] if real else math.nan
+        out.append(row)
+    if missing:
+        warnings.warn(
+            f"no proxy trials for {len(missing)} job(s), e.g. {missing[0]}: run "
+            "python -m mcexp.transfer on their sweeps",
+            stacklevel=2,
+        )
+    return _paper_order(pd.DataFrame(out))
+
+
+def friction_proxy_table(df: pd.DataFrame, trials_proxy: pd.DataFrame) -> pd.DataFrame:
+    """The friction cross-test in sim and in the proxy: one row per policy ``DMP_μ`` (trained
+    for μ) and world (tested at μ), with ``sim_k``/``sim_n`` (successes, trials, summed over
+    its jobs) and ``proxy_k``/``proxy_n`` (the same jobs' proxy trials; NaN without any)."""
+    if df.empty:
+        return pd.DataFrame()
+    sel = _defaults(df)
+    sel = sel[sel["study"] == "friction"]
+    if sel.empty:
+        return pd.DataFrame()
+    groups = _proxy_groups(trials_proxy)
+    rows = []
+    for (mu, eval_mu), g in sel.groupby(["mu", "eval_mu"]):
+        found = [groups.get((str(j["sweep"]), str(j["job"]))) for _, j in g.iterrows()]
+        found = [t for t in found if t is not None]
+        rows.append(
+            {
+                "policy": f"DMP_{mu:g}",
+                "world": f"world mu={eval_mu:g}",
+                "mu": float(mu),
+                "eval_mu": float(eval_mu),
+                "jobs": len(g),
+                "sim_k": int(g["success"].sum()),
+                "sim_n": int(g["trials"].sum()),
+                "proxy_k": sum(int(as_bool(t["success"]).sum()) for t in found)
+                if found
+                else math.nan,
+                "proxy_n": sum(len(t) for t in found) if found else math.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def friction_proxy_view(table: pd.DataFrame) -> pd.DataFrame:
+    """The 2 × 2 of :func:`friction_proxy_table`: policy rows, world columns, each cell the
+    successes "sim / proxy" ("–" where not measured)."""
+    cells = table.assign(
+        cell=[
+            f"{_count(sk)} / {_count(pk)}"
+            for sk, pk in zip(table["sim_k"], table["proxy_k"], strict=True)
+        ]
+    )
+    view = cells.pivot(index="policy", columns="world", values="cell").fillna(DASH)
+    view.columns = [f"{w} (sim / proxy)" for w in view.columns]
+    return view.reset_index()
+
+
+def _policy_rows(pooled: pd.DataFrame) -> pd.DataFrame:
+    """One row per policy of pooled gaps, in the paper's row order, then by method."""
+    policies = pooled[["task", "chamfer_ratio", "method"]].drop_duplicates()
+    rows = {key: i for i, key in enumerate(PAPER_TABLE1)}
+    methods = {m: i for i, m in enumerate(PROXY_METHODS)}
+    policies = policies.assign(
+        _row=[
+            rows.get((t, round(float(r), 3)), len(rows))
+            for t, r in zip(policies["task"], policies["chamfer_ratio"], strict=True)
+        ],
+        _method=[methods.get(m, len(methods)) for m in policies["method"]],
+    )
+    return (
+        policies.sort_values(
+            ["_row", "task", "chamfer_ratio", "_method", "method"],
+            ascending=[True, True, False, True, True],
+        )
+        .drop(columns=["_row", "_method"])
+        .reset_index(drop=True)
+    )
+
+
+def gap_table(gaps: pd.DataFrame) -> pd.DataFrame:
+    """The one-at-a-time gap sensitivity pooled over training seeds (rows of ``gaps.csv``):
+    one row per policy (``policy`` "task ratio method", in the paper's order) with
+    ``seeds``, ``trials`` (summed), ``sim`` (its successes in sim, "k/n"), then one column per
+    range and level (labelled with its value, e.g. "k_c −20 %") holding the change in
+    successes against the same trials in sim (success − sim_success, summed over seeds)."""
+    if gaps is None or gaps.empty:
+        return pd.DataFrame()
+    pooled = plots.pool_gaps(gaps)
+    labels = list(dict.fromkeys(pooled["label"]))
+    rows = []
+    for _, pol in _policy_rows(pooled).iterrows():
+        g = pooled[
+            (pooled["task"] == pol["task"])
+            & (pooled["chamfer_ratio"] == pol["chamfer_ratio"])
+            & (pooled["method"] == pol["method"])
+        ].set_index("label")
+        sim, n = int(g["sim_success"].iloc[0]), int(g["trials"].iloc[0])
+        row = {
+            "policy": f"{pol['task']} {pol['chamfer_ratio']:g} {pol['method']}",
+            "task": pol["task"],
+            "chamfer_ratio": float(pol["chamfer_ratio"]),
+            "method": pol["method"],
+            "seeds": int(g["seeds"].max()),
+            "trials": n,
+            "sim": f"{sim}/{n}",
+        }
+        row.update({label: g["change"].get(label, math.nan) for label in labels})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _change(v) -> str:
+    """A change in successes, signed ("+2", "−3", "0"; "–" where not measured)."""
+    if pd.isna(v):
+        return DASH
+    return "0" if v == 0 else f"{int(v):+d}".replace("-", "−")
+
+
+def _gap_worst(gaps: pd.DataFrame, top: int = 2) -> list[str]:
+    """Per policy the ``top`` ranges that cost it the most successes against sim (and any
+    tied with the last of them)."""
+    table = gap_table(gaps)
+    labels = [c for c in table.columns if c not in GAP_KEYS]
+    lines = []
+    for _, row in table.iterrows():
+        changes = pd.Series({label: row[label] for label in labels}).dropna()
+        worst = changes[changes < 0].sort_values(kind="stable")
+        if len(worst) > top:  # the ranges tied with the last one listed stay in
+            worst = worst[worst <= worst.iloc[top - 1]]
+        what = (
+            "; ".join(f"{label}: {_change(c)}" for label, c in worst.items())
+            if len(worst)
+            else "no single range lowers its successes"
+        )
+        seeds = f"{row['seeds']} seed" + "s" * (row["seeds"] != 1)
+        lines.append(f"- {row['policy']} (sim {row['sim']}, {seeds}): {what}")
+    return lines
+
+
+GAP_KEYS = ("policy", "task", "chamfer_ratio", "method", "seeds", "trials", "sim")
+"""The columns of :func:`gap_table` before its ranges."""
 
 
 def _markdown(df: pd.DataFrame, floats: str = "{:.3g}") -> str:
@@ -416,6 +708,225 @@ def table1_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
         tex.append(f"{task} & {ratio:.3f} & " + " & ".join(map(str, cells)) + " \\\\")
     tex += ["\\bottomrule", "\\end{tabular}"]
     return view, "\n".join(tex).replace("%", "\\%") + "\n"
+
+
+def _count(k) -> str:
+    return DASH if pd.isna(k) else f"{int(k)}"
+
+
+def _kn(k, n) -> str:
+    return DASH if pd.isna(k) or pd.isna(n) or not n else f"{int(k)}/{int(n)}"
+
+
+def _proxy_cells(table: pd.DataFrame, method: str) -> tuple[list[str], list[str], list[str]]:
+    """Per row of :func:`proxy_table` and ``method``: sim "k/n", proxy per seed (seed
+    order) and proxy pooled "k/n [Wilson 95 % CI]"."""
+    sim = [
+        _kn(k, n) for k, n in zip(table[f"{method}_sim_k"], table[f"{method}_sim_n"], strict=True)
+    ]
+    per_seed = [", ".join(map(str, c)) or DASH for c in table[f"{method}_proxy_counts"]]
+    pooled = [
+        DASH if pd.isna(k) or not n else f"{int(k)}/{int(n)} [{lo:.2f}, {hi:.2f}]"
+        for k, n, lo, hi in zip(
+            table[f"{method}_proxy_k"],
+            table[f"{method}_proxy_n"],
+            table[f"{method}_proxy_lo"],
+            table[f"{method}_proxy_hi"],
+            strict=True,
+        )
+    ]
+    return sim, per_seed, pooled
+
+
+def _bc(table: pd.DataFrame, prefix: str = "") -> list[str]:
+    return [
+        DASH if pd.isna(b) else f"{int(b)}:{int(c)}"
+        for b, c in zip(table[f"{prefix}b"], table[f"{prefix}c"], strict=True)
+    ]
+
+
+def _pp(table: pd.DataFrame, prefix: str = "") -> list[str]:
+    return [DASH if pd.isna(p) else f"{p:.2g}" for p in table[f"{prefix}p"]]
+
+
+def _cost(table: pd.DataFrame, method: str) -> list[str]:
+    return [
+        DASH if pd.isna(w) else f"{w:.0f} s / {DASH if pd.isna(r) else f'{r:.0f}'}"
+        for w, r in zip(
+            table[f"{method}_wall_s_mean"], table[f"{method}_rollouts_mean"], strict=True
+        )
+    ]
+
+
+def proxy_views(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """The printable Table I in the proxy world (CSV/Markdown) and its LaTeX: per method the
+    successes in sim pooled over seeds, in the proxy per seed and pooled with a Wilson 95 %
+    interval; the proxy's discordant pairs and McNemar p of robust against base and of
+    robust_dr against robust; the mean training wall time and rollouts of robust and
+    robust_dr; the paper's real-world numbers."""
+    cols: dict[str, list] = {
+        "Task": list(table["task"]),
+        "Chamfer-to-peg ratio": list(table["chamfer_ratio"]),
+    }
+    for method in PROXY_METHODS:
+        sim, per_seed, pooled = _proxy_cells(table, method)
+        name = METHOD_NAMES[method]
+        cols[f"{name}, sim pooled k/n"] = sim
+        cols[f"{name}, proxy per seed"] = per_seed
+        cols[f"{name}, proxy pooled k/n [95% CI]"] = pooled
+    cols.update(
+        {
+            "Proxy: robust − base b:c": _bc(table),
+            "Proxy: McNemar p": _pp(table),
+            "Proxy: robust_dr − robust b:c": _bc(table, "dr_"),
+            "Proxy: McNemar p (DR)": _pp(table, "dr_"),
+            "Robust training: wall / rollouts (mean)": _cost(table, "robust"),
+            "Robust + DR training: wall / rollouts (mean)": _cost(table, "robust_dr"),
+            "Base DMP (paper, real)": list(table["paper_real_base"]),
+            "Robust DMP (paper, real)": list(table["paper_real_robust"]),
+        }
+    )
+    view = pd.DataFrame(cols)
+    heads = " & ".join(
+        f"\\multicolumn{{3}}{{c}}{{{METHOD_NAMES[m]} (ours)}}" for m in PROXY_METHODS
+    )
+    tex = [
+        "\\begin{tabular}{ll" + "c" * (len(cols) - 2) + "}",
+        "\\toprule",
+        f" & & {heads} & \\multicolumn{{2}}{{c}}{{Robust vs base}} & "
+        "\\multicolumn{2}{c}{DR vs robust} & \\multicolumn{2}{c}{Training (mean)} & "
+        "\\multicolumn{2}{c}{Paper, real} \\\\",
+        "Task & Ratio & "
+        + " & ".join(["sim & proxy per seed & proxy pooled"] * len(PROXY_METHODS))
+        + " & $b{:}c$ & $p$ & $b{:}c$ & $p$ & robust & robust DR & Base & Robust \\\\",
+        "\\midrule",
+    ]
+    for values in zip(*cols.values(), strict=True):
+        task, ratio, *cells = values
+        cells = [str(c).replace("–", "--") for c in cells]
+        tex.append(f"{task} & {ratio:.3f} & " + " & ".join(cells) + " \\\\")
+    tex += ["\\bottomrule", "\\end{tabular}"]
+    return view, "\n".join(tex).replace("%", "\\%") + "\n"
+
+
+def _verdict(oks: list) -> str:
+    """met (every row measured and holding), NOT met (a measured row fails), or not
+    measured (no row fails, some or all unmeasured)."""
+    if any(ok is False for ok in oks):
+        return "NOT met"
+    if oks and all(ok is True for ok in oks):
+        return "met"
+    return "not measured"
+
+
+def _measured(row: pd.Series, method: str) -> bool:
+    n = row[f"{method}_proxy_n"]
+    return pd.notna(n) and n > 0
+
+
+def _proxy_beats(pt: pd.DataFrame) -> tuple[list, list[str]]:
+    """Per row whether robust beats base in the proxy (pooled, McNemar p < ALPHA), None where
+    not measured, and the row's numbers in words."""
+    oks, parts = [], []
+    for label, (_, row) in zip(_rows(pt), pt.iterrows(), strict=True):
+        if not (_measured(row, "base") and _measured(row, "robust")) or not row["paired_seeds"]:
+            oks.append(None)
+            parts.append(f"{label} not measured")
+            continue
+        rk, bk = row["robust_proxy_k"], row["base_proxy_k"]
+        oks.append(bool(rk > bk and row["p"] < ALPHA))
+        parts.append(
+            f"{label} robust {_kn(rk, row['robust_proxy_n'])} vs base "
+            f"{_kn(bk, row['base_proxy_n'])}, b:c {int(row['b'])}:{int(row['c'])}, "
+            f"p = {row['p']:.2g}"
+        )
+    return oks, parts
+
+
+def _proxy_targets(pt: pd.DataFrame) -> list[str]:
+    """The targets in the proxy world, each met, NOT met or not measured, with numbers."""
+    oks, parts = _proxy_beats(pt)
+    real = [
+        (t, round(float(r), 3)) in PAPER_REAL
+        for t, r in zip(pt["task"], pt["chamfer_ratio"], strict=True)
+    ]
+    real_oks = [ok for ok, is_real in zip(oks, real, strict=True) if is_real]
+    real_parts = [p for p, is_real in zip(parts, real, strict=True) if is_real]
+    lines = ["### Targets in the proxy world", ""]
+    lines.append(
+        f"- {_verdict(oks)}: (a) robust > base in the proxy on every row, exact McNemar "
+        f"p < {ALPHA:g} on the proxy trials paired on (seed, trial), pooled over seeds ("
+        + "; ".join(parts)
+        + ")"
+    )
+    lines.append(
+        f"- {_verdict(real_oks)}: (a) the same on the rows the paper tested on hardware ("
+        + ("; ".join(real_parts) or "none among the inputs")
+        + ")"
+    )
+    dr_oks, dr_parts = [], []
+    for label, (_, row) in zip(_rows(pt), pt.iterrows(), strict=True):
+        if not (_measured(row, "robust") and _measured(row, "robust_dr")):
+            dr_oks.append(None)
+            dr_parts.append(f"{label} not measured")
+            continue
+        rate_dr = row["robust_dr_proxy_k"] / row["robust_dr_proxy_n"]
+        rate_r = row["robust_proxy_k"] / row["robust_proxy_n"]
+        dr_oks.append(bool(rate_dr >= rate_r))
+        test = (
+            f"b:c {int(row['dr_b'])}:{int(row['dr_c'])}, p = {row['dr_p']:.2g}"
+            if row["dr_paired_seeds"]
+            else "no seed in common"
+        )
+        dr_parts.append(
+            f"{label} robust_dr {_kn(row['robust_dr_proxy_k'], row['robust_dr_proxy_n'])} vs "
+            f"robust {_kn(row['robust_proxy_k'], row['robust_proxy_n'])}, {test}"
+        )
+    lines.append(
+        f"- {_verdict(dr_oks)}: (b) robust_dr >= robust in the proxy on every row (pooled "
+        "success rate; b:c robust_dr succeeds where robust fails : the reverse, exact McNemar p "
+        "on the paired proxy trials) (" + "; ".join(dr_parts) + ")"
+    )
+    lines.append(
+        "- reported, not a target: successes from sim to proxy pooled over every row: "
+        + "; ".join(_sim_to_proxy(pt, m) for m in PROXY_METHODS)
+    )
+    lines.append("- reported, not a target: " + _dr_cost(pt))
+    return [*lines, ""]
+
+
+def _sim_to_proxy(pt: pd.DataFrame, method: str) -> str:
+    have = pt[pt[f"{method}_proxy_n"].fillna(0) > 0]
+    if have.empty:
+        return f"{method} not measured"
+    sim = _kn(have[f"{method}_sim_k"].sum(), have[f"{method}_sim_n"].sum())
+    proxy = _kn(have[f"{method}_proxy_k"].sum(), have[f"{method}_proxy_n"].sum())
+    return f"{method} {sim} → {proxy}"
+
+
+def _dr_cost(pt: pd.DataFrame) -> str:
+    """What domain randomisation costs in training: mean wall time and rollouts per job, on
+    the rows that have both robust and robust_dr jobs."""
+    both = (pt["robust_n_seeds"] > 0) & (pt["robust_dr_n_seeds"] > 0)
+    weights = {m: pt[f"{m}_n_seeds"].where(both, 0) for m in ("robust", "robust_dr")}
+    means = {}
+    for m, w in weights.items():
+        for what in ("wall_s", "rollouts"):
+            v = pt[f"{m}_{what}_mean"]
+            ok = v.notna() & (w > 0)
+            means[m, what] = float((v[ok] * w[ok]).sum() / w[ok].sum()) if ok.any() else math.nan
+    if math.isnan(means["robust_dr", "wall_s"]):
+        return "the cost of domain randomisation is not measured (no robust_dr jobs)"
+    ratio = means["robust_dr", "wall_s"] / means["robust", "wall_s"]
+    rollouts = means["robust_dr", "rollouts"] / means["robust", "rollouts"]
+    return (
+        f"training a robust_dr policy took {means['robust_dr', 'wall_s']:.0f} s and "
+        f"{means['robust_dr', 'rollouts']:.0f} rollouts on average against robust's "
+        f"{means['robust', 'wall_s']:.0f} s and {means['robust', 'rollouts']:.0f} "
+        f"(× {ratio:.2g} the time, × {rollouts:.2g} the rollouts; rows with both: "
+        + ", ".join(label for label, ok in zip(_rows(pt), both, strict=True) if ok)
+        + ")"
+    )
 
 
 def _times(df: pd.DataFrame) -> list[str]:
@@ -653,12 +1164,135 @@ def _table1_outputs(t1: pd.DataFrame, out: Path, name: str, title: str) -> list[
     return [f"## {title}", "", SEEDS_NOTE, "", _markdown(view)]
 
 
-def report(paths, out: str | Path = "results/report", maps: str | Path | None = None) -> dict:
-    """Write every table and figure for the job folders under ``paths`` into ``out``."""
+PROXY = "Table I in the proxy world"
+PROXY_NOTE = (
+    "The proxy world (`mcexp.world`, `conf/world/proxy.yaml`) stands in for the paper's "
+    "hardware, which this reproduction does not have: every finished policy is tested again "
+    "on its own 20 held-out trials (the same hole poses as in sim, moved by one camera bias "
+    "per run), each trial with its own physics drawn from the proxy's ranges{ranges}. It is "
+    "a model of a reality gap, not the paper's robot: the paper's real-world counts stand "
+    "beside it for orientation only. Base, robust and robust_dr policies of one training "
+    "seed face the same proxy trials, so they are paired on (seed, trial) as in sim; b:c "
+    "count the proxy trials where the second method succeeds and the first fails (b) and "
+    "the reverse (c), pooled over seeds, with the two-sided exact McNemar p. robust_dr is "
+    "robust trained with the proxy's physics randomised over its scenarios; its training "
+    "time and rollouts are its cost."
+)
+FRICTION_PROXY_NOTE = (
+    "The same policies and worlds in the proxy (each trial's physics drawn from the proxy's "
+    "ranges, the pads' friction as a factor on the world's μ): successes \"sim / proxy\" "
+    "of {n} trials per cell."
+)
+GAPS = "Gap sensitivity: one proxy range at a time"
+GAPS_NOTE = (
+    "Each policy tested on its own test trials with one range of the proxy alone at an "
+    "extreme (everything else the model): the change in successes against the same trials "
+    "in sim, summed over training seeds (of the trials in the column `trials`). "
+    "`gaps.png` draws it; `gaps.csv`/`gaps.md` hold it."
+)
+
+
+def _ranges_text(world: dict) -> str:
+    """The proxy's ranges in words, from ``transfer.json``'s ``world``."""
+    if not world:
+        return ""
+    names = {
+        "pad_mu": "pad friction",
+        "hole_mu": "hole friction",
+        "kc": "each arm's impedance stiffness k_c",
+        "damping": "its damping",
+        "mass": "the object's mass",
+    }
+    parts = [f"{name} ±{100 * world[k]:g} %" for k, name in names.items() if world.get(k)]
+    if world.get("grasp_offset"):
+        parts.append(f"the grasp ±{1e3 * world['grasp_offset']:g} mm along the peg")
+    if world.get("latency"):
+        parts.append(f"set points 0–{1e3 * world['latency']:g} ms late")
+    if world.get("setpoint_noise"):
+        parts.append(f"set-point noise of σ = {1e3 * world['setpoint_noise']:g} mm")
+    bias = []
+    if world.get("camera_bias_xy"):
+        bias.append(f"±{1e3 * world['camera_bias_xy']:g} mm")
+    if world.get("camera_bias_theta_deg"):
+        bias.append(f"±{world['camera_bias_theta_deg']:g}°")
+    text = " (" + ", ".join(parts) + ")" if parts else ""
+    if bias:
+        text += f", and a camera bias within {' and '.join(bias)}"
+    return text
+
+
+def read_transfer(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict]:
+    """``trials_proxy.csv``, ``gaps.csv`` (None without it) and ``transfer.json`` ({}
+    without it) of a folder written by ``python -m mcexp.transfer``."""
+    folder = Path(folder)
+    path = folder / "trials_proxy.csv"
+    if not path.exists():
+        raise ValueError(f"no trials_proxy.csv in {folder}: write it with python -m mcexp.transfer")
+    trials = pd.read_csv(path)
+    lacking = [c for c in ("sweep", "job", "trial", "success") if c not in trials]
+    if lacking:
+        raise ValueError(f"{path}: no column {lacking[0]} (not written by mcexp.transfer?)")
+    gaps = pd.read_csv(folder / "gaps.csv") if (folder / "gaps.csv").exists() else None
+    if gaps is not None:
+        lacking = [c for c in ("key", "level", "value", "success", "sim_success") if c not in gaps]
+        if lacking:
+            raise ValueError(f"{folder / 'gaps.csv'}: no column {lacking[0]}")
+    summary_path = folder / "transfer.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    return trials, gaps, summary
+
+
+def _proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, world: dict, out: Path):
+    """The proxy Table I's files and its report.md section; the table."""
+    pt = proxy_table(df, trials)
+    lines = [f"## {PROXY}", "", PROXY_NOTE.format(ranges=_ranges_text(world)), ""]
+    if pt.empty:
+        return pt, [*lines, "No Table I jobs with frame target among the inputs.", ""]
+    view, tex = proxy_views(pt)
+    _write(out / "table1_proxy.csv", _csv(pt))
+    _write(out / "table1_proxy.md", _markdown(view))
+    _write(out / "table1_proxy.tex", tex)
+    return pt, [*lines, _markdown(view), *_proxy_targets(pt)]
+
+
+def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
+    """The gap table, ``gaps.png`` and their report.md section; the figure's paths."""
+    lines = [f"## {GAPS}", ""]
+    if gaps is None:
+        return [], [*lines, "No gaps.csv in the transfer folder (run mcexp.transfer --gaps).", ""]
+    sel = table1_jobs(df, "target")
+    jobs = (
+        set(zip(sel["sweep"].astype(str), sel["job"].astype(str), strict=True))
+        if not sel.empty
+        else set()
+    )
+    mine = gaps[[(str(s), str(j)) in jobs for s, j in zip(gaps["sweep"], gaps["job"], strict=True)]]
+    if mine.empty:
+        return [], [*lines, "No Table I job with frame target among the gaps' jobs.", ""]
+    table = gap_table(mine)
+    _write(out / "gaps.csv", _csv(table))
+    view = table.drop(columns=["task", "chamfer_ratio", "method"])
+    for label in (c for c in view.columns if c not in GAP_KEYS):
+        view[label] = [_change(v) for v in view[label]]
+    _write(out / "gaps.md", _markdown(view))
+    figures = plots.save(plots.gap_bars(mine, rows=list(PAPER_TABLE1)), out / "gaps")
+    lines += [GAPS_NOTE, "", "The two ranges that hurt each policy most (ties listed too):", ""]
+    return figures, [*lines, *_gap_worst(mine), ""]
+
+
+def report(
+    paths,
+    out: str | Path = "results/report",
+    maps: str | Path | None = None,
+    transfer: str | Path | None = None,
+) -> dict:
+    """Write every table and figure for the job folders under ``paths`` into ``out``;
+    ``transfer``: a folder written by ``python -m mcexp.transfer`` (the proxy world)."""
     out = Path(out)
     df = collect(paths)
     if df.empty:
         raise ValueError(f"no finished job folders under {', '.join(map(str, paths))}")
+    proxy = None if transfer is None else read_transfer(transfer)
     _write(out / "jobs.csv", _csv(df))
     written = {"jobs": len(df)}
     maps = None if maps is None else Path(maps)
@@ -676,6 +1310,15 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
         written["table1_rows"] = len(t1)
     else:
         lines += [f"## {HEADLINE}", "", "No Table I jobs with frame target among the inputs.", ""]
+    if proxy is not None:
+        trials, gaps, summary = proxy
+        pt, section = _proxy_outputs(df, trials, summary.get("world", {}), out)
+        lines += section
+        written["proxy_rows"] = len(pt)
+        made, section = _gap_outputs(df, gaps, out)
+        lines += section
+        figures += made
+        written["gap_figures"] = len(made)
     entrance = table1(df, "entrance")
     if not entrance.empty:
         lines += _table1_outputs(entrance, out, "table1_entrance", ENTRANCE)
@@ -692,6 +1335,8 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
             _write(out / f"{name}.md", _markdown(table))
             lines += [f"## {name.capitalize()} study", "", _markdown(table)]
             written[name] = len(table)
+            if name == "friction" and proxy is not None:
+                lines += _friction_proxy_outputs(df, proxy[0], out)
     figures = [str(f) for f in figures] + _figures(df, out, None if maps is None else Path(maps))
     lines += ["## Figures", ""] + [
         f"- `{Path(f).relative_to(out)}`" for f in figures if f.endswith(".png")
@@ -701,6 +1346,23 @@ def report(paths, out: str | Path = "results/report", maps: str | Path | None = 
     return written
 
 
+def _friction_proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, out: Path) -> list[str]:
+    """The friction cross-test in sim and in the proxy: files and report.md lines."""
+    table = friction_proxy_table(df, trials)
+    view = friction_proxy_view(table)
+    _write(out / "friction_proxy.csv", _csv(table))
+    _write(out / "friction_proxy.md", _markdown(view))
+    n = set(table["sim_n"]) | set(table["proxy_n"].dropna())
+    per = f"{int(n.pop())}" if len(n) == 1 else "the cell's"
+    return [
+        "### Friction cross-test in the proxy world",
+        "",
+        FRICTION_PROXY_NOTE.format(n=per),
+        "",
+        _markdown(view),
+    ]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m mcexp.report", description=__doc__.split("\n")[0]
@@ -708,9 +1370,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("paths", nargs="+", help="sweep or job folders")
     parser.add_argument("--out", default="results/report")
     parser.add_argument("--maps", default=None, help="folder written by python -m mcexp.maps")
+    parser.add_argument(
+        "--transfer",
+        default=None,
+        metavar="DIR",
+        help="folder written by python -m mcexp.transfer (trials_proxy.csv, gaps.csv)",
+    )
     args = parser.parse_args(argv)
     try:
-        written = report(args.paths, args.out, args.maps)
+        written = report(args.paths, args.out, args.maps, args.transfer)
     except ValueError as err:
         parser.exit(2, f"mcexp.report: error: {err}\n")
     print(", ".join(f"{k}: {v}" for k, v in written.items()) + f" -> {args.out}")

@@ -15,10 +15,24 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection
+from scipy.stats import binomtest
 
 from mcexp import plots, report
 from mcexp.notebook import by_method
-from mcexp.report import PAPER_TABLE1, collect, mcnemar, table1, table1_views, wilson
+from mcexp.report import (
+    PAPER_REAL,
+    PAPER_TABLE1,
+    collect,
+    friction_proxy_table,
+    friction_proxy_view,
+    gap_table,
+    mcnemar,
+    proxy_table,
+    proxy_views,
+    table1,
+    table1_views,
+    wilson,
+)
 
 Z = NormalDist().inv_cdf(0.975)
 TRIALS = 20
@@ -63,6 +77,9 @@ def write_job(
     name=None,
     drop=(),
     dx_shift=0.0,
+    mu=0.6,
+    eval_mu=None,
+    extra=None,
 ):
     """A finished job folder as ``mcexp.job`` writes it (the files the report reads)."""
     name = name or f"frame={frame},method={method},seed={seed},task.chamfer_ratio={ratio}"
@@ -103,7 +120,7 @@ def write_job(
         "task": task,
         "method": method,
         "chamfer_ratio": ratio,
-        "mu": 0.6,
+        "mu": mu,
         "seed": seed,
         "eval_seed": 2024,
         "success": int(success.sum()),
@@ -118,6 +135,9 @@ def write_job(
         "finished_at": 1_000_000.0 + 100 * seed,
         "reasons": {"inserted": int(success.sum())},
     }
+    if eval_mu is not None:
+        metrics["eval_mu"] = eval_mu
+    metrics.update(extra or {})
     if frame is None:
         del metrics["frame"]
     for key in drop:
@@ -479,3 +499,501 @@ def test_the_times_table_sums_a_probe_grid_and_reads_the_maps_timing(tmp_path):
         "| maps | 7 | 2.5 | – |",
     ]
     assert _stage_times([tmp_path / "results"], None) == rows[:1]
+
+
+# ---------------------------------------------------------------------------------------------
+# The proxy world: Table I, the friction cross-test and the gap sensitivity (mcexp.transfer's
+# trials_proxy.csv and gaps.csv, made here by hand).
+
+PHYSICS = ("pad1_mu_factor", "kc1_factor", "mass_factor", "grasp_offset_mm", "latency_steps")
+
+# Proxy outcomes per Table I row, seed and method (robust_dr only on pih 0.128).
+PROXY = {
+    ("pih", 0.128): {
+        0: {"base": outcomes(4), "robust": outcomes(15), "robust_dr": outcomes(17)},
+        1: {
+            "base": outcomes(6, first=3),
+            "robust": outcomes(14),
+            "robust_dr": outcomes(13, first=2),
+        },
+        2: {"base": outcomes(2), "robust": outcomes(16, first=4), "robust_dr": outcomes(18)},
+    },
+    ("pih", 0.385): {
+        0: {"base": outcomes(9), "robust": outcomes(19)},
+        1: {"base": outcomes(8, first=12), "robust": outcomes(18)},
+        2: {"base": outcomes(10), "robust": outcomes(20)},
+    },
+}
+SIM = {  # successes in sim per row, method and seed
+    ("pih", 0.128): {"base": (5, 7, 3), "robust": (17, 18, 16), "robust_dr": (18, 18, 19)},
+    ("pih", 0.385): {"base": (11, 12, 10), "robust": (20, 19, 20)},
+}
+COST = {"robust": (100.0, 1000), "robust_dr": (300.0, 3000)}  # wall_s and rollouts per seed + 1
+
+
+def write_proxy_jobs(root, with_dr=True):
+    """Sim job folders of :data:`SIM` (robust_dr in its own sweep, with distinct costs)."""
+    for (task, ratio), methods in SIM.items():
+        for method, counts in methods.items():
+            if method == "robust_dr" and not with_dr:
+                continue
+            for seed, k in enumerate(counts):
+                extra = {}
+                if method in COST:
+                    wall, rollouts = COST[method]
+                    extra = {
+                        "wall_s": wall * (seed + 1),
+                        "rollouts_simulated": rollouts * (seed + 1),
+                    }
+                write_job(
+                    root,
+                    "pih_dr" if method == "robust_dr" else task,
+                    task=task,
+                    ratio=ratio,
+                    method=method,
+                    seed=seed,
+                    success=outcomes(k),
+                    extra=extra,
+                )
+
+
+def proxy_trials(df, outcome, *, reverse=None, physics_shift=None):
+    """``trials_proxy.csv`` for the jobs of ``df``: ``outcome(job)`` → the proxy successes
+    (None: no proxy trials); poses and physics per seed, alike for every method of a seed.
+    ``reverse``: (sweep, job) whose rows are written in reverse; ``physics_shift``: (sweep,
+    job) whose physics differs."""
+    frames = []
+    for _, job in df.iterrows():
+        ok = outcome(job)
+        if ok is None:
+            continue
+        rng = np.random.default_rng(int(job["seed"]))
+        n = len(ok)
+        t = pd.DataFrame(
+            {
+                "sweep": job["sweep"],
+                "job": job["job"],
+                "study": job["study"],
+                "task": job["task"],
+                "chamfer_ratio": job["chamfer_ratio"],
+                "method": job["method"],
+                "seed": job["seed"],
+                "mu": job["mu"],
+                "eval_mu": job["eval_mu"],
+                "frame": job["frame"],
+                "trial": np.arange(n),
+                "dx_mm": np.linspace(-0.5, 0.5, n) + 0.3,
+                "dy_mm": 0.0,
+                "dtheta_deg": np.linspace(-5, 5, n),
+                "success": ok,
+                "reason": np.where(ok, "success", "jammed"),
+                **{c: rng.uniform(0.8, 1.2, n) for c in PHYSICS},
+            }
+        )
+        key = (job["sweep"], job["job"])
+        if physics_shift == key:
+            t["kc1_factor"] += 0.05
+        if reverse == key:
+            t = t.iloc[::-1]
+        frames.append(t)
+    return pd.concat(frames, ignore_index=True)
+
+
+def proxy_outcome(job):
+    return PROXY[(job["task"], job["chamfer_ratio"])][int(job["seed"])].get(job["method"])
+
+
+def expected_pairs(row, first, second):
+    """Discordant proxy pairs pooled over seeds, second against first, by trial index."""
+    seeds = PROXY[row]
+    b = sum(int((s[second] & ~s[first]).sum()) for s in seeds.values())
+    c = sum(int((s[first] & ~s[second]).sum()) for s in seeds.values())
+    return b, c
+
+
+def test_proxy_table_pools_proxy_trials_and_pairs_them_on_seed_and_trial(tmp_path):
+    write_proxy_jobs(tmp_path)
+    df = collect([tmp_path])
+    seed1_dr = df[(df["method"] == "robust_dr") & (df["seed"] == 1)].iloc[0]
+    # robust_dr seed 1's proxy rows in reverse order: positional pairing would be wrong
+    reverse = (seed1_dr["sweep"], seed1_dr["job"])
+    robust1, dr1 = PROXY[("pih", 0.128)][1]["robust"], PROXY[("pih", 0.128)][1]["robust_dr"]
+    assert int((dr1[::-1] & ~robust1).sum()) != int((dr1 & ~robust1).sum())
+    pt = proxy_table(df, proxy_trials(df, proxy_outcome, reverse=reverse))
+    assert list(zip(pt["task"], pt["chamfer_ratio"], strict=True)) == [
+        ("pih", 0.385),
+        ("pih", 0.128),
+    ]  # the paper's order
+    row = pt.iloc[1]
+    cell = PROXY[("pih", 0.128)]
+    for method in ("base", "robust", "robust_dr"):
+        counts = [int(cell[s][method].sum()) for s in (0, 1, 2)]
+        k, n = sum(counts), 3 * TRIALS
+        assert row[f"{method}_proxy_counts"] == counts
+        assert row[f"{method}_proxy_seeds"] == [0, 1, 2]
+        assert (row[f"{method}_proxy_k"], row[f"{method}_proxy_n"]) == (k, n)
+        assert (row[f"{method}_proxy_lo"], row[f"{method}_proxy_hi"]) == pytest.approx(
+            wilson_closed_form(k, n)
+        )
+        sim = SIM[("pih", 0.128)][method]
+        assert (row[f"{method}_sim_k"], row[f"{method}_sim_n"]) == (sum(sim), n)
+        assert row[f"{method}_sim_counts"] == list(sim)
+    assert row["base_proxy_counts"] == [4, 6, 2] and row["robust_dr_proxy_k"] == 48
+    b, c = expected_pairs(("pih", 0.128), "base", "robust")
+    assert (row["b"], row["c"], row["paired_seeds"], row["paired_trials"]) == (b, c, 3, 60)
+    assert row["p"] == pytest.approx(binomtest(b, b + c, 0.5).pvalue)
+    assert row["p"] == pytest.approx(mcnemar_closed_form(b, c))
+    db, dc = expected_pairs(("pih", 0.128), "robust", "robust_dr")
+    # seed 0: robust 0-14, robust_dr 0-16; seed 1: 0-13, 2-14; seed 2: 4-19, 0-17
+    assert (db, dc) == (2 + 1 + 4, 0 + 2 + 2)
+    assert (row["dr_b"], row["dr_c"], row["dr_paired_seeds"]) == (db, dc, 3)
+    assert row["dr_p"] == pytest.approx(mcnemar_closed_form(db, dc))
+    # the cost of domain randomisation: mean over seeds of wall_s and rollouts
+    assert row["robust_wall_s_mean"] == pytest.approx(200.0)
+    assert row["robust_rollouts_mean"] == pytest.approx(2000.0)
+    assert row["robust_dr_wall_s_mean"] == pytest.approx(600.0)
+    assert row["robust_dr_rollouts_mean"] == pytest.approx(6000.0)
+    assert (row["paper_real_base"], row["paper_real_robust"]) == ("2/20", "18/20")
+    assert PAPER_REAL[("pih", 0.128)] == (2, 18)
+    # pih 0.385 has no robust_dr and no real-world number
+    other = pt.iloc[0]
+    assert other["robust_dr_n_seeds"] == 0 and other["robust_dr_proxy_counts"] == []
+    for col in ("robust_dr_proxy_k", "robust_dr_proxy_lo", "dr_b", "dr_c", "dr_p"):
+        assert math.isnan(other[col]), col
+    assert other["paper_real_base"] == "–" and math.isnan(other["paper_real_robust_k"])
+    b, c = expected_pairs(("pih", 0.385), "base", "robust")
+    assert (other["b"], other["c"]) == (b, c) == (10 + 12 + 10, 0 + 2 + 0)
+    view, tex = proxy_views(pt)
+    lo, hi = wilson_closed_form(48, 60)
+    assert (
+        view.loc[1, "Robust DMP + DR, proxy pooled k/n [95% CI]"] == f"48/60 [{lo:.2f}, {hi:.2f}]"
+    )
+    assert view.loc[1, "Robust DMP + DR, proxy per seed"] == "17, 13, 18"
+    assert view.loc[1, "Proxy: robust_dr − robust b:c"] == f"{db}:{dc}"
+    assert view.loc[1, "Robust + DR training: wall / rollouts (mean)"] == "600 s / 6000"
+    assert view.loc[0, "Robust DMP + DR, proxy pooled k/n [95% CI]"] == "–"
+    assert view.loc[0, "Proxy: McNemar p (DR)"] == "–"
+    assert view.loc[0, "Base DMP (paper, real)"] == "–"
+    assert "\\begin{tabular}" in tex and "48/60" in tex and " -- " in tex
+
+
+def test_proxy_targets_met_not_met_and_not_measured(tmp_path):
+    write_proxy_jobs(tmp_path)
+    df = collect([tmp_path])
+    text = "\n".join(report._proxy_targets(proxy_table(df, proxy_trials(df, proxy_outcome))))
+    assert "- met: (a) robust > base in the proxy on every row" in text
+    assert "- met: (a) the same on the rows the paper tested on hardware (pih 0.128 robust" in text
+    # robust_dr 48/60 >= robust 45/60 on pih 0.128, absent on pih 0.385
+    assert "- not measured: (b) robust_dr >= robust" in text
+    assert "pih 0.385 not measured" in text and "pih 0.128 robust_dr 48/60 vs robust 45/60" in text
+    assert "base 48/120 → 39/120" in text  # sim (5+7+3 + 11+12+10) → proxy (12 + 27)
+    assert "robust 110/120 → 102/120" in text and "robust_dr 55/60 → 48/60" in text
+    assert "took 600 s and 6000 rollouts on average against robust's 200 s and 2000" in text
+    assert "(× 3 the time, × 3 the rollouts; rows with both: pih 0.128)" in text
+
+    # robust_dr worse than robust on its row; base as good as robust on pih 0.385
+    def worse(job):
+        ok = proxy_outcome(job)
+        if ok is None:
+            return None
+        if job["method"] == "robust_dr":
+            return outcomes(5)
+        if job["chamfer_ratio"] == 0.385 and job["method"] == "base":
+            return PROXY[("pih", 0.385)][int(job["seed"])]["robust"]
+        return ok
+
+    text = "\n".join(report._proxy_targets(proxy_table(df, proxy_trials(df, worse))))
+    assert "- NOT met: (a) robust > base in the proxy on every row" in text
+    assert "pih 0.385 robust 57/60 vs base 57/60, b:c 0:0, p = 1" in text
+    assert "- met: (a) the same on the rows the paper tested on hardware" in text
+    assert "- NOT met: (b) robust_dr >= robust" in text
+
+
+def test_proxy_table_without_robust_dr(tmp_path):
+    write_proxy_jobs(tmp_path, with_dr=False)
+    df = collect([tmp_path])
+    pt = proxy_table(df, proxy_trials(df, proxy_outcome))
+    assert len(pt) == 2
+    assert (pt["robust_dr_n_seeds"] == 0).all()
+    assert pt["robust_dr_proxy_k"].isna().all() and pt["dr_p"].isna().all()
+    assert pt["robust_dr_wall_s_mean"].isna().all()
+    assert list(pt["base_proxy_k"]) == [27, 12]
+    view, _ = proxy_views(pt)
+    assert set(view["Robust DMP + DR, sim pooled k/n"]) == {"–"}
+    text = "\n".join(report._proxy_targets(pt))
+    assert "- not measured: (b) robust_dr >= robust" in text
+    assert "not measured (no robust_dr jobs)" in text
+    assert "robust_dr not measured" in text
+
+
+def test_proxy_table_warns_on_missing_trials_and_different_physics(tmp_path):
+    write_proxy_jobs(tmp_path)
+    df = collect([tmp_path])
+    dr0 = df[(df["method"] == "robust_dr") & (df["seed"] == 0)].iloc[0]
+    trials = proxy_trials(df, proxy_outcome, physics_shift=(dr0["sweep"], dr0["job"]))
+    with pytest.warns(UserWarning, match="robust and robust_dr were not tested on the same proxy"):
+        proxy_table(df, trials)
+
+    # seed 2 of base without proxy trials: pooled over seeds 0, 1; paired on those
+    def no_base2(job):
+        return None if (job["method"], job["seed"]) == ("base", 2) else proxy_outcome(job)
+
+    with pytest.warns(UserWarning, match="no proxy trials for 2 job"):
+        pt = proxy_table(df, proxy_trials(df, no_base2))
+    row = pt.iloc[1]
+    assert row["base_proxy_seeds"] == [0, 1] and row["base_proxy_k"] == 10
+    assert row["base_proxy_n"] == 40 and row["paired_seeds"] == 2
+    cell = PROXY[("pih", 0.128)]
+    b = sum(int((cell[s]["robust"] & ~cell[s]["base"]).sum()) for s in (0, 1))
+    assert row["b"] == b
+
+
+FRICTION = {  # (trained μ, world μ) → successes in sim, in the proxy
+    (0.05, 0.05): (9, 7),
+    (0.05, 0.6): (12, 10),
+    (0.6, 0.05): (3, 1),
+    (0.6, 0.6): (15, 14),
+}
+
+
+def write_friction(root):
+    for (mu, world), (k, _) in FRICTION.items():
+        write_job(
+            root,
+            "friction",
+            study="friction",
+            method="base",
+            mu=mu,
+            eval_mu=world,
+            success=outcomes(k),
+            name=f"eval.mu={world},method=base,seed=0,task.mu={mu}",
+        )
+
+
+def friction_outcome(job):
+    if job["study"] != "friction":
+        return proxy_outcome(job)
+    return outcomes(FRICTION[(job["mu"], job["eval_mu"])][1])
+
+
+def test_friction_proxy_table_puts_sim_beside_proxy(tmp_path):
+    write_friction(tmp_path)
+    df = collect([tmp_path])
+    table = friction_proxy_table(df, proxy_trials(df, friction_outcome))
+    got = {
+        (r["mu"], r["eval_mu"]): (r["sim_k"], r["proxy_k"], r["sim_n"], r["proxy_n"])
+        for _, r in table.iterrows()
+    }
+    assert got == {key: (s, p, TRIALS, TRIALS) for key, (s, p) in FRICTION.items()}
+    view = friction_proxy_view(table).set_index("policy")
+    assert view.loc["DMP_0.05", "world mu=0.05 (sim / proxy)"] == "9 / 7"
+    assert view.loc["DMP_0.6", "world mu=0.6 (sim / proxy)"] == "15 / 14"
+    # without proxy trials the proxy side says so
+    empty = pd.DataFrame(columns=["sweep", "job", "trial", "success"])
+    none = friction_proxy_view(friction_proxy_table(df, empty))
+    assert none.set_index("policy").loc["DMP_0.6", "world mu=0.05 (sim / proxy)"] == "3 / –"
+
+
+GAP_LEVELS = [("kc", "low", -0.2), ("kc", "high", 0.2), ("latency", "high", 0.02)] + [
+    ("camera_bias_xy", "low", -5e-4),
+    ("camera_bias_xy", "high", 5e-4),
+]
+
+
+def gap_rows(df):
+    """``gaps.csv`` rows for the Table I jobs of ``df``: success = sim_success + a known
+    offset per method, level and seed (clipped to [0, 20])."""
+    rows = []
+    for _, job in df[df["study"] == "table1"].iterrows():
+        sim = int(job["success"])
+        for i, (key, level, value) in enumerate(GAP_LEVELS):
+            rows.append(
+                {
+                    "sweep": job["sweep"],
+                    "job": job["job"],
+                    "study": "table1",
+                    "task": job["task"],
+                    "chamfer_ratio": job["chamfer_ratio"],
+                    "method": job["method"],
+                    "seed": job["seed"],
+                    "frame": job["frame"],
+                    "key": key,
+                    "level": level,
+                    "value": value,
+                    "success": int(np.clip(sim + gap_offset(job["method"], i, job["seed"]), 0, 20)),
+                    "trials": TRIALS,
+                    "sim_success": sim,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def gap_offset(method, i, seed):
+    return {"base": [-3, 1, -2, 0, -1], "robust": [0, 0, -4, 1, 0]}.get(method, [1] * 5)[i] - (
+        seed == 2 and i == 0
+    )
+
+
+def expected_change(df, method, ratio, i):
+    jobs = df[(df["method"] == method) & (df["chamfer_ratio"] == ratio)]
+    total = 0
+    for _, job in jobs.iterrows():
+        sim = int(job["success"])
+        total += int(np.clip(sim + gap_offset(method, i, job["seed"]), 0, 20)) - sim
+    return total
+
+
+LABELS = [
+    "k_c −20 %",
+    "k_c +20 %",
+    "latency 20 ms",
+    "camera bias x −0.5 mm",
+    "camera bias x +0.5 mm",
+]
+
+
+def test_gap_table_pools_the_change_over_seeds(tmp_path):
+    write_proxy_jobs(tmp_path)
+    df = collect([tmp_path])
+    table = gap_table(gap_rows(df))
+    assert list(table["policy"]) == [
+        "pih 0.385 base",
+        "pih 0.385 robust",
+        "pih 0.128 base",
+        "pih 0.128 robust",
+        "pih 0.128 robust_dr",
+    ]
+    assert [c for c in table.columns if c not in report.GAP_KEYS] == LABELS
+    for _, row in table.iterrows():
+        assert row["seeds"] == 3 and row["trials"] == 3 * TRIALS
+        sim = sum(SIM[(row["task"], row["chamfer_ratio"])][row["method"]])
+        assert row["sim"] == f"{sim}/60"
+        for i, label in enumerate(LABELS):
+            assert row[label] == expected_change(df, row["method"], row["chamfer_ratio"], i)
+    # robust pih 0.385 is at 20/20 twice: +1 is clipped there, so camera bias x −0.5 mm adds 1
+    assert table.set_index("policy").loc["pih 0.385 robust", "camera bias x −0.5 mm"] == 1
+    # base pih 0.128 (5, 7, 3 in sim): −3, −3 and −4 clipped at zero to −3
+    assert table.set_index("policy").loc["pih 0.128 base", "k_c −20 %"] == -9
+    worst = report._gap_worst(gap_rows(df))
+    assert worst[2] == "- pih 0.128 base (sim 15/60, 3 seeds): k_c −20 %: −9; latency 20 ms: −6"
+    assert worst[1] == "- pih 0.385 robust (sim 59/60, 3 seeds): latency 20 ms: −12; k_c −20 %: −1"
+    assert (
+        worst[4]
+        == "- pih 0.128 robust_dr (sim 55/60, 3 seeds): no single range lowers its successes"
+    )
+
+
+def test_gap_labels_carry_units():
+    assert plots.gap_label("kc", -0.2) == "k_c −20 %"
+    assert plots.gap_label("pad_mu", 0.3) == "pad μ +30 %"
+    assert plots.gap_label("latency", 0.02) == "latency 20 ms"
+    assert plots.gap_label("camera_bias_xy", 5e-4) == "camera bias x +0.5 mm"
+    assert plots.gap_label("camera_bias_theta_deg", -1.0) == "camera bias θ −1°"
+    assert plots.gap_label("grasp_offset", -1e-3) == "grasp offset −1 mm"
+    assert plots.gap_label("setpoint_noise", 1e-4) == "set-point noise σ 0.1 mm"
+    assert plots.gap_label("kc", math.nan, "low") == "k_c low"
+
+
+def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
+    write_proxy_jobs(tmp_path)
+    df = collect([tmp_path])
+    gaps = gap_rows(df)
+    # the friction cross-test's pih 0.385 base policies stay out of Table I's panels
+    friction = gaps[(gaps["chamfer_ratio"] == 0.385) & (gaps["method"] == "base")].assign(
+        study="friction", success=0
+    )
+    path = tmp_path / "gaps.png"
+    fig = plots.gap_bars(pd.concat([gaps, friction]), path, rows=list(PAPER_TABLE1))
+    assert path.stat().st_size > 20_000
+    axes = np.asarray(fig.axes).reshape(2, 3)  # rows pih 0.385, pih 0.128; three methods
+    assert axes[0, 0].get_title().startswith("pih 0.385 base: sim 33/60")
+    assert axes[0, 2].get_title() == "pih 0.385 robust_dr: not measured"
+    ax = axes[1, 0]
+    assert ax.get_title() == "pih 0.128 base: sim 15/60 (3 seeds)"
+    assert [t.get_text() for t in ax.get_yticklabels()] == LABELS
+    widths = [p.get_width() for p in ax.patches]
+    assert widths == [expected_change(df, "base", 0.128, i) for i in range(len(LABELS))]
+    widths = [p.get_width() for p in axes[0, 0].patches]
+    assert widths == [expected_change(df, "base", 0.385, i) for i in range(len(LABELS))]
+    assert fig.get_supxlabel() == "change in successes vs sim (of 60 trials)"
+    assert "one at a time" in fig.get_suptitle()
+    assert ax.get_xlim()[0] < 0 < ax.get_xlim()[1]
+
+
+def write_transfer(folder, df, trials_outcome=proxy_outcome):
+    folder.mkdir(parents=True)
+    proxy_trials(df, trials_outcome).to_csv(folder / "trials_proxy.csv", index=False)
+    gap_rows(df).to_csv(folder / "gaps.csv", index=False)
+    world = {"name": "proxy", "pad_mu": 0.3, "kc": 0.2, "latency": 0.02, "camera_bias_xy": 5e-4}
+    (folder / "transfer.json").write_text(json.dumps({"world": world, "jobs": len(df)}))
+
+
+def test_report_cli_with_transfer_writes_the_proxy_sections(tmp_path, monkeypatch, capsys):
+    results = tmp_path / "results"
+    write_proxy_jobs(results)
+    write_friction(results)
+    df = collect([results])
+    write_transfer(tmp_path / "transfer", df, friction_outcome)
+    monkeypatch.setattr(report, "_policy_figures", lambda *a, **k: [])  # no MuJoCo here
+    out = tmp_path / "report"
+    report.main([str(results), "--transfer", str(tmp_path / "transfer"), "--out", str(out)])
+    assert "proxy_rows: 2" in capsys.readouterr().out
+    text = (out / "report.md").read_text()
+    assert "## Table I in the proxy world" in text
+    assert "pad friction ±30 %, each arm's impedance stiffness k_c ±20 %" in text
+    assert "set points 0–20 ms late), and a camera bias within ±0.5 mm" in text
+    assert "- met: (a) robust > base in the proxy on every row" in text
+    assert "- not measured: (b) robust_dr >= robust" in text
+    assert "### Friction cross-test in the proxy world" in text
+    assert "| DMP_0.05 | 9 / 7 | 12 / 10 |" in text and "of 20 trials per cell" in text
+    assert text.index("## Friction study") < text.index("### Friction cross-test in the proxy")
+    assert "## Gap sensitivity: one proxy range at a time" in text
+    assert "- pih 0.128 base (sim 15/60, 3 seeds): k_c −20 %: −9; latency 20 ms: −6" in text
+    assert "- `gaps.png`" in text
+    saved = pd.read_csv(out / "table1_proxy.csv")
+    assert list(saved["robust_proxy_k"]) == [57, 45]
+    assert list(saved["b"]) == [
+        expected_pairs(("pih", 0.385), "base", "robust")[0],
+        expected_pairs(("pih", 0.128), "base", "robust")[0],
+    ]
+    assert "48/60" in (out / "table1_proxy.md").read_text()
+    assert (out / "table1_proxy.tex").read_text().startswith("\\begin{tabular}")
+    assert (out / "gaps.png").stat().st_size > 20_000
+    gaps = pd.read_csv(out / "gaps.csv")
+    assert len(gaps) == 5 and "friction" not in " ".join(gaps["policy"])
+    assert "| pih 0.128 base | 3 | 60 | 15/60 | −9 |" in (out / "gaps.md").read_text()
+    friction = pd.read_csv(out / "friction_proxy.csv")
+    assert sorted(friction["proxy_k"]) == sorted(p for _, p in FRICTION.values())
+
+
+def test_report_cli_transfer_folder_without_trials_fails_in_one_line(tmp_path, capsys):
+    write_proxy_jobs(tmp_path / "results")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit) as err:
+        report.main([str(tmp_path / "results"), "--transfer", str(tmp_path / "empty")])
+    assert err.value.code == 2
+    message = capsys.readouterr().err
+    assert "no trials_proxy.csv in" in message and message.count("\n") == 1
+
+
+def test_the_worst_ranges_keep_ties():
+    keys = [("kc", "low", -0.2), ("kc", "high", 0.2), ("latency", "high", 0.02)]
+    keys += [("mass", "low", -0.2)]
+    changes = [-3, -1, -3, -3]  # three ranges tie for the worst
+    gaps = pd.DataFrame(
+        {
+            "task": "pih",
+            "chamfer_ratio": 0.128,
+            "method": "robust",
+            "seed": 0,
+            "key": [k for k, _, _ in keys],
+            "level": [lv for _, lv, _ in keys],
+            "value": [v for _, _, v in keys],
+            "success": [17 + c for c in changes],
+            "trials": TRIALS,
+            "sim_success": 17,
+        }
+    )
+    assert report._gap_worst(gaps) == [
+        "- pih 0.128 robust (sim 17/20, 1 seed): k_c −20 %: −3; latency 20 ms: −3; mass −20 %: −3"
+    ]
