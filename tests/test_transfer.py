@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import TINY
 from hydra import compose, initialize_config_dir
 
 from mcexp.app import CONF_DIR
@@ -14,19 +15,13 @@ from mcexp.scene import TASKS
 from mcexp.transfer import in_both_worlds, main, proxy_ranges, transfer
 from mcexp.world import apply_bias
 
-TINY = [
-    "optimizer.rollouts=3",
-    "optimizer.updates=2",
-    "method.scenarios=2",
-    "policy.duration=0.3",
-    "policy.n_basis=2",
-    "eval.trials=3",
-]
+# three trials, so that a paired table has more than two rows
+SMALL = [o for o in TINY if not o.startswith("eval.trials=")] + ["eval.trials=3"]
 
 
 def _cfg(overrides):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=["+task=pih", *TINY, *overrides])
+        return compose("config", overrides=["+task=pih", *SMALL, *overrides])
 
 
 @pytest.fixture(scope="module")
