@@ -5,7 +5,11 @@ stages:
   pih:
     cmd: python -m mcexp +task=pih -m hydra.sweep.dir=results/pih
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/task/pih.yaml:
@@ -20,7 +24,11 @@ stages:
   mmpih:
     cmd: python -m mcexp +task=mmpih -m hydra.sweep.dir=results/mmpih
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/task/mmpih.yaml:
@@ -37,7 +45,11 @@ stages:
       python -m mcexp +task=pih -m uncertainty.frame=entrance seed=0
       hydra.sweep.dir=results/pih_entrance
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     outs:
       - results/pih_entrance
@@ -46,7 +58,11 @@ stages:
       python -m mcexp +task=mmpih -m uncertainty.frame=entrance seed=0
       hydra.sweep.dir=results/mmpih_entrance
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     outs:
       - results/mmpih_entrance
@@ -57,7 +73,11 @@ stages:
       python -m mcexp +task=pih -m method=robust_dr world=proxy
       hydra.sweep.dir=results/pih_dr
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/world/proxy.yaml:
@@ -68,7 +88,11 @@ stages:
       python -m mcexp +task=mmpih -m method=robust_dr world=proxy
       hydra.sweep.dir=results/mmpih_dr
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/world/proxy.yaml:
@@ -83,14 +107,22 @@ stages:
         python -m mcexp +experiment=training -m optimizer=cmaes optimizer.sigma=0.005
         optimizer.elitist=false hydra.sweep.dir=results/training/cmaes
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     outs:
       - results/training
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/experiment/friction.yaml:
@@ -99,7 +131,11 @@ stages:
   stability:
     cmd: python -m mcexp +experiment=stability -m hydra.sweep.dir=results/stability
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf
     params:
       - conf/experiment/stability.yaml:
@@ -108,13 +144,13 @@ stages:
       - results/stability
   sensitivity:
     cmd:
-      - python -m mcexp.sensitivity --out results/sensitivity
+      - python -m mcexp.analysis.sensitivity --out results/sensitivity
       - python -m mcexp +experiment=sensitivity -m hydra.sweep.dir=results/sensitivity/trained
       - >-
         python -m mcexp +experiment=sensitivity_theta -m
         hydra.sweep.dir=results/sensitivity/trained_theta
       - >-
-        python -m mcexp.sensitivity --out results/sensitivity
+        python -m mcexp.analysis.sensitivity --out results/sensitivity
         --trained results/sensitivity/trained results/sensitivity/trained_theta
     deps:
       - mcexp
@@ -126,7 +162,7 @@ stages:
     outs:
       - results/sensitivity
   maps:
-    cmd: python -m mcexp.maps results/pih results/mmpih --out results/maps --grid 9
+    cmd: python -m mcexp.analysis.maps results/pih results/mmpih --out results/maps --grid 9
     deps:
       - mcexp
       - results/pih
@@ -137,10 +173,14 @@ stages:
   # proxy's ranges alone at its extremes: the reality-gap rows and the gap sensitivity.
   transfer:
     cmd: >-
-      python -m mcexp.transfer results/pih results/mmpih results/pih_dr results/mmpih_dr
+      python -m mcexp.experiment.transfer results/pih results/mmpih results/pih_dr results/mmpih_dr
       results/friction --gaps --out results/transfer
     deps:
-      - mcexp
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
       - conf/world/proxy.yaml
       - results/pih
       - results/mmpih
@@ -151,7 +191,7 @@ stages:
       - results/transfer
   report:
     cmd: >-
-      python -m mcexp.report results/pih results/mmpih results/pih_dr results/mmpih_dr
+      python -m mcexp.analysis.report results/pih results/mmpih results/pih_dr results/mmpih_dr
       results/pih_entrance results/mmpih_entrance results/friction results/stability
       results/sensitivity --maps results/maps --transfer results/transfer --out results/report
     deps:

@@ -1,9 +1,9 @@
 """mcexp: planning stable, robust multi-contact manipulation.
 
 Implements "A Planning Framework for Stable Robust Multi-Contact Manipulation" (Yang et al.):
-the quasi-static model (:mod:`mcexp.model`), the paper's cost (:mod:`mcexp.costs`), DMPs
-(:mod:`mcexp.dmp`) and black-box optimisers (:mod:`mcexp.optim`).  The core is pure NumPy;
-I/O lives at the edge (:mod:`mcexp.checkpoint`).
+the quasi-static model (:mod:`mcexp.core.model`), the paper's cost (:mod:`mcexp.core.costs`), DMPs
+(:mod:`mcexp.core.dmp`) and black-box optimisers (:mod:`mcexp.core.optim`).  The core is pure NumPy;
+I/O lives at the edge (:mod:`mcexp.experiment.checkpoint`).
 """
 
 import ctypes.util

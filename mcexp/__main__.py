@@ -1,6 +1,6 @@
-"""``python -m mcexp``: the Hydra app (see :mod:`mcexp.app`)."""
+"""``python -m mcexp``: the Hydra app (see :mod:`mcexp.experiment.app`)."""
 
-from mcexp.app import main
+from mcexp.experiment.app import main
 
 if __name__ == "__main__":
     main()

@@ -74,7 +74,7 @@ def tiny_results(tmp_path_factory):
         ]
         run("mcexp", [*args, *TINY], root)
     run(
-        "mcexp.maps",
+        "mcexp.analysis.maps",
         [
             f"{root}/results/pih",
             f"{root}/results/mmpih",
@@ -86,13 +86,13 @@ def tiny_results(tmp_path_factory):
         root,
     )
     run(
-        "mcexp.transfer",
+        "mcexp.experiment.transfer",
         [f"{root}/results/{s}" for s in TRANSFERRED]
         + ["--gaps", "--out", f"{root}/results/transfer"],
         root,
     )
     run(
-        "mcexp.report",
+        "mcexp.analysis.report",
         [f"{root}/results/{s}" for s in EXPERIMENTS]
         + ["--maps", f"{root}/results/maps", "--transfer", f"{root}/results/transfer"]
         + ["--out", f"{root}/results/report"],

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from mcexp.dmp import DMP
+from mcexp.core.dmp import DMP
 
 
 def move(sim, u_goal, duration=1.5, hold=0.5):

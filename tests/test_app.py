@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mcexp import checkpoint
-from mcexp.app import CONF_DIR, precheck
-from mcexp.config import ConfigError, cost_params, criteria, scene_params, validate
-from mcexp.dmp import DMP
-from mcexp.optim import make_optimizer
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
+from mcexp.core.dmp import DMP
+from mcexp.core.optim import make_optimizer
+from mcexp.experiment import checkpoint
+from mcexp.experiment.app import CONF_DIR, precheck
+from mcexp.experiment.config import ConfigError, cost_params, criteria, scene_params, validate
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = sorted(p.stem for p in (CONF_DIR / "task").glob("*.yaml"))
@@ -218,7 +218,7 @@ def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path):
 def test_replay_reproduces_the_trials_and_renders(basic_sweep):
     job = next(basic_sweep.glob("*method=robust*"))
     proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.replay", str(job), "--trial", "1"],
+        [sys.executable, "-m", "mcexp.experiment.replay", str(job), "--trial", "1"],
         capture_output=True,
         text=True,
         timeout=300,

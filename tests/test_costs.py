@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from mcexp import costs, model
+from mcexp.core import costs, model
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 vec2 = hnp.arrays(np.float64, (2,), elements=finite)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.integrate import solve_ivp
 
-from mcexp.dmp import DMP
+from mcexp.core.dmp import DMP
 
 
 @pytest.fixture(scope="module")

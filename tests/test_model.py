@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import random_layout
 
-from mcexp import model
+from mcexp.core import model
 
 KINDS = ["scalar", "per_contact", "matrix"]
 

@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from mcexp import costs
-from mcexp.dmp import DMP
-from mcexp.objective import Objective, divergence_penalty, trajectory_costs
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
+from mcexp.core import costs
+from mcexp.core.dmp import DMP
+from mcexp.experiment.objective import Objective, divergence_penalty, trajectory_costs
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def test_policy_rate_must_fit_the_physics(objective):
 
 def test_bench_quick_reports_its_figures():
     proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.bench", "--quick", "--repeat", "1"],
+        [sys.executable, "-m", "mcexp.experiment.bench", "--quick", "--repeat", "1"],
         capture_output=True,
         text=True,
         check=True,

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from mcexp import checkpoint, optim
-from mcexp.optim import CMAES, PIBB
-from mcexp.optim.pibb import pibb_weights
+from mcexp.core import optim
+from mcexp.core.optim import CMAES, PIBB
+from mcexp.core.optim.pibb import pibb_weights
+from mcexp.experiment import checkpoint
 
 FACTORIES = {
     "pibb": lambda mean, sigma: PIBB(mean, sigma, covariance_decay=0.97),

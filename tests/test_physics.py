@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from physics_helpers import hold, move, straight_insertion
 
-from mcexp import model as qs
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.success import judge
+from mcexp.core import model as qs
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
+from mcexp.sim.success import judge
 
 
 def simulate(scene, controls, poses=(0.0, 0.0, 0.0)):

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from mcexp.app import precheck
-from mcexp.report import PAPER_TABLE1, _targets, table1, wilson
+from mcexp.analysis.report import PAPER_TABLE1, _targets, table1, wilson
+from mcexp.experiment.app import precheck
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
@@ -47,7 +47,16 @@ def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
     assert "${" not in text
     for stage in STAGES.values():
         assert all(str(out).startswith(("results/", "book/_build")) for out in stage["outs"])
-        assert "mcexp" in stage["deps"]
+        code = [d for d in stage["deps"] if d == "mcexp" or d.startswith("mcexp/")]
+        # the module each command runs lies in the code the stage depends on (the layers'
+        # import contract keeps core, sim and experiment from importing analysis)
+        for cmd in stage["cmd"] if isinstance(stage["cmd"], list) else [stage["cmd"]]:
+            words = cmd.split()
+            if words[:2] != ["python", "-m"]:
+                continue
+            module = words[2].split(".")
+            path = "/".join(module[:2]) if len(module) > 1 else "mcexp/__main__.py"
+            assert "mcexp" in code or path in code, (cmd, code)
 
 
 @pytest.mark.skipif(

@@ -2,8 +2,8 @@
 
 import pytest
 
-from mcexp.probe import main, straight_insertion
-from mcexp.uncertainty import PoseUncertainty
+from mcexp.analysis.probe import main, straight_insertion
+from mcexp.core.uncertainty import PoseUncertainty
 
 
 def test_a_straight_insertion_at_the_exact_estimate_succeeds():

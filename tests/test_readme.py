@@ -13,7 +13,7 @@ def test_readme_python_example_runs():
 
 
 def test_readme_own_task_example_is_one_valid_config_file(tmp_path):
-    from mcexp.app import precheck
+    from mcexp.experiment.app import precheck
 
     text = (Path(__file__).parents[1] / "README.md").read_text()
     block = re.search(

@@ -17,9 +17,9 @@ import pytest
 from matplotlib.collections import PathCollection
 from scipy.stats import binomtest
 
-from mcexp import plots, report
-from mcexp.notebook import by_method
-from mcexp.report import (
+from mcexp.analysis import plots, report
+from mcexp.analysis.notebook import by_method
+from mcexp.analysis.report import (
     PAPER_REAL,
     PAPER_TABLE1,
     collect,
@@ -81,7 +81,7 @@ def write_job(
     eval_mu=None,
     extra=None,
 ):
-    """A finished job folder as ``mcexp.job`` writes it (the files the report reads)."""
+    """A finished job folder as ``mcexp.experiment.job`` writes it (the files the report reads)."""
     name = name or f"frame={frame},method={method},seed={seed},task.chamfer_ratio={ratio}"
     job = Path(root) / sweep / name
     job.mkdir(parents=True)
@@ -484,7 +484,7 @@ def test_by_method_picks_one_seed(tmp_path):
 
 
 def test_the_times_table_sums_a_probe_grid_and_reads_the_maps_timing(tmp_path):
-    from mcexp.report import _stage_times
+    from mcexp.analysis.report import _stage_times
 
     grid = tmp_path / "results" / "sensitivity"
     grid.mkdir(parents=True)
@@ -502,8 +502,8 @@ def test_the_times_table_sums_a_probe_grid_and_reads_the_maps_timing(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# The proxy world: Table I, the friction cross-test and the gap sensitivity (mcexp.transfer's
-# trials_proxy.csv and gaps.csv, made here by hand).
+# The proxy world: Table I, the friction cross-test and the gap sensitivity
+# (mcexp.experiment.transfer's trials_proxy.csv and gaps.csv, made here by hand).
 
 PHYSICS = ("pad1_mu_factor", "kc1_factor", "mass_factor", "grasp_offset_mm", "latency_steps")
 

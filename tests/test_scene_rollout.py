@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from physics_helpers import straight_insertion
 
-from mcexp.dmp import DMP
-from mcexp.rollout import Simulator
-from mcexp.scene import TASKS, build_scene, fixture_quat
+from mcexp.core.dmp import DMP
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import TASKS, build_scene, fixture_quat
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_controls_of_the_wrong_shape_are_rejected(pih):
 
 
 def test_render_a_small_frame_and_a_video(pih, tmp_path):
-    from mcexp.render import render_frames, save_video
+    from mcexp.sim.render import render_frames, save_video
 
     controls = straight_insertion(pih, duration=0.2, hold=0.0)
     traj = pih.rollout(controls[None], [0, 0, 0])

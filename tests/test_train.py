@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from mcexp import train as train_mod
-from mcexp.dmp import DMP
-from mcexp.job import exploration
-from mcexp.objective import Objective
-from mcexp.optim import PIBB, make_optimizer
-from mcexp.optim.pibb import pibb_weights
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.train import TrainState, improvement, train
+from mcexp.core.dmp import DMP
+from mcexp.core.optim import PIBB, make_optimizer
+from mcexp.core.optim.pibb import pibb_weights
+from mcexp.experiment import train as train_mod
+from mcexp.experiment.job import exploration
+from mcexp.experiment.objective import Objective
+from mcexp.experiment.train import TrainState, improvement, train
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
 
 def test_exploration_moves_each_control_by_sigma():
@@ -111,7 +111,7 @@ def test_a_real_training_never_ends_above_its_start():
     """pih at smoke size under the paper's camera: the returned policy costs what its
     incumbent cost when it was evaluated (deterministic physics), and no more than the
     straight insertion it started from."""
-    from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
+    from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 
     scene = build_scene("pih")
     dmp = DMP(4, 3, 0.6, 0.01)

@@ -1,4 +1,4 @@
-"""Finished policies in the proxy world: mcexp.transfer and the job's own proxy evaluation."""
+"""Finished policies in the proxy world: mcexp.experiment.transfer and a job's own proxy trials."""
 
 import json
 
@@ -8,12 +8,12 @@ import pytest
 from conftest import TINY
 from hydra import compose, initialize_config_dir
 
-from mcexp.app import CONF_DIR
-from mcexp.config import ConfigError
-from mcexp.job import proxy_trials, run_job
-from mcexp.scene import TASKS
-from mcexp.transfer import in_both_worlds, main, proxy_ranges, transfer
-from mcexp.world import apply_bias
+from mcexp.core.world import apply_bias
+from mcexp.experiment.app import CONF_DIR
+from mcexp.experiment.config import ConfigError
+from mcexp.experiment.job import proxy_trials, run_job
+from mcexp.experiment.transfer import in_both_worlds, main, proxy_ranges, transfer
+from mcexp.sim.scene import TASKS
 
 # three trials, so that a paired table has more than two rows
 SMALL = [o for o in TINY if not o.startswith("eval.trials=")] + ["eval.trials=3"]

@@ -1,18 +1,18 @@
-"""The one sampler of hole poses: where the camera's Gaussian acts (mcexp.uncertainty)."""
+"""The one sampler of hole poses: where the camera's Gaussian acts (mcexp.core.uncertainty)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from mcexp.scene import TASKS, build_scene
-from mcexp.uncertainty import (
+from mcexp.core.uncertainty import (
     PoseUncertainty,
     UncertaintyError,
     entrance_lateral_std,
     frame_from_entrance,
     sample_hole_poses,
 )
+from mcexp.sim.scene import TASKS, build_scene
 
 PIH = TASKS["pih"]
 

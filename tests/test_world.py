@@ -4,10 +4,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from mcexp.config import ConfigError, world_ranges
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.world import (
+from mcexp.core.world import (
     RELATIVE,
     TrialPhysics,
     WorldError,
@@ -17,6 +14,9 @@ from mcexp.world import (
     sample_bias,
     sample_physics,
 )
+from mcexp.experiment.config import ConfigError, world_ranges
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
 PROXY = WorldRanges("proxy", 0.3, 0.3, 0.2, 0.3, 0.2, 0.001, 0.02, 1e-4, 5e-4, 1.0)
 

@@ -1,4 +1,4 @@
-# 20 paired test trials with their own seed; success thresholds (mcexp.success).
+# 20 paired test trials with their own seed; success thresholds (mcexp.sim.success).
 trials: 20
 seed: 2024
 depth_fraction: 0.5

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from mcexp import model as qs
+from mcexp.core import model as qs
 
 __all__ = ["TASKS", "Scene", "SceneParamError", "SceneParams", "build_scene", "fixture_quat"]
 

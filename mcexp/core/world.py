@@ -19,7 +19,7 @@ offsets from ``[−r, r]``, the latency uniformly from the whole steps in ``[0, 
 ranges zero is the model itself: :func:`sample_physics` then draws factors of exactly one and
 offsets of exactly zero, and the simulator reproduces ``sim`` bit for bit.
 
-Pure NumPy: applying the physics to MuJoCo's model is :mod:`mcexp.rollout`'s job.
+Pure NumPy: applying the physics to MuJoCo's model is :mod:`mcexp.sim.rollout`'s job.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mcexp.uncertainty import entrance_from_frame, frame_from_entrance
+from mcexp.core.uncertainty import entrance_from_frame, frame_from_entrance
 
 __all__ = [
     "RELATIVE",
@@ -254,7 +254,7 @@ def sample_bias(rng: np.random.Generator, ranges: WorldRanges) -> np.ndarray:
 
 def apply_bias(hole_poses: np.ndarray, bias: np.ndarray, lever: float) -> np.ndarray:
     """Hole (entrance) poses ``(..., 3)`` moved by the camera's ``bias`` ``(3,)``, which acts on
-    the uncertainty's frame ``lever`` above the entrance (see :mod:`mcexp.uncertainty`)."""
+    the uncertainty's frame ``lever`` above the entrance (see :mod:`mcexp.core.uncertainty`)."""
     bias = np.asarray(bias, dtype=float)
     if not bias.any():
         return np.array(hole_poses, dtype=float)

@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Rectangle
 
-from mcexp import costs
-from mcexp.costs import COMPONENTS
+from mcexp.core import costs
+from mcexp.core.costs import COMPONENTS
 
 __all__ = [
     "friction_region",
@@ -247,7 +247,7 @@ def _spread_ties(values: np.ndarray, step: float) -> np.ndarray:
 
 
 def table1_seeds(table: pd.DataFrame, title: str = ""):
-    """Table I over training seeds, one group per row of ``table`` (:func:`mcexp.report.
+    """Table I over training seeds, one group per row of ``table`` (:func:`mcexp.analysis.report.
     table1`): each seed's successes (points, ties side by side), the pooled count per seed with its
     Wilson 95 % interval (bar), the paper's count (star), base and robust side by side, and
     McNemar's p of robust against base above each group."""

@@ -1,10 +1,11 @@
-"""``python -m mcexp.sensitivity --out DIR [--trials 20] [--seeds 3] [--quick] [--trained DIR...]``.
+"""``python -m mcexp.analysis.sensitivity --out DIR [--trials N] [--seeds N] [--trained D]``.
 
 The sensitivity study: where does the chamfer start to matter, and where does robust beat base?
 
-The probe grid runs the untrained straight insertion (:func:`~mcexp.probe.straight_trials`, the
-Θ = 0 DMP) on every Table I row (:data:`~mcexp.probe.ROWS`) × where the camera's pose error
-acts (:data:`FRAME_CELLS`: the bore entrance, a fixture frame 25 … 100 mm below it, the paper's
+The probe grid runs the untrained straight insertion
+(:func:`~mcexp.analysis.probe.straight_trials`, the Θ = 0 DMP) on every Table I row
+(:data:`~mcexp.analysis.probe.ROWS`) × where the camera's pose error acts
+(:data:`FRAME_CELLS`: the bore entrance, a fixture frame 25 … 100 mm below it, the paper's
 target pose above it) × σθ scale (:data:`THETA_SCALES`) × σx scale (:data:`XY_SCALES`), each
 cell on ``trials × seeds`` test poses (generator entropy ``[2024, s]`` for ``s`` in
 ``range(seeds)``).  A row's scene and simulator are built once for all its cells.  It writes
@@ -34,20 +35,19 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from mcexp import checkpoint
-from mcexp.evaluate import trial_poses
-from mcexp.maps import find_jobs
-from mcexp.probe import ROWS, straight_trials
-from mcexp.report import as_bool, mcnemar, paired_discordant
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.success import REASONS
-from mcexp.uncertainty import (
+from mcexp.analysis.probe import ROWS, straight_trials
+from mcexp.analysis.report import as_bool, mcnemar, paired_discordant
+from mcexp.core.uncertainty import (
     CAMERA_SIGMA_THETA_DEG,
     CAMERA_SIGMA_XY,
     PoseUncertainty,
     entrance_lateral_std,
 )
+from mcexp.experiment.evaluate import trial_poses
+from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
+from mcexp.sim.success import REASONS
 
 __all__ = [
     "EVAL_SEED",
@@ -314,7 +314,7 @@ def trained_table(paths) -> pd.DataFrame:
 def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
     """The probe's heat maps per task under ``folder``: rate over frame × σθ (σx scale 1),
     and over σx × σθ on the target frame; one panel per chamfer ratio."""
-    from mcexp import plots
+    from mcexp.analysis import plots
 
     folder, written = Path(folder), []
     for task, sub in df.groupby("task", sort=False):
@@ -341,10 +341,6 @@ def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
     return written
 
 
-def _csv(df: pd.DataFrame) -> bytes:
-    return df.to_csv(index=False, float_format="%.6g").encode()
-
-
 def run_probe(
     out: str | Path, *, quick: bool = False, trials: int | None = None, seeds: int | None = None
 ) -> pd.DataFrame:
@@ -359,7 +355,7 @@ def run_probe(
         cells, trials, seeds = grid_cells(), trials or 20, seeds or 3
     started = time.perf_counter()
     df = probe_grid(cells, trials, seeds)
-    checkpoint.atomic_write_bytes(out / "probe.csv", _csv(df))
+    write_csv(out / "probe.csv", df, float_format="%.6g")
     heatmaps(df, out / "figures")
     print(f"{len(df)} cells x {trials * seeds} trials in {time.perf_counter() - started:.1f} s")
     return df
@@ -367,7 +363,7 @@ def run_probe(
 
 def _stand_in(args: list[str]) -> None:
     """Run ``python -m ARGS`` from the project's root; its stderr's tail on failure."""
-    from mcexp.notebook import project_root
+    from mcexp.analysis.notebook import project_root
 
     proc = subprocess.run(
         [sys.executable, "-m", *args],
@@ -383,8 +379,9 @@ def _stand_in(args: list[str]) -> None:
 def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
     """For the book: the folders of ``probe.csv`` (``probe``) and of the trained sweeps
     (``trained``), from ``$MCEXP_RESULTS``/``results``; where absent, a stand-in run (the quick
-    probe; the trained sweeps at :data:`mcexp.notebook.SMALL` size) into the notebooks' cache."""
-    from mcexp.notebook import SMALL, results_dir
+    probe; the trained sweeps at :data:`mcexp.analysis.notebook.SMALL` size) into the
+    notebooks' cache."""
+    from mcexp.analysis.notebook import SMALL, results_dir
 
     results = results_dir() / stage
     cache = (
@@ -399,7 +396,7 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
         found["probe"] = results
     else:
         if not (cache / "probe.csv").exists():
-            _stand_in(["mcexp.sensitivity", "--out", str(cache), "--quick"])
+            _stand_in(["mcexp.analysis.sensitivity", "--out", str(cache), "--quick"])
         print(
             f"{results / 'probe.csv'} is absent: ran the quick probe grid instead into {cache}; "
             "run `dvc repro sensitivity` for the full grid"
@@ -447,7 +444,9 @@ def _positive(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = _Parser(prog="python -m mcexp.sensitivity", description=__doc__.split("\n")[2])
+    parser = _Parser(
+        prog="python -m mcexp.analysis.sensitivity", description=__doc__.split("\n")[2]
+    )
     parser.add_argument("--out", default="results/sensitivity", help="output folder")
     parser.add_argument(
         "--trials", type=_positive, default=None, help="test poses per seed (20; quick: 4)"
@@ -472,7 +471,7 @@ def main(argv: list[str] | None = None) -> None:
             table = trained_table(args.trained)
         except ValueError as err:
             parser.error(str(err))
-        checkpoint.atomic_write_bytes(out / "trained.csv", _csv(table))
+        write_csv(out / "trained.csv", table, float_format="%.6g")
         print(table.to_string(index=False))
         return
     run_probe(out, quick=args.quick, trials=args.trials, seeds=args.seeds)

@@ -1,4 +1,4 @@
-"""Atomic JSON/NPZ files and optimiser checkpoints (the I/O edge of :mod:`mcexp.optim`).
+"""Atomic JSON/NPZ files and optimiser checkpoints (the I/O edge of :mod:`mcexp.core.optim`).
 
 A checkpoint is two files, ``<stem>.json`` (settings, the random generator's state) and
 ``<stem>.npz`` (arrays, loaded with ``allow_pickle=False``).  Each is written to a temporary
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcexp import optim
+from mcexp.core import optim
 
 __all__ = [
     "CheckpointError",
@@ -34,12 +34,23 @@ class CheckpointError(ValueError):
     """A checkpoint or result file is missing, partial or corrupt."""
 
 
+def _file_mode() -> int:
+    """The mode a plain ``open()`` would give a new file: ``0o666`` less the umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
+    """Write ``data`` to ``path`` through a temporary file and an atomic rename.
+
+    The file gets the mode the umask gives a new file (``mkstemp``'s 0600 would hide results
+    from a colleague on a shared file system)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, _file_mode())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

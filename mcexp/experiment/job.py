@@ -14,7 +14,6 @@ results are corrupt, or were made with another config, starts afresh.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import logging
 import subprocess
@@ -26,8 +25,12 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from mcexp import checkpoint
-from mcexp.config import (
+from mcexp.core.dmp import DMP
+from mcexp.core.optim import make_optimizer
+from mcexp.core.uncertainty import sample_hole_poses
+from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
+from mcexp.experiment import checkpoint
+from mcexp.experiment.config import (
     cost_params,
     criteria,
     pose_uncertainty,
@@ -35,21 +38,17 @@ from mcexp.config import (
     validate,
     world_ranges,
 )
-from mcexp.dmp import DMP
-from mcexp.evaluate import evaluate_policy, trial_poses
-from mcexp.objective import Objective
-from mcexp.optim import make_optimizer
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.train import FLAT, TrainState, improvement, train
-from mcexp.uncertainty import sample_hole_poses
-from mcexp.world import TrialPhysics, apply_bias, sample_bias, sample_physics
+from mcexp.experiment.evaluate import evaluate_policy, trial_poses
+from mcexp.experiment.jobfolder import write_csv
+from mcexp.experiment.objective import Objective
+from mcexp.experiment.train import FLAT, TrainState, improvement, train
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
-__all__ = ["RESULT_FILES", "load_policy", "run_job"]
+__all__ = ["run_job"]
 
 log = logging.getLogger(__name__)
 
-RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", "metrics.json")
 _PACKAGES = ("mcexp", "mujoco", "dm-control", "numpy", "hydra-core", "cma", "pandas")
 
 
@@ -97,12 +96,6 @@ def _resume(out: Path, digest: str) -> tuple[TrainState, float] | None:
         return None
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    pd.DataFrame(rows).to_csv(buf, index=False)
-    checkpoint.atomic_write_bytes(path, buf.getvalue().encode())
-
-
 def _versions() -> dict:
     out = {}
     for name in _PACKAGES:
@@ -114,7 +107,7 @@ def _versions() -> dict:
 
 
 def _git_commit() -> str | None:
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     try:
         proc = subprocess.run(
             ["git", "-C", str(root), "rev-parse", "HEAD"],
@@ -126,20 +119,6 @@ def _git_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return proc.stdout.strip() or None
-
-
-def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarray]:
-    """``(dmp, theta, u0, uT)`` from a job's ``policy.npz``: enough to replay the controls."""
-    data = checkpoint.load_npz(path)
-    dmp = DMP(
-        int(data["n_dims"]),
-        int(data["n_basis"]),
-        float(data["duration"]),
-        float(data["dt"]),
-        alpha=float(data["alpha"]),
-        width=float(data["width"]),
-    )
-    return dmp, data["theta"], data["u0"], data["uT"]
 
 
 PROXY_STREAM = 1
@@ -176,7 +155,7 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path, proxy: bo
         for i, row in enumerate(rows):
             row.update({k: v[i].item() for k, v in columns.items()})
     if cfg.eval.video and not proxy:
-        from mcexp.replay import render_trial
+        from mcexp.experiment.replay import render_trial
 
         render_trial(scene, test, theta, 0, out / "trial0.mp4")
     return rows
@@ -318,10 +297,10 @@ def run_job(
             "scenario_poses": poses,
         },
     )
-    _write_csv(out / "curve.csv", state.curve)
-    _write_csv(out / "trials.csv", rows)
+    write_csv(out / "curve.csv", state.curve)
+    write_csv(out / "trials.csv", rows)
     if proxy:
-        _write_csv(out / "trials_proxy.csv", proxy_rows)
+        write_csv(out / "trials_proxy.csv", proxy_rows)
     reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
     metrics = {
         "study": cfg.study,

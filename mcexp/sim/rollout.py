@@ -7,7 +7,7 @@ a copy of the compiled model, so no recompilation happens.  :meth:`Simulator.rol
 is the slow twin (``mj_step`` in a Python loop) that the tests compare against.
 
 Every rollout starts from the same settled grasp: the object held still at
-:meth:`~mcexp.scene.Scene.start_pose` while the pads, pushed toward controls ``squeeze`` inside
+:meth:`~mcexp.sim.scene.Scene.start_pose` while the pads, pushed toward controls ``squeeze`` inside
 the grasp faces, come to rest against it.  The object is then released at ``t = 0``.  A
 rollout with other physics starts from that settled grasp too, with its object shifted by its
 grasp offset and its pads relaxed for :data:`RESETTLE_TIME` under its own physics, the object
@@ -25,9 +25,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from mcexp import model as qs
-from mcexp.scene import Scene
-from mcexp.world import TrialPhysics, delay, setpoint_noise
+from mcexp.core import model as qs
+from mcexp.core.world import TrialPhysics, delay, setpoint_noise
+from mcexp.sim.scene import Scene
 
 __all__ = ["MAX_SPEED", "RESETTLE_TIME", "Simulator", "Trajectories"]
 

@@ -1,4 +1,4 @@
-"""``python -m mcexp.report SWEEP... [--maps DIR] [--transfer DIR] [--out DIR]``: tables, figures.
+"""``python -m mcexp.analysis.report SWEEP... [--maps D] [--transfer D] [--out D]``: tables.
 
 Aggregates job folders (pandas) into Table I as CSV, Markdown and LaTeX: per (task, chamfer
 ratio) and method the success counts of every training seed (median, min–max), the counts
@@ -10,8 +10,8 @@ stability study when their jobs are among the inputs, every learning curve, the 
 regions, squeeze forces and trajectories, success scatters and success maps, and a
 ``report.md`` with the targets, the flat training curves and the wall times.
 
-With ``--transfer DIR`` (written by ``python -m mcexp.transfer``) the report also tests the
-policies' transfer: Table I in the proxy world (``trials_proxy.csv``: sim beside proxy per
+With ``--transfer DIR`` (written by ``python -m mcexp.experiment.transfer``) the report also
+tests the policies' transfer: Table I in the proxy world (``trials_proxy.csv``: sim beside proxy per
 method, base, robust and robust_dr, the paired McNemar tests in the proxy, the cost of domain
 randomisation, the paper's real-world numbers), the friction cross-test in the proxy, and the
 one-at-a-time gap sensitivity (``gaps.csv``: which range hurts which policy, ``gaps.png``).
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import io
 import itertools
 import json
 import math
@@ -34,11 +33,12 @@ import pandas as pd
 from omegaconf import OmegaConf
 from scipy.stats import binomtest
 
-from mcexp import checkpoint, plots
-from mcexp.maps import find_jobs
-from mcexp.replay import simulate_job
-from mcexp.scene import TASKS
-from mcexp.train import FLAT, improvement
+from mcexp.analysis import plots
+from mcexp.experiment import checkpoint
+from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.replay import simulate_job
+from mcexp.experiment.train import FLAT, improvement
+from mcexp.sim.scene import TASKS
 
 __all__ = [
     "PAPER_REAL",
@@ -153,8 +153,8 @@ def paired_discordant(
 
 
 def _improvement(path: Path) -> float:
-    """:func:`mcexp.train.improvement` of a ``curve.csv`` (older ones lack ``best_total``:
-    the best mean policy so far stands in)."""
+    """:func:`mcexp.experiment.train.improvement` of a ``curve.csv`` (older ones lack
+    ``best_total``: the best mean policy so far stands in)."""
     if not path.exists():
         return math.nan
     curve = pd.read_csv(path)
@@ -470,7 +470,7 @@ def proxy_table(df: pd.DataFrame, trials_proxy: pd.DataFrame) -> pd.DataFrame:
     if missing:
         warnings.warn(
             f"no proxy trials for {len(missing)} job(s), e.g. {missing[0]}: run "
-            "python -m mcexp.transfer on their sweeps",
+            "python -m mcexp.experiment.transfer on their sweeps",
             stacklevel=2,
         )
     return _paper_order(pd.DataFrame(out))
@@ -943,7 +943,7 @@ def _times(df: pd.DataFrame) -> list[str]:
 def _stage_times(paths, maps: Path | None) -> list[str]:
     """Rows of the times table for the stages that are not sweeps: each probe grid
     (``probe.csv`` at or below ``paths``: its cells' summed wall time) and the success maps
-    (``timing.json`` written by :mod:`mcexp.maps`)."""
+    (``timing.json`` written by :mod:`mcexp.analysis.maps`)."""
     lines = []
     grids = {p for path in map(Path, paths) for p in [path, *path.glob("**/")]}
     for folder in sorted(g for g in grids if (g / "probe.csv").exists()):
@@ -1051,12 +1051,6 @@ def _write(path: Path, text: str) -> None:
     checkpoint.atomic_write_bytes(path, text.encode())
 
 
-def _csv(df: pd.DataFrame) -> str:
-    buf = io.StringIO()
-    df.to_csv(buf, index=False)
-    return buf.getvalue()
-
-
 def _first_seed(g: pd.DataFrame) -> dict[str, pd.Series]:
     """Per method the job of the smallest training seed (the smallest both methods share,
     where they share one): the one policy the scatters and maps show."""
@@ -1158,7 +1152,7 @@ SEEDS_NOTE = (
 
 def _table1_outputs(t1: pd.DataFrame, out: Path, name: str, title: str) -> list[str]:
     view, tex = table1_views(t1)
-    _write(out / f"{name}.csv", _csv(t1))
+    write_csv(out / f"{name}.csv", t1)
     _write(out / f"{name}.md", _markdown(view))
     _write(out / f"{name}.tex", tex)
     return [f"## {title}", "", SEEDS_NOTE, "", _markdown(view)]
@@ -1166,7 +1160,7 @@ def _table1_outputs(t1: pd.DataFrame, out: Path, name: str, title: str) -> list[
 
 PROXY = "Table I in the proxy world"
 PROXY_NOTE = (
-    "The proxy world (`mcexp.world`, `conf/world/proxy.yaml`) stands in for the paper's "
+    "The proxy world (`mcexp.core.world`, `conf/world/proxy.yaml`) stands in for the paper's "
     "hardware, which this reproduction does not have: every finished policy is tested again "
     "on its own 20 held-out trials (the same hole poses as in sim, moved by one camera bias "
     "per run), each trial with its own physics drawn from the proxy's ranges{ranges}. It is "
@@ -1223,15 +1217,19 @@ def _ranges_text(world: dict) -> str:
 
 def read_transfer(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict]:
     """``trials_proxy.csv``, ``gaps.csv`` (None without it) and ``transfer.json`` ({}
-    without it) of a folder written by ``python -m mcexp.transfer``."""
+    without it) of a folder written by ``python -m mcexp.experiment.transfer``."""
     folder = Path(folder)
     path = folder / "trials_proxy.csv"
     if not path.exists():
-        raise ValueError(f"no trials_proxy.csv in {folder}: write it with python -m mcexp.transfer")
+        raise ValueError(
+            f"no trials_proxy.csv in {folder}: write it with python -m mcexp.experiment.transfer"
+        )
     trials = pd.read_csv(path)
     lacking = [c for c in ("sweep", "job", "trial", "success") if c not in trials]
     if lacking:
-        raise ValueError(f"{path}: no column {lacking[0]} (not written by mcexp.transfer?)")
+        raise ValueError(
+            f"{path}: no column {lacking[0]} (not written by mcexp.experiment.transfer?)"
+        )
     gaps = pd.read_csv(folder / "gaps.csv") if (folder / "gaps.csv").exists() else None
     if gaps is not None:
         lacking = [c for c in ("key", "level", "value", "success", "sim_success") if c not in gaps]
@@ -1249,7 +1247,7 @@ def _proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, world: dict, out: Pat
     if pt.empty:
         return pt, [*lines, "No Table I jobs with frame target among the inputs.", ""]
     view, tex = proxy_views(pt)
-    _write(out / "table1_proxy.csv", _csv(pt))
+    write_csv(out / "table1_proxy.csv", pt)
     _write(out / "table1_proxy.md", _markdown(view))
     _write(out / "table1_proxy.tex", tex)
     return pt, [*lines, _markdown(view), *_proxy_targets(pt)]
@@ -1259,7 +1257,11 @@ def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
     """The gap table, ``gaps.png`` and their report.md section; the figure's paths."""
     lines = [f"## {GAPS}", ""]
     if gaps is None:
-        return [], [*lines, "No gaps.csv in the transfer folder (run mcexp.transfer --gaps).", ""]
+        return [], [
+            *lines,
+            "No gaps.csv in the transfer folder (run mcexp.experiment.transfer --gaps).",
+            "",
+        ]
     sel = table1_jobs(df, "target")
     jobs = (
         set(zip(sel["sweep"].astype(str), sel["job"].astype(str), strict=True))
@@ -1270,7 +1272,7 @@ def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
     if mine.empty:
         return [], [*lines, "No Table I job with frame target among the gaps' jobs.", ""]
     table = gap_table(mine)
-    _write(out / "gaps.csv", _csv(table))
+    write_csv(out / "gaps.csv", table)
     view = table.drop(columns=["task", "chamfer_ratio", "method"])
     for label in (c for c in view.columns if c not in GAP_KEYS):
         view[label] = [_change(v) for v in view[label]]
@@ -1287,13 +1289,13 @@ def report(
     transfer: str | Path | None = None,
 ) -> dict:
     """Write every table and figure for the job folders under ``paths`` into ``out``;
-    ``transfer``: a folder written by ``python -m mcexp.transfer`` (the proxy world)."""
+    ``transfer``: a folder written by ``python -m mcexp.experiment.transfer`` (the proxy world)."""
     out = Path(out)
     df = collect(paths)
     if df.empty:
         raise ValueError(f"no finished job folders under {', '.join(map(str, paths))}")
     proxy = None if transfer is None else read_transfer(transfer)
-    _write(out / "jobs.csv", _csv(df))
+    write_csv(out / "jobs.csv", df)
     written = {"jobs": len(df)}
     maps = None if maps is None else Path(maps)
     times = [*_times(df), *_stage_times(paths, maps)]
@@ -1331,7 +1333,7 @@ def report(
     lines += _flat_jobs(df)
     for name, table in (("friction", friction_table(df)), ("stability", stability_table(df))):
         if not table.empty:
-            _write(out / f"{name}.csv", _csv(table))
+            write_csv(out / f"{name}.csv", table)
             _write(out / f"{name}.md", _markdown(table))
             lines += [f"## {name.capitalize()} study", "", _markdown(table)]
             written[name] = len(table)
@@ -1350,7 +1352,7 @@ def _friction_proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, out: Path) -
     """The friction cross-test in sim and in the proxy: files and report.md lines."""
     table = friction_proxy_table(df, trials)
     view = friction_proxy_view(table)
-    _write(out / "friction_proxy.csv", _csv(table))
+    write_csv(out / "friction_proxy.csv", table)
     _write(out / "friction_proxy.md", _markdown(view))
     n = set(table["sim_n"]) | set(table["proxy_n"].dropna())
     per = f"{int(n.pop())}" if len(n) == 1 else "the cell's"
@@ -1365,22 +1367,24 @@ def _friction_proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, out: Path) -
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.report", description=__doc__.split("\n")[0]
+        prog="python -m mcexp.analysis.report", description=__doc__.split("\n")[0]
     )
     parser.add_argument("paths", nargs="+", help="sweep or job folders")
     parser.add_argument("--out", default="results/report")
-    parser.add_argument("--maps", default=None, help="folder written by python -m mcexp.maps")
+    parser.add_argument(
+        "--maps", default=None, help="folder written by python -m mcexp.analysis.maps"
+    )
     parser.add_argument(
         "--transfer",
         default=None,
         metavar="DIR",
-        help="folder written by python -m mcexp.transfer (trials_proxy.csv, gaps.csv)",
+        help="folder written by python -m mcexp.experiment.transfer (trials_proxy.csv, gaps.csv)",
     )
     args = parser.parse_args(argv)
     try:
         written = report(args.paths, args.out, args.maps, args.transfer)
     except ValueError as err:
-        parser.exit(2, f"mcexp.report: error: {err}\n")
+        parser.exit(2, f"mcexp.analysis.report: error: {err}\n")
     print(", ".join(f"{k}: {v}" for k, v in written.items()) + f" -> {args.out}")
 
 

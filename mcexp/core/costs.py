@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mcexp import model
+from mcexp.core import model
 
 __all__ = [
     "COMPONENTS",
@@ -255,7 +255,7 @@ def total_cost(
 
     Shapes: ``z (..., T, 3)`` body poses, ``u (..., T, N, 2)`` controls, ``theta (..., K, P)``
     DMP weights, ``z_tgt (..., 3)`` target pose.  ``points``/``normals`` are the body-frame
-    contact points and outward normals, ``k`` the spring stiffness (see :mod:`mcexp.model`).
+    contact points and outward normals, ``k`` the spring stiffness (see :mod:`mcexp.core.model`).
     Time integrals are sums over the ``T`` samples times ``dt``.  Contact points, normals and
     ``∂zzW`` are those of the model at ``z(t)`` (Eq. arm2center).
 

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcexp import costs
-from mcexp.dmp import DMP
-from mcexp.rollout import Simulator, Trajectories
-from mcexp.world import TrialPhysics
+from mcexp.core import costs
+from mcexp.core.dmp import DMP
+from mcexp.core.world import TrialPhysics
+from mcexp.sim.rollout import Simulator, Trajectories
 
 __all__ = ["Evaluation", "Objective", "divergence_penalty", "trajectory_costs"]
 
@@ -96,7 +96,7 @@ class Objective:
         weights: ``p_s`` ``(S,)``; default uniform.  Normalised to sum to one.
         goal: the DMP goal ``uT`` ``(K,)``, from the estimated hole pose (Section II-D).
         params: the cost's weights and constants.
-        physics: each scenario's physics (``S`` trials of :class:`~mcexp.world.TrialPhysics`);
+        physics: each scenario's physics (``S`` trials of :class:`~mcexp.core.world.TrialPhysics`);
             default: the model's.  The cost's model (contact points, ``k_c``) stays the
             planner's: the physics is what the world does, not what the planner knows.
     """

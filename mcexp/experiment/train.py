@@ -1,6 +1,6 @@
 """Robust DMP–BBO training (Section II-D, Fig. onelevel of the paper).
 
-Scenario hole poses are drawn once per job (:mod:`mcexp.uncertainty`); each update asks the
+Scenario hole poses are drawn once per job (:mod:`mcexp.core.uncertainty`); each update asks the
 optimiser for ``R`` weight vectors, simulates all ``R × S`` rollouts (plus the current mean's
 ``S``) in one batch, forms ``J_r = Σ_s p_s J_r,s`` (Eq. eq:cost) and tells the optimiser.
 
@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from mcexp.costs import COMPONENTS
-from mcexp.objective import Objective
+from mcexp.core.costs import COMPONENTS
+from mcexp.experiment.objective import Objective
 
 __all__ = ["FLAT", "SHRUNK", "TrainState", "improvement", "train"]
 

@@ -1,6 +1,6 @@
 """Evaluation of a trained policy on paired test trials.
 
-The test hole poses are drawn by :func:`mcexp.uncertainty.sample_hole_poses` with the
+The test hole poses are drawn by :func:`mcexp.core.uncertainty.sample_hole_poses` with the
 evaluation's own seed, so they are independent of the training scenarios and the same for every
 policy evaluated with that seed: base and robust DMPs face identical trials.
 """
@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcexp.objective import Objective
-from mcexp.success import SuccessCriteria, grasp_mode, judge
-from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
+from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
+from mcexp.experiment.objective import Objective
+from mcexp.sim.success import SuccessCriteria, grasp_mode, judge
 
 __all__ = ["evaluate_policy", "trial_poses"]
 

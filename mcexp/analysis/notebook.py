@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from mcexp.maps import find_jobs
+from mcexp.experiment.jobfolder import find_jobs
 
 __all__ = ["SMALL", "by_method", "project_root", "results_dir", "sweep", "transferred"]
 
@@ -32,7 +32,7 @@ SMALL = [
 
 
 def project_root() -> Path:
-    return Path(__file__).resolve().parents[1]
+    return Path(__file__).resolve().parents[2]
 
 
 def results_dir() -> Path:
@@ -88,8 +88,9 @@ TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
 
 def transferred() -> tuple[Path, list[Path]]:
     """``(transfer folder, its sweeps)``: ``results/transfer`` (the proxy world's trials and
-    gaps of :data:`TRANSFERRED`), or, where it is absent, ``python -m mcexp.transfer --gaps``
-    run on the sweeps at hand (small stand-ins where those are absent too)."""
+    gaps of :data:`TRANSFERRED`), or, where it is absent, ``python -m
+    mcexp.experiment.transfer --gaps`` run on the sweeps at hand (small stand-ins where those
+    are absent too)."""
     path = results_dir() / "transfer"
     sweeps = [sweep(stage) for stage in TRANSFERRED]
     if (path / "trials_proxy.csv").exists() and (path / "gaps.csv").exists():
@@ -98,7 +99,7 @@ def transferred() -> tuple[Path, list[Path]]:
     cache = _cache() / "transfer"
     if not (cache / "gaps.csv").exists():
         subprocess.run(
-            [sys.executable, "-m", "mcexp.transfer", *map(str, sweeps), "--gaps"]
+            [sys.executable, "-m", "mcexp.experiment.transfer", *map(str, sweeps), "--gaps"]
             + ["--out", str(cache)],
             check=True,
             capture_output=True,

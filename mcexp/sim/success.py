@@ -38,9 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcexp import model as qs
-from mcexp.rollout import Trajectories
-from mcexp.scene import SceneParams
+from mcexp.core import model as qs
+from mcexp.sim.rollout import Trajectories
+from mcexp.sim.scene import SceneParams
 
 __all__ = ["REASONS", "Outcome", "SuccessCriteria", "grasp_mode", "judge"]
 

@@ -1,8 +1,8 @@
-"""``python -m mcexp.probe [KEY=VALUE ...]``: how a plain straight insertion fares per Table I row.
+"""``python -m mcexp.analysis.probe [KEY=VALUE ...]``: a straight insertion per Table I row.
 
 A calibration aid: the Θ = 0 DMP (straight down from the start grasp to a full insertion at the
 estimated pose, no training) on the paired test poses of every Table I row, with scene
-parameters overridden from the command line (any :class:`~mcexp.scene.SceneParams` field,
+parameters overridden from the command line (any :class:`~mcexp.sim.scene.SceneParams` field,
 e.g. ``kc=4000 damping=40 clearance=0.0005``).  It prints successes per row and failure reasons,
 so a calibration's effect on what a base policy faces shows in seconds.
 """
@@ -14,12 +14,12 @@ import dataclasses
 
 import numpy as np
 
-from mcexp.dmp import DMP
-from mcexp.evaluate import evaluate_policy, trial_poses
-from mcexp.objective import Objective
-from mcexp.rollout import Simulator
-from mcexp.scene import SceneParams, build_scene
-from mcexp.uncertainty import PoseUncertainty
+from mcexp.core.dmp import DMP
+from mcexp.core.uncertainty import PoseUncertainty
+from mcexp.experiment.evaluate import evaluate_policy, trial_poses
+from mcexp.experiment.objective import Objective
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import SceneParams, build_scene
 
 __all__ = ["ROWS", "straight_insertion", "straight_trials"]
 
@@ -35,7 +35,7 @@ def straight_insertion(
     uncertainty: PoseUncertainty | None = None,
     **overrides,
 ) -> list[dict]:
-    """Trial rows (see :func:`~mcexp.evaluate.evaluate_policy`) of the straight insertion
+    """Trial rows (see :func:`~mcexp.experiment.evaluate.evaluate_policy`) of the straight insertion
     under ``uncertainty`` (default: the paper's camera on the target pose); ``seed``: an int
     or a list of ints, the entropy of the test poses' generator."""
     scene = build_scene(task, chamfer_ratio=ratio, **overrides)
@@ -65,7 +65,7 @@ def _value(text: str):
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.probe", description=__doc__.split("\n")[0]
+        prog="python -m mcexp.analysis.probe", description=__doc__.split("\n")[0]
     )
     parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
     parser.add_argument("--trials", type=int, default=20)

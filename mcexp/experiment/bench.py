@@ -1,9 +1,9 @@
-"""``python -m mcexp.bench``: where the time of a training update goes, measured side by side.
+"""``python -m mcexp.experiment.bench``: where a training update's time goes, side by side.
 
 On the default ``pih`` scene and horizon it times, in one process:
 
 (a) raw ``mujoco.rollout`` of the same models and controls, one thread per core;
-(b) the project's whole batch evaluation, :meth:`mcexp.objective.Objective.evaluate`:
+(b) the project's whole batch evaluation, :meth:`mcexp.experiment.objective.Objective.evaluate`:
     DMP → controls → rollouts → recorded quantities → costs;
 (c) a sequential reference: one rollout at a time, ``mj_step`` in a Python loop;
 
@@ -25,14 +25,14 @@ import time
 import mujoco
 import numpy as np
 
-from mcexp.dmp import DMP
-from mcexp.evaluate import evaluate_policy
-from mcexp.objective import Objective
-from mcexp.optim import PIBB
-from mcexp.rollout import Simulator
-from mcexp.scene import build_scene
-from mcexp.uncertainty import PoseUncertainty, sample_hole_poses
-from mcexp.world import WorldRanges, apply_bias, sample_bias, sample_physics
+from mcexp.core.dmp import DMP
+from mcexp.core.optim import PIBB
+from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
+from mcexp.core.world import WorldRanges, apply_bias, sample_bias, sample_physics
+from mcexp.experiment.evaluate import evaluate_policy
+from mcexp.experiment.objective import Objective
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -62,7 +62,7 @@ def _sequential(sim: Simulator, controls: np.ndarray, poses: np.ndarray) -> None
 
 def _proxy_against_sim(sim, dmp, goal, rng, *, repeat: int, trials: int = 20):
     """Best times of evaluating one policy on ``trials`` fresh trials in the proxy and in sim."""
-    from mcexp.transfer import proxy_ranges
+    from mcexp.experiment.transfer import proxy_ranges
 
     ranges = WorldRanges(**proxy_ranges())
     unc, params = PoseUncertainty(), sim.scene.params
@@ -190,7 +190,7 @@ def run(
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.bench", description=__doc__.split("\n")[0]
+        prog="python -m mcexp.experiment.bench", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--quick", action="store_true", help="fewer rollouts, under a minute")
     parser.add_argument("--repeat", type=int, default=3, help="take the best of this many runs")

@@ -1,4 +1,4 @@
-"""``python -m mcexp.replay JOB_DIR``: re-simulate a job's policy on its trials, render a video.
+"""``python -m mcexp.experiment.replay JOB_DIR``: re-simulate a job's trials, render a video.
 
 It rebuilds the scene from the job's ``config.yaml``, the controls from ``policy.npz`` alone,
 the hole poses from ``trials.csv``, checks that every trial ends as recorded, and writes
@@ -15,13 +15,13 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp.config import criteria, scene_params
-from mcexp.job import load_policy
-from mcexp.objective import Objective
-from mcexp.render import render_frames, save_video
-from mcexp.rollout import Simulator
-from mcexp.scene import Scene, build_scene
-from mcexp.success import judge
+from mcexp.experiment.config import criteria, scene_params
+from mcexp.experiment.jobfolder import load_policy
+from mcexp.experiment.objective import Objective
+from mcexp.sim.render import render_frames, save_video
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import Scene, build_scene
+from mcexp.sim.success import judge
 
 __all__ = ["load_job", "render_trial", "replay", "simulate_job"]
 
@@ -103,7 +103,7 @@ def replay(
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.replay", description=__doc__.split("\n")[0]
+        prog="python -m mcexp.experiment.replay", description=__doc__.split("\n")[0]
     )
     parser.add_argument("job_dir", help="a job folder written by python -m mcexp")
     parser.add_argument("--trial", type=int, default=0, help="which trial to render")
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> None:
     missing = [n for n in ("config.yaml", "policy.npz", "trials.csv") if not (job / n).exists()]
     if missing:
         print(
-            f"mcexp.replay: error: {job} is not a finished job folder (missing "
+            f"mcexp.experiment.replay: error: {job} is not a finished job folder (missing "
             f"{', '.join(missing)})",
             file=sys.stderr,
         )

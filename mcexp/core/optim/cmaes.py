@@ -17,7 +17,7 @@ from __future__ import annotations
 import cma
 import numpy as np
 
-from mcexp.optim._common import initial, told
+from mcexp.core.optim._common import initial, told
 
 __all__ = ["CMAES"]
 

@@ -1,6 +1,6 @@
-"""``python -m mcexp.transfer SWEEP_DIR... [--out DIR] [--gaps] [--set KEY=VALUE ...]``.
+"""``python -m mcexp.experiment.transfer SWEEP_DIR... [--out DIR] [--gaps] [--set KEY=VALUE ...]``.
 
-Tests finished policies in the proxy world (:mod:`mcexp.world`), the stand-in for the paper's
+Tests finished policies in the proxy world (:mod:`mcexp.core.world`), the stand-in for the paper's
 hardware: every job folder's policy runs on its own paired test trials (the hole poses of
 ``(eval.seed, seed)``, moved by the run's camera bias) with each trial's physics drawn from the
 proxy's ranges (``conf/world/proxy.yaml``, or the job's own ``world`` when it was trained with
@@ -25,7 +25,6 @@ Writes into ``--out`` (default ``results/transfer``):
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 import time
 from pathlib import Path
@@ -34,8 +33,9 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp import checkpoint
-from mcexp.config import (
+from mcexp.core.world import WorldRanges, apply_bias, extremes, physics_at
+from mcexp.experiment import checkpoint
+from mcexp.experiment.config import (
     ConfigError,
     WorldConfig,
     cost_params,
@@ -43,17 +43,16 @@ from mcexp.config import (
     pose_uncertainty,
     world_ranges,
 )
-from mcexp.evaluate import evaluate_policy, trial_poses
-from mcexp.job import proxy_trials
-from mcexp.maps import find_jobs
-from mcexp.objective import Objective
-from mcexp.replay import load_job
-from mcexp.rollout import Simulator
-from mcexp.world import WorldRanges, apply_bias, extremes, physics_at
+from mcexp.experiment.evaluate import evaluate_policy, trial_poses
+from mcexp.experiment.job import proxy_trials
+from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.objective import Objective
+from mcexp.experiment.replay import load_job
+from mcexp.sim.rollout import Simulator
 
 __all__ = ["PROXY_CONFIG", "in_both_worlds", "main", "proxy_ranges", "side_by_side", "transfer"]
 
-PROXY_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "world" / "proxy.yaml"
+PROXY_CONFIG = Path(__file__).resolve().parents[2] / "conf" / "world" / "proxy.yaml"
 KEYS = ("study", "task", "chamfer_ratio", "method", "seed", "mu", "eval_mu", "frame")
 GAP_STREAM = 2
 """The one-at-a-time set-point noise draws from ``default_rng([eval.seed, seed,
@@ -92,12 +91,6 @@ def _keys(job: Path, metrics: dict) -> dict:
     return row
 
 
-def _csv(path: Path, df: pd.DataFrame) -> None:
-    buf = io.StringIO()
-    df.to_csv(buf, index=False)
-    checkpoint.atomic_write_bytes(path, buf.getvalue().encode())
-
-
 def transfer(
     paths, out: str | Path = "results/transfer", *, world: dict | None = None, with_gaps=False
 ) -> dict:
@@ -127,9 +120,9 @@ def transfer(
             trial_rows += [{**keys, **row} for row in rows]
             if with_gaps:
                 gap_rows += _gap_rows(cfg, keys, sim, dmp, theta, goal, job)
-    _csv(out / "trials_proxy.csv", pd.DataFrame(trial_rows))
+    write_csv(out / "trials_proxy.csv", trial_rows)
     if with_gaps:
-        _csv(out / "gaps.csv", pd.DataFrame(gap_rows))
+        write_csv(out / "gaps.csv", gap_rows)
     summary = {
         "world": world,
         "jobs": len(jobs),
@@ -175,9 +168,9 @@ def _gap_rows(cfg, keys, sim, dmp, theta, goal, job: Path) -> list[dict]:
 
 def in_both_worlds(job_dir: str | Path, trial: int = 0, world: dict | None = None):
     """Trial ``trial`` of a job in sim and in the proxy: ``(scene, (sim, proxy)
-    trajectories, (sim, proxy) outcomes)`` (each outcome a :class:`~mcexp.success.Outcome`
+    trajectories, (sim, proxy) outcomes)`` (each outcome a :class:`~mcexp.sim.success.Outcome`
     of one rollout)."""
-    from mcexp.success import judge
+    from mcexp.sim.success import judge
 
     job_dir = Path(job_dir)
     cfg = _job_cfg(job_dir, world or proxy_ranges())
@@ -207,7 +200,7 @@ def side_by_side(
 ) -> tuple[Path, tuple[str, str]]:
     """A video of trial ``trial`` in sim (left) and in the proxy (right), the same policy and
     hole estimate; returns the path and the two outcomes' reasons."""
-    from mcexp.render import render_frames, save_video
+    from mcexp.sim.render import render_frames, save_video
 
     scene, trajs, outcomes = in_both_worlds(job_dir, trial)
     stride = max(1, round(1.0 / (fps * scene.params.timestep)))
@@ -232,7 +225,7 @@ def _parse_set(items: list[str]) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.transfer", description=__doc__.split("\n")[2]
+        prog="python -m mcexp.experiment.transfer", description=__doc__.split("\n")[2]
     )
     parser.add_argument("paths", nargs="+", help="sweep or job folders written by python -m mcexp")
     parser.add_argument("--out", default="results/transfer", help="output folder")
@@ -244,15 +237,15 @@ def main(argv: list[str] | None = None) -> None:
     try:
         world = proxy_ranges(_parse_set(args.set))
     except ConfigError as err:
-        print(f"mcexp.transfer: error: {err}", file=sys.stderr)
+        print(f"mcexp.experiment.transfer: error: {err}", file=sys.stderr)
         sys.exit(2)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing:
-        print(f"mcexp.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
+        print(f"mcexp.experiment.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
         sys.exit(2)
     if not find_jobs(args.paths):
         print(
-            f"mcexp.transfer: error: no finished job folder (with metrics.json) under "
+            f"mcexp.experiment.transfer: error: no finished job folder (with metrics.json) under "
             f"{', '.join(args.paths)}",
             file=sys.stderr,
         )

@@ -19,7 +19,7 @@ MuJoCo's fixture takes, ``(ζx + h sin ζθ, ζy − h cos ζθ, ζθ)``.  Train
 trials, success maps, the probe and the notebooks all draw through :func:`sample_hole_poses`.
 
 Pure NumPy: the scene's geometry comes in as two numbers (``tip_drop``, ``insertion_depth``)
-through any object that has them (:class:`~mcexp.scene.SceneParams`).
+through any object that has them (:class:`~mcexp.sim.scene.SceneParams`).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Success maps: a trained policy over a regular grid of hole offsets (δx, δθ).
 
-``python -m mcexp.maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
+``python -m mcexp.analysis.maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
 re-simulates each job's policy (``policy.npz``, in the scene of its ``config.yaml``) on an
 ``n × n`` grid of bore-entrance poses covering ±span standard deviations of the entrance's
-sideways offset (which the uncertainty's frame sets, :func:`~mcexp.uncertainty.
+sideways offset (which the uncertainty's frame sets, :func:`~mcexp.core.uncertainty.
 entrance_lateral_std`) and of θ (y at the estimate), and writes one CSV per job.
 Re-simulating the stored policies, rather than training again in another sweep, keeps the
 map of exactly the policy that Table I counted.
@@ -12,7 +12,6 @@ map of exactly the policy that Table I counted.
 from __future__ import annotations
 
 import argparse
-import io
 import time
 from pathlib import Path
 
@@ -20,22 +19,13 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp import checkpoint
-from mcexp.config import pose_uncertainty, scene_params
-from mcexp.replay import simulate_job
-from mcexp.uncertainty import PoseUncertainty, entrance_lateral_std
+from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
+from mcexp.experiment import checkpoint
+from mcexp.experiment.config import pose_uncertainty, scene_params
+from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.replay import simulate_job
 
-__all__ = ["find_jobs", "grid_poses", "success_grid"]
-
-
-def find_jobs(paths) -> list[Path]:
-    """Job folders (holding ``metrics.json``) at or below each path, sorted."""
-    jobs: set[Path] = set()
-    for path in map(Path, paths):
-        if (path / "metrics.json").exists():
-            jobs.add(path)
-        jobs.update(p.parent for p in path.glob("**/metrics.json"))
-    return sorted(jobs)
+__all__ = ["grid_poses", "success_grid"]
 
 
 def grid_poses(sigma_x: float, sigma_theta: float, n: int, span: float) -> np.ndarray:
@@ -69,7 +59,7 @@ def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="python -m mcexp.maps", description=__doc__.split("\n")[0]
+        prog="python -m mcexp.analysis.maps", description=__doc__.split("\n")[0]
     )
     parser.add_argument("paths", nargs="+", help="job folders or sweep folders")
     parser.add_argument("--out", default="results/maps", help="folder for the CSV files")
@@ -86,9 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     for job in jobs:
         grid = success_grid(job, args.grid, args.span)
         name = f"{job.parent.name}__{job.name}.csv"
-        buf = io.StringIO()
-        grid.to_csv(buf, index=False)
-        checkpoint.atomic_write_bytes(out / name, buf.getvalue().encode())
+        write_csv(out / name, grid)
         print(f"{name}: {int(grid['success'].sum())}/{len(grid)} grid points succeed")
     timing = {"stage": "maps", "jobs": len(jobs), "wall_s": time.perf_counter() - started}
     checkpoint.save_json(out / "timing.json", timing)  # the report's times table reads it

@@ -14,8 +14,8 @@ An optimiser sees only a flat parameter vector of length ``D`` (the DMP's ``K·P
 
 from __future__ import annotations
 
-from mcexp.optim.cmaes import CMAES
-from mcexp.optim.pibb import PIBB
+from mcexp.core.optim.cmaes import CMAES
+from mcexp.core.optim.pibb import PIBB
 
 __all__ = ["CMAES", "OPTIMIZERS", "PIBB", "from_state", "make_optimizer"]
 

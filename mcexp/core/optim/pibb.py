@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcexp.optim._common import initial, told
+from mcexp.core.optim._common import initial, told
 
 __all__ = ["PIBB", "pibb_weights"]
 

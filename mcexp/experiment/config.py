@@ -3,14 +3,14 @@ simulation.
 
 Groups and their public keys (documented contract): ``task`` (the scene: ``task.name``,
 ``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric field
-of :class:`~mcexp.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
+of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
 ``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
 (``optimizer.name``, ``optimizer.rollouts`` = R, ``optimizer.updates``, ``optimizer.sigma``
 …), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``,
 ``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``,
-``uncertainty.frame`` and ``uncertainty.pivot_depth``: :mod:`mcexp.uncertainty`),
+``uncertainty.frame`` and ``uncertainty.pivot_depth``: :mod:`mcexp.core.uncertainty`),
 ``eval`` (``eval.trials``, ``eval.seed``, success thresholds), ``world`` (the test world:
-``world.name`` sim or proxy and the proxy's ranges, :mod:`mcexp.world`), and the top-level
+``world.name`` sim or proxy and the proxy's ranges, :mod:`mcexp.core.world`), and the top-level
 ``seed``.
 """
 
@@ -26,11 +26,11 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from mcexp.costs import CostParams
-from mcexp.scene import SceneParamError, SceneParams
-from mcexp.success import SuccessCriteria
-from mcexp.uncertainty import PoseUncertainty, UncertaintyError
-from mcexp.world import WorldError, WorldRanges
+from mcexp.core.costs import CostParams
+from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
+from mcexp.core.world import WorldError, WorldRanges
+from mcexp.sim.scene import SceneParamError, SceneParams
+from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
     "Config",

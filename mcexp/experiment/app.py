@@ -24,11 +24,11 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
-from mcexp.config import ConfigError, register, validate
+from mcexp.experiment.config import ConfigError, register, validate
 
 __all__ = ["CONF_DIR", "main", "precheck"]
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 _NO_JOB = {
     "--help",
     "-h",
@@ -176,7 +176,7 @@ def _parallel_jobs() -> int:
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def hydra_main(cfg: DictConfig) -> float:
     """One job: train, evaluate, write the job folder (Hydra's output dir)."""
-    from mcexp.job import run_job
+    from mcexp.experiment.job import run_job
 
     logging.getLogger("mcexp").setLevel(logging.INFO)
     out = Path(HydraConfig.get().runtime.output_dir)

@@ -13,8 +13,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mcexp.rollout import Trajectories
-from mcexp.scene import Scene
+from mcexp.sim.rollout import Trajectories
+from mcexp.sim.scene import Scene
 
 __all__ = ["render_frames", "save_video"]
 
@@ -69,7 +69,7 @@ def render_frames(
 ) -> np.ndarray:
     """RGB frames ``(F, height, width, 3)`` of rollout ``index``, every ``stride`` steps.
 
-    Needs ``traj.state`` (recorded by :class:`~mcexp.rollout.Simulator`).
+    Needs ``traj.state`` (recorded by :class:`~mcexp.sim.rollout.Simulator`).
     """
     if not 0 <= index < traj.z.shape[0]:
         raise ValueError(f"index must be in [0, {traj.z.shape[0]}), got {index}")

@@ -1,0 +1,88 @@
+"""The job folder: its files, and the one place that writes, finds and reads them.
+
+A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
+
+- ``config.yaml``: the resolved config;
+- ``policy.npz``: ``theta (K, P)``, ``u0 (K,)``, ``uT (K,)``, the DMP's ``n_dims``, ``n_basis``,
+  ``duration``, ``dt``, ``alpha``, ``width``, the ``physics_timestep`` and the training
+  ``scenario_poses (S, 3)``: enough to replay the controls without the config;
+- ``curve.csv``: one row per update (every cost component of the mean policy, the best so far);
+- ``trials.csv``: one row per test trial in the model's world (the hole's offset, success,
+  failure reason, depth, tilt, cost, …), and ``trials_proxy.csv`` the same trials in the proxy
+  world (with each trial's drawn physics) when the job ran with ``world=proxy``;
+- ``metrics.json``: written last, the mark of completion;
+- while training, ``checkpoint.json``/``checkpoint.npz``.
+
+Every file is written atomically (:mod:`mcexp.experiment.checkpoint`), JSON, CSV or NPZ.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from mcexp.core.dmp import DMP
+from mcexp.experiment import checkpoint
+
+__all__ = [
+    "METRICS",
+    "RESULT_FILES",
+    "find_jobs",
+    "load_policy",
+    "read_metrics",
+    "read_trials",
+    "write_csv",
+]
+
+METRICS = "metrics.json"
+RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
+"""The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
+
+
+def find_jobs(paths) -> list[Path]:
+    """Finished job folders (holding ``metrics.json``) at or below each path, sorted."""
+    jobs: set[Path] = set()
+    for path in map(Path, paths):
+        if (path / METRICS).exists():
+            jobs.add(path)
+        jobs.update(p.parent for p in path.glob(f"**/{METRICS}"))
+    return sorted(jobs)
+
+
+def write_csv(path: str | Path, table: pd.DataFrame | list[dict], **to_csv) -> None:
+    """Write a table (a DataFrame or rows) as CSV, atomically; ``to_csv``: pandas options."""
+    df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
+    buf = io.StringIO()
+    df.to_csv(buf, index=False, **to_csv)
+    checkpoint.atomic_write_bytes(Path(path), buf.getvalue().encode())
+
+
+def read_metrics(job: str | Path) -> dict:
+    """A job's ``metrics.json``."""
+    return checkpoint.load_json(Path(job) / METRICS)
+
+
+def read_trials(job: str | Path, world: str = "sim") -> pd.DataFrame:
+    """A job's test trials in ``world`` (``sim``: ``trials.csv``; ``proxy``:
+    ``trials_proxy.csv``)."""
+    name = "trials.csv" if world == "sim" else f"trials_{world}.csv"
+    return pd.read_csv(Path(job) / name)
+
+
+def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarray]:
+    """``(dmp, theta, u0, uT)`` from a job's ``policy.npz`` (or the job folder): enough to
+    replay the controls."""
+    path = Path(path)
+    data = checkpoint.load_npz(path / "policy.npz" if path.is_dir() else path)
+    dmp = DMP(
+        int(data["n_dims"]),
+        int(data["n_basis"]),
+        float(data["duration"]),
+        float(data["dt"]),
+        alpha=float(data["alpha"]),
+        width=float(data["width"]),
+    )
+    return dmp, data["theta"], data["u0"], data["uT"]
