@@ -21,5 +21,5 @@ def hold(sim, seconds):
 def straight_insertion(sim, duration=2.0, hold=0.5):
     """Straight down from the start to a full insertion at the estimated hole pose."""
     scene = sim.scene
-    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose()))
+    goal = scene.insertion_goal()
     return move(sim, goal, duration, hold)

@@ -9,8 +9,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
+import yaml
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from mcexp.core.dmp import DMP
 from mcexp.core.optim import make_optimizer
@@ -46,6 +49,30 @@ def test_every_group_option_composes_and_instantiates(group, option):
 
 
 @pytest.mark.parametrize("task", TASKS)
+def test_every_task_file_composes_to_the_scene_of_its_name(task):
+    """A task is declared once: its file holds what differs from the defaults, and the
+    composed config gives the scene's own task, field for field."""
+    from mcexp.sim.scene import TASKS as SCENE_TASKS
+
+    assert scene_params(compose_cfg([f"+task={task}"])) == SCENE_TASKS[task]
+    text = yaml.safe_load((CONF_DIR / "task" / f"{task}.yaml").read_text())["task"]
+    defaults = SCENE_TASKS["pih"]
+    same = [k for k, v in text.items() if k != "name" and getattr(defaults, k) == v]
+    assert task == "pih" or not same, f"{task}.yaml repeats defaults: {same}"
+
+
+def test_the_table1_sweeps_are_the_papers_rows():
+    from mcexp.core.paper import TABLE1_ROWS
+
+    rows = []
+    for task in ("pih", "mmpih"):
+        params = yaml.safe_load((CONF_DIR / "task" / f"{task}.yaml").read_text())["hydra"]
+        ratios = str(params["sweeper"]["params"]["task.chamfer_ratio"]).split(",")
+        rows += [(task, float(r)) for r in ratios]
+    assert tuple(rows) == TABLE1_ROWS
+
+
+@pytest.mark.parametrize("task", TASKS)
 def test_every_task_config_builds_a_scene_that_settles(task):
     """Shared invariants over every task file: a scene, a settled finite start, names."""
     cfg = compose_cfg([f"+task={task}"])
@@ -62,6 +89,14 @@ def test_public_keys_exist_with_their_defaults():
     assert cfg.optimizer.rollouts == 15 and cfg.eval.trials == 20
     assert cfg.uncertainty.sigma_xy == pytest.approx(0.34e-3)
     assert cfg.uncertainty.sigma_theta_deg == pytest.approx(3.63)
+    # each public key holds the value its group file (read here with plain YAML) gives it
+    files = {
+        "task": CONF_DIR / "task" / "pih.yaml",
+        "method": CONF_DIR / "method" / "robust.yaml",
+        "optimizer": CONF_DIR / "optimizer" / "pibb.yaml",
+        "eval": CONF_DIR / "eval" / "default.yaml",
+        "": CONF_DIR / "config.yaml",
+    }
     for key in (
         "task.chamfer_ratio",
         "task.mu",
@@ -71,10 +106,10 @@ def test_public_keys_exist_with_their_defaults():
         "eval.seed",
         "seed",
     ):
-        node = cfg
-        for part in key.split("."):
-            node = node[part]
-        assert node is not None, key
+        group, _, leaf = key.rpartition(".")
+        data = yaml.safe_load(files[group].read_text())
+        expected = data["task"][leaf] if group == "task" else data[leaf]
+        assert OmegaConf.select(cfg, key) == expected, key
 
 
 def mcexp(args, cwd, timeout=300, check=True):
@@ -123,9 +158,10 @@ def basic_sweep(tmp_path_factory):
 def test_tiny_sweep_writes_complete_job_folders(basic_sweep):
     metrics = job_metrics(basic_sweep)
     assert len(metrics) == 2
-    for m in metrics.values():
+    for job, m in metrics.items():
         assert m["task"] == "pih" and m["chamfer_ratio"] == 0.256 and m["trials"] == 2
-        assert m["updates"] == 2 and 0 <= m["success"] <= 2
+        trials = pd.read_csv(basic_sweep / job / "trials.csv")
+        assert m["updates"] == 2 and m["success"] == int(trials["success"].sum())
         assert set(m["final_cost"]) == {
             "total",
             "terminal",

@@ -73,6 +73,9 @@ def test_every_chapter_is_built_without_warnings(built):
     assert "is absent" not in (html / "notebooks" / "05_table1.html").read_text()
     physics = (html / "notebooks" / "04_physics.html").read_text()
     assert physics.count("<video") == 2 and "base: <b>" in physics and "robust: <b>" in physics
+    # no page prints this machine's folders
+    for page in (html / "notebooks").glob("*.html"):
+        assert str(ROOT) not in page.read_text(), page.name
     gap = (html / "notebooks" / "10_reality_gap.html").read_text()
     assert gap.count("<video") == 1 and ", proxy <b>" in gap and "is absent" not in gap
 

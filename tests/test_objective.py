@@ -1,6 +1,7 @@
 """The batch evaluation: rollouts in one batch, costs per scenario, divergence penalty."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -77,16 +78,14 @@ def test_bench_quick_reports_its_figures():
         timeout=300,
     )
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    for key in (
-        "raw_steps_per_s",
-        "project_steps_per_s",
-        "sequential_steps_per_s",
-        "update_s",
-        "threads",
-        "proxy_eval_s",
-        "sim_eval_s",
-    ):
-        assert result[key] > 0
-    assert "b/a = " in proc.stdout and "b/c = " in proc.stdout
+    # the printed ratios are the ratios of the printed rates, and every figure is in the text
+    raw, project, seq = (result[f"{k}_steps_per_s"] for k in ("raw", "project", "sequential"))
+    assert result["b_over_a"] == pytest.approx(project / raw)
+    assert result["b_over_c"] == pytest.approx(project / seq)
+    assert f"b/a = {project / raw:.3f}" in proc.stdout
+    assert f"b/c = {project / seq:.2f}" in proc.stdout
+    assert f"{raw:12,.0f} steps/s" in proc.stdout and f"{seq:12,.0f} steps/s" in proc.stdout
+    assert f"R = 15, S = 20: {result['update_s']:.2f} s" in proc.stdout
+    assert result["threads"] == os.cpu_count() and result["quick"] is True
     assert result["proxy_over_sim"] == pytest.approx(result["proxy_eval_s"] / result["sim_eval_s"])
     assert f"d/e = {result['proxy_over_sim']:.3f}" in proc.stdout

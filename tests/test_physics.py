@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from physics_helpers import hold, move, straight_insertion
 
-from mcexp.core import model as qs
+from mcexp.core import model as quasistatic
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import judge
@@ -31,7 +31,7 @@ def test_free_grasp_settles_at_the_closed_form_equilibrium(shift):
 
     _, traj = simulate(scene, controls)
     u_final = traj.controls[0, -1]
-    expected = qs.dual_arm_equilibrium(u_final)
+    expected = quasistatic.dual_arm_equilibrium(u_final)
     np.testing.assert_allclose(traj.z[0, -1, :2], expected[:2], atol=1e-3)
     assert abs(traj.z[0, -1, 2] - expected[2]) < np.deg2rad(1.0)
 
@@ -50,14 +50,14 @@ def test_aligned_controls_hold_and_crossed_controls_rotate_away():
     wide = build_scene("pih", with_hole=False, gravity=0.0, kc=kc)
     sim, traj = simulate(wide, torque_nudge)
     u = traj.controls[0, -1]
-    assert qs.hessian_zz(sim.z0, sim.u0, wide.points, kc)[2, 2] > 0
-    expected = qs.dual_arm_equilibrium(u)[2]  # a small turn toward the nudged targets
+    assert quasistatic.hessian_zz(sim.z0, sim.u0, wide.points, kc)[2, 2] > 0
+    expected = quasistatic.dual_arm_equilibrium(u)[2]  # a small turn toward the nudged targets
     assert abs(traj.z[0, -1, 2] - expected) < np.deg2rad(1.0)
     assert np.abs(traj.z[0, :, 2]).max() < 2 * abs(expected)
 
     thin = build_scene("thin", with_hole=False, gravity=0.0, kc=kc, squeeze=0.025)
     sim, traj = simulate(thin, torque_nudge)
-    assert qs.hessian_zz(sim.z0, sim.u0, thin.points, kc)[2, 2] < 0  # controls cross
+    assert quasistatic.hessian_zz(sim.z0, sim.u0, thin.points, kc)[2, 2] < 0  # controls cross
     assert np.abs(traj.z[0, :, 2]).max() > np.deg2rad(30)  # it rotates away
 
 
@@ -82,8 +82,8 @@ def test_measured_pad_forces_match_the_springs():
         _, traj = simulate(scene, lambda sim: hold(sim, 1.0))
         k = -1  # quasi-static: the last step of a held grasp
         z, u = traj.z[0, k], traj.controls[0, k]
-        spring = scene.params.kc * (u - qs.contact_points(z, scene.points))
-        n = qs.contact_normals(z, scene.normals)
+        spring = scene.params.kc * (u - quasistatic.contact_points(z, scene.points))
+        n = quasistatic.contact_normals(z, scene.normals)
         normal = -np.sum(spring * n, axis=-1)
         tangential = np.abs(spring[:, 0] * n[:, 1] - spring[:, 1] * n[:, 0])
         np.testing.assert_allclose(traj.normal_force[0, k], normal, rtol=0.1)

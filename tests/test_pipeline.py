@@ -134,7 +134,15 @@ def test_tiny_paper_writes_every_table(tiny_results):
     assert list(friction["policy"]) == ["DMP_0.05", "DMP_0.6"] and friction.shape == (2, 3)
     stability = pd.read_csv(report / "stability.csv")
     assert list(stability["policy"]) == ["DMP_st", "DMP_unst"]
-    assert stability["crossed_fraction"].between(0, 1).all()
+    # each policy's crossed fraction is the mean over its own trials' (an independent read)
+    alpha4 = {
+        float(yaml.safe_load((j / "config.yaml").read_text())["cost"]["alpha"][3]): j
+        for j in (p.parent for p in (tiny_results / "stability").glob("*/metrics.json"))
+    }
+    assert sorted(alpha4) == sorted(stability["alpha4"])
+    for _, row in stability.iterrows():
+        trials = pd.read_csv(alpha4[float(row["alpha4"])] / "trials.csv")
+        assert row["crossed_fraction"] == pytest.approx(trials["crossed_fraction"].mean())
     text = (report / "report.md").read_text()
     assert "## Table I" in text and "elapsed (min)" in text
     maps_row = next(line for line in text.splitlines() if line.startswith("| maps |"))

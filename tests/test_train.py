@@ -116,7 +116,7 @@ def test_a_real_training_never_ends_above_its_start():
     scene = build_scene("pih")
     dmp = DMP(4, 3, 0.6, 0.01)
     poses = sample_hole_poses(np.random.default_rng(0), PoseUncertainty(), scene.params, 3)
-    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+    goal = scene.insertion_goal().ravel()
     with Simulator(scene, nthread=1) as sim:
         obj = Objective(sim, dmp, poses, goal)
         opt = make_optimizer("pibb", np.zeros(dmp.n_weights), exploration(dmp, 0.005), popsize=4)

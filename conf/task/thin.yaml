@@ -4,8 +4,5 @@
 # (u1 - u2)·(c1 - c2) < 0 (Eq. c_st:dual). The start squeezes 10 mm per side: stable.
 task:
   name: thin
-  n_pegs: 1
   grasp_width: 0.02
-  chamfer_ratio: 0.385
-  mu: 0.6
   squeeze: 0.01

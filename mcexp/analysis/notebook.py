@@ -19,7 +19,7 @@ import yaml
 
 from mcexp.experiment.jobfolder import find_jobs
 
-__all__ = ["SMALL", "by_method", "project_root", "results_dir", "sweep", "transferred"]
+__all__ = ["SMALL", "by_method", "project_root", "results_dir", "shown", "sweep", "transferred"]
 
 SMALL = [
     "optimizer.rollouts=6",
@@ -40,6 +40,22 @@ def results_dir() -> Path:
     return Path(os.environ.get("MCEXP_RESULTS", project_root() / "results"))
 
 
+def shown(path: str | os.PathLike) -> str:
+    """``path`` as a page may print it, without this machine's folders: relative to the
+    results folder (``results/…``), the notebooks' cache (``<cache>/…``) or the project."""
+    path = Path(path).resolve()
+    for base, name in (
+        (results_dir(), "results"),
+        (_cache(), "<cache>"),
+        (project_root(), "."),
+    ):
+        try:
+            return str(Path(name) / path.relative_to(Path(base).resolve()))
+        except ValueError:
+            continue
+    return path.name
+
+
 def _stage_args(stage: str) -> list[str]:
     stages = yaml.safe_load((project_root() / "dvc.yaml").read_text())["stages"]
     return [
@@ -52,7 +68,7 @@ def sweep(stage: str) -> Path:
     ``stability``); runs a small version of it when the results are absent."""
     path = results_dir() / stage
     if find_jobs([path]):
-        print(f"results: {path}")
+        print(f"results: {shown(path)}")
         return path
     cache = _cache() / stage
     if not find_jobs([cache]):
@@ -70,8 +86,8 @@ def sweep(stage: str) -> Path:
             cwd=project_root(),
         )
     print(
-        f"{path} is absent: ran a small configuration instead ({' '.join(SMALL)}) "
-        f"into {cache}; run `make repro` for the full results"
+        f"{shown(path)} is absent: ran a small configuration instead ({' '.join(SMALL)}) "
+        f"into {shown(cache)}; run `make repro` for the full results"
     )
     return cache
 
@@ -94,7 +110,7 @@ def transferred() -> tuple[Path, list[Path]]:
     path = results_dir() / "transfer"
     sweeps = [sweep(stage) for stage in TRANSFERRED]
     if (path / "trials_proxy.csv").exists() and (path / "gaps.csv").exists():
-        print(f"results: {path}")
+        print(f"results: {shown(path)}")
         return path, sweeps
     cache = _cache() / "transfer"
     if not (cache / "gaps.csv").exists():
@@ -105,7 +121,9 @@ def transferred() -> tuple[Path, list[Path]]:
             capture_output=True,
             cwd=project_root(),
         )
-    print(f"{path} is absent: tested the sweeps above in the proxy world into {cache}")
+    print(
+        f"{shown(path)} is absent: tested the sweeps above in the proxy world into {shown(cache)}"
+    )
     return cache, sweeps
 
 

@@ -15,6 +15,7 @@ import dataclasses
 import numpy as np
 
 from mcexp.core.dmp import DMP
+from mcexp.core.paper import TABLE1_ROWS
 from mcexp.core.uncertainty import PoseUncertainty
 from mcexp.experiment.evaluate import evaluate_policy, trial_poses
 from mcexp.experiment.objective import Objective
@@ -23,7 +24,7 @@ from mcexp.sim.scene import SceneParams, build_scene
 
 __all__ = ["ROWS", "straight_insertion", "straight_trials"]
 
-ROWS = (("pih", 0.385), ("pih", 0.256), ("pih", 0.128), ("mmpih", 0.192), ("mmpih", 0.128))
+ROWS = TABLE1_ROWS
 
 
 def straight_insertion(
@@ -50,7 +51,7 @@ def straight_trials(sim: Simulator, poses: np.ndarray) -> list[dict]:
     cells reuses with one scene and one simulator."""
     scene = sim.scene
     dmp = DMP(4, 2, 2.0, 0.01)
-    goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+    goal = scene.insertion_goal().ravel()
     return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
 
 

@@ -34,6 +34,7 @@ from omegaconf import OmegaConf
 from scipy.stats import binomtest
 
 from mcexp.analysis import plots
+from mcexp.core.paper import TABLE1, TABLE1_REAL
 from mcexp.experiment import checkpoint
 from mcexp.experiment.jobfolder import find_jobs, write_csv
 from mcexp.experiment.replay import simulate_job
@@ -58,22 +59,11 @@ __all__ = [
     "wilson",
 ]
 
-PAPER_TABLE1 = {
-    ("pih", 0.385): (12, 17),
-    ("pih", 0.256): (9, 17),
-    ("pih", 0.128): (6, 17),
-    ("mmpih", 0.192): (8, 18),
-    ("mmpih", 0.128): (5, 16),
-}
-"""The paper's Table I, simulation rows: (task, chamfer ratio) → (base, robust) of 20."""
-
-PAPER_REAL = {
-    ("pih", 0.128): (2, 18),
-    ("mmpih", 0.192): (7, 17),
-    ("mmpih", 0.128): (1, 16),
-}
-"""The paper's Table I, real-world rows (hardware): (task, chamfer ratio) → (base, robust)
-of 20; the other rows have no real-world number."""
+PAPER_TABLE1 = TABLE1
+"""The paper's Table I, simulation rows (:data:`mcexp.core.paper.TABLE1`)."""
+PAPER_REAL = TABLE1_REAL
+"""The paper's Table I, real-world rows (:data:`mcexp.core.paper.TABLE1_REAL`); the other
+rows have no real-world number."""
 
 METHODS = ("base", "robust")
 PROXY_METHODS = ("base", "robust", "robust_dr")

@@ -381,7 +381,7 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
     (``trained``), from ``$MCEXP_RESULTS``/``results``; where absent, a stand-in run (the quick
     probe; the trained sweeps at :data:`mcexp.analysis.notebook.SMALL` size) into the
     notebooks' cache."""
-    from mcexp.analysis.notebook import SMALL, results_dir
+    from mcexp.analysis.notebook import SMALL, results_dir, shown
 
     results = results_dir() / stage
     cache = (
@@ -392,19 +392,20 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
     )
     found: dict[str, Path] = {}
     if (results / "probe.csv").exists():
-        print(f"results: {results / 'probe.csv'}")
+        print(f"results: {shown(results / 'probe.csv')}")
         found["probe"] = results
     else:
         if not (cache / "probe.csv").exists():
             _stand_in(["mcexp.analysis.sensitivity", "--out", str(cache), "--quick"])
         print(
-            f"{results / 'probe.csv'} is absent: ran the quick probe grid instead into {cache}; "
+            f"{shown(results / 'probe.csv')} is absent: ran the quick probe grid instead into "
+            f"{shown(cache)}; "
             "run `dvc repro sensitivity` for the full grid"
         )
         found["probe"] = cache
     sweeps = {"trained": "sensitivity", "trained_theta": "sensitivity_theta"}
     if all(find_jobs([results / name]) for name in sweeps):
-        print(f"results: {results / 'trained'}, {results / 'trained_theta'}")
+        print(f"results: {shown(results / 'trained')}, {shown(results / 'trained_theta')}")
         found["trained"] = results
         return found
     for name, experiment in sweeps.items():
@@ -419,8 +420,9 @@ def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
                 ]
             )
     print(
-        f"{results / 'trained'} is absent: trained a small configuration instead "
-        f"({' '.join(SMALL)}) into {cache}; run `dvc repro sensitivity` for the full results"
+        f"{shown(results / 'trained')} is absent: trained a small configuration instead "
+        f"({' '.join(SMALL)}) into {shown(cache)}; run `dvc repro sensitivity` for the full "
+        "results"
     )
     found["trained"] = cache
     return found

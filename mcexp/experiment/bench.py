@@ -94,7 +94,7 @@ def run(
     rng = np.random.default_rng(0)
     with Simulator(scene, nthread=nthread) as sim:
         dmp = DMP(4, 10, duration, policy_dt)
-        goal = scene.grasp_controls(scene.target_pose(scene.nominal_pose())).ravel()
+        goal = scene.insertion_goal().ravel()
         sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
         r_main = 15
         s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts

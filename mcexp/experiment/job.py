@@ -137,7 +137,7 @@ def proxy_trials(cfg, geometry, timestep: float) -> tuple[np.ndarray, TrialPhysi
     return apply_bias(poses, bias, unc.lever(geometry)), physics, bias
 
 
-def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path, proxy: bool = False):
+def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = False):
     """The policy on the paired test trials of ``(eval.seed, seed)`` in the world ``scene``
     (and, with ``proxy``, the proxy's physics): every method trained with one seed faces the
     same trials, and each training seed its own held-out set."""
@@ -148,7 +148,7 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out: Path, proxy: bo
         poses = trial_poses(
             [cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), scene.params, cfg.eval.trials
         )
-    test = Objective(sim, dmp, poses, goal, params=costs_cfg, physics=physics)
+    test = Objective(sim, dmp, poses, goal, params=cost, physics=physics)
     rows = evaluate_policy(test, theta, criteria(cfg))
     if physics is not None:
         columns = physics.as_columns()
@@ -205,7 +205,7 @@ def run_job(
     checkpoint.atomic_write_bytes(out / "config.yaml", OmegaConf.to_yaml(resolved).encode())
 
     scene = build_scene(params)
-    m, o, p = cfg.method, cfg.optimizer, cfg.policy
+    m, o, policy = cfg.method, cfg.optimizer, cfg.policy
     scenario_seed, optimizer_seed = np.random.SeedSequence(cfg.seed).spawn(2)
     estimate = scene.nominal_pose()
     poses = (
@@ -215,15 +215,15 @@ def run_job(
             np.random.default_rng(scenario_seed), pose_uncertainty(cfg), params, m.scenarios
         )
     )
-    goal = scene.grasp_controls(scene.target_pose(estimate)).ravel()
-    dmp = DMP(4, p.n_basis, p.duration, p.dt, alpha=p.alpha)
-    costs_cfg = cost_params(cfg)
+    goal = scene.insertion_goal(estimate).ravel()
+    dmp = DMP(4, policy.n_basis, policy.duration, policy.dt, alpha=policy.alpha)
+    cost = cost_params(cfg)
     threads = threads_for_job(cfg, parallel_jobs)
     physics = training_physics(cfg, poses.shape[0], params.timestep)
     proxy = cfg.world.name == "proxy"
 
     with Simulator(scene, nthread=threads) as sim:
-        objective = Objective(sim, dmp, poses, goal, params=costs_cfg, physics=physics)
+        objective = Objective(sim, dmp, poses, goal, params=cost, physics=physics)
         resumed = _resume(out, digest)
         if resumed is None:
             opt = make_optimizer(
@@ -266,16 +266,16 @@ def run_job(
         final = objective.evaluate(theta[None])
         world = params if cfg.eval.mu is None else params.with_(mu=cfg.eval.mu)
         if world == params:
-            rows = _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out)
+            rows = _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out)
             if proxy:
-                proxy_rows = _evaluate(cfg, scene, sim, dmp, theta, goal, costs_cfg, out, True)
+                proxy_rows = _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out, True)
     if world != params:
         world_scene = build_scene(world)
         with Simulator(world_scene, nthread=threads) as world_sim:
-            rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out)
+            rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, cost, out)
             if proxy:
                 proxy_rows = _evaluate(
-                    cfg, world_scene, world_sim, dmp, theta, goal, costs_cfg, out, True
+                    cfg, world_scene, world_sim, dmp, theta, goal, cost, out, True
                 )
 
     s = poses.shape[0]
@@ -287,11 +287,11 @@ def run_job(
             "theta": theta,
             "u0": sim.u0.ravel(),
             "uT": goal,
-            "dt": p.dt,
-            "duration": p.duration,
-            "n_basis": p.n_basis,
+            "dt": policy.dt,
+            "duration": policy.duration,
+            "n_basis": policy.n_basis,
             "n_dims": 4,
-            "alpha": p.alpha,
+            "alpha": policy.alpha,
             "width": dmp.width,
             "physics_timestep": scene.params.timestep,
             "scenario_poses": poses,

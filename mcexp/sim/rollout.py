@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from mcexp.core import model as qs
+from mcexp.core import model as quasistatic
 from mcexp.core.world import TrialPhysics, delay, setpoint_noise
 from mcexp.sim.scene import Scene
 
@@ -84,7 +84,7 @@ class Trajectories:
 
     @cached_property
     def contacts(self) -> np.ndarray:
-        return qs.contact_points(self.z, self.layout.points)
+        return quasistatic.contact_points(self.z, self.layout.points)
 
     @cached_property
     def _force(self) -> np.ndarray:
@@ -177,7 +177,7 @@ class Simulator:
         m = self._model_for(scene.nominal_pose())
         d = mujoco.MjData(m)
         z0 = scene.start_pose()
-        c = qs.contact_points(z0, scene.points)
+        c = quasistatic.contact_points(z0, scene.points)
         u0 = scene.grasp_controls(z0)
         obj = scene.object_qpos
         d.qpos[obj] = z0

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from mcexp.core import model as qs
+from mcexp.core import model as quasistatic
 
 __all__ = ["TASKS", "Scene", "SceneParamError", "SceneParams", "build_scene", "fixture_quat"]
 
@@ -485,6 +485,12 @@ class Scene:
         y = hole_pose[..., 1] + drop * np.cos(th)
         return np.stack([x, y, th], axis=-1)
 
+    def insertion_goal(self, hole_pose: np.ndarray | None = None) -> np.ndarray:
+        """The DMP goal ``uT (2, 2)``: the controls that hold the object at a full insertion
+        into the hole at ``hole_pose`` (default: the estimate), squeezing as at the start."""
+        pose = self.nominal_pose() if hole_pose is None else hole_pose
+        return self.grasp_controls(self.target_pose(pose))
+
     def grasp_controls(self, z: np.ndarray, squeeze: float | None = None) -> np.ndarray:
         """Controls ``(..., 2, 2)`` that squeeze the object at pose ``z`` by ``squeeze`` per side.
 
@@ -492,7 +498,9 @@ class Scene:
         (default: the scene's ``squeeze``).
         """
         s = self.params.squeeze if squeeze is None else squeeze
-        return qs.contact_points(z, self.points) - s * qs.contact_normals(z, self.normals)
+        return quasistatic.contact_points(z, self.points) - s * quasistatic.contact_normals(
+            z, self.normals
+        )
 
     def start_pose(self) -> np.ndarray:
         """Object pose at the start: level, tips ``start_gap`` above the nominal hole's top."""

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcexp.core import model as qs
+from mcexp.core import model as quasistatic
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.scene import SceneParams
 
@@ -102,8 +102,8 @@ def judge(
     """Judge every trial of ``traj`` at its last step (see the module docstring)."""
     z, hole = traj.z[:, -1], traj.fixture
     tips_body = np.stack([params.peg_offsets, np.full(params.n_pegs, -params.tip_drop)], -1)
-    tips = qs.contact_points(z, tips_body)  # (B, M, 2) world tips
-    local = np.einsum("bji,bmj->bmi", qs.rotation(hole[:, 2]), tips - hole[:, None, :2])
+    tips = quasistatic.contact_points(z, tips_body)  # (B, M, 2) world tips
+    local = np.einsum("bji,bmj->bmi", quasistatic.rotation(hole[:, 2]), tips - hole[:, None, :2])
     depth = -local[..., 1]
     lateral = local[..., 0] - params.peg_offsets
     angle_error = _wrap(z[:, 2] - hole[:, 2])

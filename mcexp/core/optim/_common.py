@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def initial(mean, sigma, popsize) -> tuple[np.ndarray, np.ndarray, int]:
+def checked_start(mean, sigma, popsize) -> tuple[np.ndarray, np.ndarray, int]:
     """Checked ``mean (D,)``, per-dimension ``sigma (D,)`` and ``popsize``."""
     mean = np.asarray(mean, dtype=float).ravel().copy()
     if mean.size == 0 or not np.all(np.isfinite(mean)):
@@ -20,7 +20,7 @@ def initial(mean, sigma, popsize) -> tuple[np.ndarray, np.ndarray, int]:
     return mean, sigma, int(popsize)
 
 
-def told(samples, costs, popsize: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
+def checked_batch(samples, costs, popsize: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
     """Checked ``samples (R, D)`` and finite ``costs (R,)`` passed to ``tell``."""
     samples = np.asarray(samples, dtype=float)
     costs = np.asarray(costs, dtype=float)

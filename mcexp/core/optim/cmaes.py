@@ -17,7 +17,7 @@ from __future__ import annotations
 import cma
 import numpy as np
 
-from mcexp.core.optim._common import initial, told
+from mcexp.core.optim._common import checked_batch, checked_start
 
 __all__ = ["CMAES"]
 
@@ -37,7 +37,7 @@ class CMAES:
     name = "cmaes"
 
     def __init__(self, mean, sigma, *, popsize: int = 15, **options):
-        mean, sigma, self.popsize = initial(mean, sigma, popsize)
+        mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
         self._init = {"mean": mean, "sigma": sigma}
         self.options = dict(options)
         self._draws: list[np.ndarray] = []
@@ -92,7 +92,7 @@ class CMAES:
         ``elite`` is accepted for the common interface and not used: CMA-ES keeps its own
         evolution paths (pycma's ``CMA_elitist`` option makes it elitist).
         """
-        samples, costs = told(samples, costs, self.popsize, self._init["mean"].size)
+        samples, costs = checked_batch(samples, costs, self.popsize, self._init["mean"].size)
         self.es.tell(list(samples), list(costs))
         self._told.append((samples.copy(), costs.copy()))
         self._pending = False

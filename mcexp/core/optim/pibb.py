@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcexp.core.optim._common import initial, told
+from mcexp.core.optim._common import checked_batch, checked_start
 
 __all__ = ["PIBB", "pibb_weights"]
 
@@ -68,7 +68,7 @@ class PIBB:
         sigma_floor: float = 0.0,
         elitist: bool = False,
     ):
-        self._mean, sigma, self.popsize = initial(mean, sigma, popsize)
+        self._mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
         if not eliteness > 0:
             raise ValueError(f"eliteness must be > 0, got {eliteness!r}")
         if not 0 < covariance_decay <= 1:
@@ -109,7 +109,7 @@ class PIBB:
         ``elite``: ``(x (D,), J)``, the best policy evaluated so far; with ``elitist`` it joins
         the candidates of the weighted average (otherwise it is ignored).
         """
-        samples, costs = told(samples, costs, self.popsize, self._mean.size)
+        samples, costs = checked_batch(samples, costs, self.popsize, self._mean.size)
         if self.elitist and elite is not None:
             x, j = elite
             x = np.asarray(x, dtype=float).reshape(1, -1)

@@ -1,0 +1,29 @@
+"""The paper's numbers that the experiments are compared with, declared once.
+
+Table I (Section V-D): successes of 20 for the base DMP and the robust DMP, per (task,
+chamfer-to-peg ratio).  The Table I rows of the task sweeps (``conf/task/*.yaml``), the probe,
+the sensitivity study and the report all come from here or are tested against it.
+"""
+
+from __future__ import annotations
+
+__all__ = ["TABLE1", "TABLE1_REAL", "TABLE1_ROWS"]
+
+TABLE1: dict[tuple[str, float], tuple[int, int]] = {
+    ("pih", 0.385): (12, 17),
+    ("pih", 0.256): (9, 17),
+    ("pih", 0.128): (6, 17),
+    ("mmpih", 0.192): (8, 18),
+    ("mmpih", 0.128): (5, 16),
+}
+"""Simulation rows: (task, chamfer ratio) → (base, robust) successes of 20."""
+
+TABLE1_REAL: dict[tuple[str, float], tuple[int, int]] = {
+    ("pih", 0.128): (2, 18),
+    ("mmpih", 0.192): (7, 17),
+    ("mmpih", 0.128): (1, 16),
+}
+"""Real-world rows (two 2-DOF HEBI linkages): (task, chamfer ratio) → (base, robust)."""
+
+TABLE1_ROWS: tuple[tuple[str, float], ...] = tuple(TABLE1)
+"""The (task, chamfer ratio) rows in the paper's order."""
