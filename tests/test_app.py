@@ -21,7 +21,7 @@ from mcexp.experiment import checkpoint
 from mcexp.experiment.app import CONF_DIR, precheck
 from mcexp.experiment.config import ConfigError, cost_params, criteria, scene_params, validate
 from mcexp.sim.rollout import Simulator
-from mcexp.sim.scene import build_scene
+from mcexp.sim.scene import SceneParams, build_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = sorted(p.stem for p in (CONF_DIR / "task").glob("*.yaml"))
@@ -108,7 +108,10 @@ def test_public_keys_exist_with_their_defaults():
     ):
         group, _, leaf = key.rpartition(".")
         data = yaml.safe_load(files[group].read_text())
-        expected = data["task"][leaf] if group == "task" else data[leaf]
+        if group == "task":  # the task file, else the scene's default (SceneParams)
+            expected = data["task"].get(leaf, getattr(SceneParams, leaf))
+        else:
+            expected = data[leaf]
         assert OmegaConf.select(cfg, key) == expected, key
 
 
