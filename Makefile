@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test lint run repro study book clean
+.PHONY: install test test-fast lint run repro study book clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ test: $(STAMP)
 	$(PY) -m ruff format --check .
 	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -n auto
+
+# The fast, in-process tier alone (no subprocess sweeps, no book).
+test-fast: $(STAMP)
+	$(PY) -m pytest -n auto -m "not slow"
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

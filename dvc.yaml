@@ -15,6 +15,7 @@ stages:
       - conf/task/pih.yaml:
       - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
+      - conf/budget/default.yaml:
       - conf/policy/dmp.yaml:
       - conf/cost/paper.yaml:
       - conf/uncertainty/camera.yaml:
@@ -34,6 +35,7 @@ stages:
       - conf/task/mmpih.yaml:
       - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
+      - conf/budget/default.yaml:
       - conf/policy/dmp.yaml:
       - conf/cost/paper.yaml:
     outs:
@@ -103,9 +105,7 @@ stages:
   training:
     cmd:
       - python -m mcexp +experiment=training -m hydra.sweep.dir=results/training/pibb
-      - >-
-        python -m mcexp +experiment=training -m optimizer=cmaes optimizer.sigma=0.005
-        optimizer.elitist=false hydra.sweep.dir=results/training/cmaes
+      - python -m mcexp +experiment=training_cmaes -m hydra.sweep.dir=results/training/cmaes
     deps:
       - mcexp/__init__.py
       - mcexp/__main__.py

@@ -5,6 +5,7 @@ defaults:
   - physics: calibrated
   - method: robust
   - optimizer: pibb
+  - budget: default
   - policy: dmp
   - cost: paper
   - uncertainty: camera

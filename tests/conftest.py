@@ -11,8 +11,8 @@ import mcexp  # noqa: F401  (chooses the offscreen GL backend before mujoco is i
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = [
-    "optimizer.rollouts=3",
-    "optimizer.updates=2",
+    "optimizer.popsize=3",
+    "budget.updates=2",
     "method.scenarios=2",
     "policy.duration=0.3",
     "policy.n_basis=2",
@@ -99,3 +99,16 @@ def tiny_results(tmp_path_factory):
         root,
     )
     return root / "results"
+
+
+SLOW_FIXTURES = {"tiny_results", "basic_sweep", "built"}
+"""Fixtures that run subprocess sweeps or the book: a test using one is ``slow``."""
+
+
+def pytest_collection_modifyitems(items):
+    """Tier the suite: tests that run subprocesses (sweeps, kill-and-resume, launchers, the
+    tiny pipeline, the book) are ``slow``; ``pytest -m "not slow"`` runs the fast tier and
+    ``make test`` both."""
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)

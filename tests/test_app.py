@@ -16,10 +16,17 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from mcexp.core.dmp import DMP
-from mcexp.core.optim import make_optimizer
 from mcexp.experiment import checkpoint
 from mcexp.experiment.app import CONF_DIR, precheck
-from mcexp.experiment.config import ConfigError, cost_params, criteria, scene_params, validate
+from mcexp.experiment.config import (
+    ConfigError,
+    cost_params,
+    criteria,
+    optimizer_name,
+    scene_params,
+    validate,
+)
+from mcexp.experiment.job import make_optimizer
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import SceneParams, build_scene
 
@@ -27,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TASKS = sorted(p.stem for p in (CONF_DIR / "task").glob("*.yaml"))
 GROUPS = {
     g: sorted(p.stem for p in (CONF_DIR / g).glob("*.yaml"))
-    for g in ("physics", "method", "optimizer", "policy", "cost", "uncertainty", "eval")
+    for g in ("physics", "method", "optimizer", "budget", "policy", "cost", "uncertainty", "eval")
 }
 VOLATILE = {"wall_s", "threads", "finished_at"}
 
@@ -44,8 +51,17 @@ def test_every_group_option_composes_and_instantiates(group, option):
     validate(cfg)
     cost_params(cfg), criteria(cfg)
     dmp = DMP(4, cfg.policy.n_basis, cfg.policy.duration, cfg.policy.dt, alpha=cfg.policy.alpha)
-    o = cfg.optimizer
-    make_optimizer(o.name, np.zeros(dmp.n_weights), o.sigma, popsize=o.rollouts)
+    opt = make_optimizer(cfg, dmp)  # the group's _target_ with its own options
+    assert (
+        type(opt).__name__.lower() == optimizer_name(cfg) and opt.popsize == cfg.optimizer.popsize
+    )
+    np.testing.assert_array_equal(opt.mean, np.zeros(dmp.n_weights))
+    if optimizer_name(cfg) == "pibb":
+        assert opt.eliteness == cfg.optimizer.eliteness and opt.elitist == cfg.optimizer.elitist
+        # each weight explores sigma / its basis's peak (m of control per standard deviation)
+        np.testing.assert_allclose(
+            np.sqrt(np.diag(opt.covariance)), np.tile(cfg.optimizer.sigma / dmp.mode_peaks(), 4)
+        )
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -86,7 +102,7 @@ def test_every_task_config_builds_a_scene_that_settles(task):
 
 def test_public_keys_exist_with_their_defaults():
     cfg = compose_cfg(["+task=pih"])
-    assert cfg.optimizer.rollouts == 15 and cfg.eval.trials == 20
+    assert cfg.optimizer.popsize == 15 and cfg.eval.trials == 20
     assert cfg.uncertainty.sigma_xy == pytest.approx(0.34e-3)
     assert cfg.uncertainty.sigma_theta_deg == pytest.approx(3.63)
     # each public key holds the value its group file (read here with plain YAML) gives it
@@ -94,6 +110,7 @@ def test_public_keys_exist_with_their_defaults():
         "task": CONF_DIR / "task" / "pih.yaml",
         "method": CONF_DIR / "method" / "robust.yaml",
         "optimizer": CONF_DIR / "optimizer" / "pibb.yaml",
+        "budget": CONF_DIR / "budget" / "default.yaml",
         "eval": CONF_DIR / "eval" / "default.yaml",
         "": CONF_DIR / "config.yaml",
     }
@@ -102,7 +119,7 @@ def test_public_keys_exist_with_their_defaults():
         "task.mu",
         "task.mu_hole",
         "method.scenarios",
-        "optimizer.updates",
+        "budget.updates",
         "eval.seed",
         "seed",
     ):
@@ -180,6 +197,7 @@ def test_tiny_sweep_writes_complete_job_folders(basic_sweep):
         assert data["theta"].shape == (4, 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["local_cores", "submitit_local"])
 def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
     mcexp(
@@ -189,6 +207,7 @@ def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
     assert job_metrics(tmp_path / "sweep") == job_metrics(basic_sweep)
 
 
+@pytest.mark.slow
 def test_rerun_skips_complete_jobs(basic_sweep, tmp_path):
     stamps = {p: p.stat().st_mtime_ns for p in basic_sweep.glob("*/metrics.json")}
     proc = mcexp([*SMOKE, "-m", f"hydra.sweep.dir={basic_sweep}", "hydra/launcher=basic"], tmp_path)
@@ -200,12 +219,13 @@ LONG = [
     "+task=pih",
     "+experiment=smoke",
     "policy.duration=1.0",
-    "optimizer.updates=25",
-    "optimizer.tol=0",
+    "budget.updates=25",
+    "budget.tol=0",
     "method=robust",
 ]
 
 
+@pytest.mark.slow
 def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
     ref = tmp_path / "ref"
     mcexp([*LONG, f"hydra.run.dir={ref}"], tmp_path)
@@ -242,6 +262,7 @@ def job_metrics_one(job: Path) -> dict:
     return {k: v for k, v in data.items() if k not in VOLATILE}
 
 
+@pytest.mark.slow
 def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path):
     job = tmp_path / "job"
     args = ["+task=pih", "+experiment=smoke", f"hydra.run.dir={job}"]
@@ -254,6 +275,7 @@ def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path):
     assert job_metrics_one(job) == good
 
 
+@pytest.mark.slow
 def test_replay_reproduces_the_trials_and_renders(basic_sweep):
     job = next(basic_sweep.glob("*method=robust*"))
     proc = subprocess.run(
@@ -281,7 +303,7 @@ BAD = [
     (["+task=pih", "uncertainty.frame=camera"], "uncertainty.frame='camera': must be one of"),
     (["+task=pih", "uncertainty.pivot_depth=-0.1"], "uncertainty.pivot_depth=-0.1: must be >= 0"),
     (["+task=pih", "seed=-1"], "seed=-1: must be an integer >= 0"),
-    (["+task=pih", "optimizer.rollouts=1"], "optimizer.rollouts=1: must be an integer >= 2"),
+    (["+task=pih", "optimizer.popsize=1"], "optimizer.popsize=1: must be an integer >= 2"),
     (["+task=pih", "method.scenarios=0"], "method.scenarios=0: must be an integer >= 1"),
     (["+task=pih", "eval.trials=0"], "eval.trials=0: must be an integer >= 1"),
     (["+task=pih", "policy.dt=0"], "policy.dt=0.0: must be > 0"),
@@ -290,8 +312,11 @@ BAD = [
     (["+task=pih", "task.clearance=-0.002"], "wider than its hole"),
     (["+task=pih", "task.peg_width=0.1", "task.clearance=-0.01"], "wider than its hole"),
     (["+task=pih", "task.mu=abc"], "task.mu: Value 'abc' of type 'str' could not be converted"),
-    (["+task=pih", "optimizer.rollouts=many"], "optimizer.rollouts: Value 'many'"),
+    (["+task=pih", "optimizer.popsize=many"], "optimizer.popsize: Value 'many'"),
     (["+task=pih", "optimizer=nes"], "unknown optimizer 'nes'; accepted: cmaes, pibb"),
+    (["+task=pih", "optimizer._target_=os.system"], "optimizer._target_='os.system': must be"),
+    (["+task=pih", "budget.updates=0"], "budget.updates=0: must be an integer >= 1"),
+    (["+task=pih", "optimizer=cmaes", "optimizer.elitist=true"], "optimizer.elitist: Key"),
     (["+task=pih", "method=clever"], "unknown method 'clever'; accepted: base, robust, robust_dr"),
     (["+task=pih", "world=mars"], "unknown world 'mars'; accepted: proxy, sim"),
     (["+task=pih", "world=proxy", "world.kc=1.5"], "world.kc=1.5: must be in [0, 1)"),
@@ -317,6 +342,7 @@ def test_bad_input_is_named_in_one_line(args, message):
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args", [["+task=pih", "task.mu=-0.1"], ["+task=pig", "-m"], ["+task=pih", "task.mu=abc"]]
 )
@@ -336,6 +362,7 @@ def test_the_task_sweep_is_declared_in_the_task_config():
     assert precheck(["+task=pih", "+experiment=smoke"]) == 1
 
 
+@pytest.mark.slow
 def test_diverging_rollouts_are_penalised_counted_and_do_not_stop_training(tmp_path):
     job = tmp_path / "job"
     # exploration of 100 m: the pads are flung around and many rollouts diverge

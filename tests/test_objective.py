@@ -69,6 +69,7 @@ def test_policy_rate_must_fit_the_physics(objective):
         Objective(objective.sim, DMP(4, 4, 0.3, 0.003), objective.poses, objective.goal)
 
 
+@pytest.mark.slow
 def test_bench_quick_reports_its_figures():
     proc = subprocess.run(
         [sys.executable, "-m", "mcexp.experiment.bench", "--quick", "--repeat", "1"],

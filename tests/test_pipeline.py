@@ -59,6 +59,7 @@ def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
             assert "mcexp" in code or path in code, (cmd, code)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     shutil.which("dvc", path=str(Path(sys.executable).parent)) is None,
     reason="dvc is not installed (the pipeline extra)",

@@ -167,6 +167,7 @@ def test_quick_cli_writes_probe_csv_and_heatmaps(tmp_path):
         assert (tmp_path / "figures" / f"{name}.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args",
     [["--trials", "0"], ["--seeds", "-1"], ["--trials", "many"], ["--bogus"], ["extra"]],

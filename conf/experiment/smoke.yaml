@@ -1,7 +1,8 @@
 # @package _global_
 # A tiny end-to-end run: seconds, not minutes (tests, first contact with the tool).
 optimizer:
-  rollouts: 4
+  popsize: 4
+budget:
   updates: 2
 method:
   scenarios: 2

@@ -10,7 +10,7 @@ study: stability
 # Squeezing from the start's 10 mm toward l0 = 25 mm is a 15 mm change: train longer than
 # Table I (at its 5 mm exploration), so that a policy without the stability cost can find
 # the crossing it is tempted by.
-optimizer:
+budget:
   updates: 100
 
 hydra:

@@ -1,9 +1,10 @@
-# CMA-ES through pycma; sigma as for PI-BB (m of control per weight's sigma0);
-# options: extra cma.CMAOptions.
-name: cmaes
-rollouts: 15
-updates: 60
+# CMA-ES through pycma, instantiated from _target_; sigma as for PI-BB (m of control per
+# weight's sigma0); options: further cma.CMAOptions.
+defaults:
+  - /schema/optimizer_cmaes@_here_
+  - _self_
+
+_target_: mcexp.core.optim.CMAES
+popsize: 15
 sigma: 0.005
-tol: 1.0e-3
-patience: 10
 options: {}

@@ -22,8 +22,8 @@ from mcexp.experiment.jobfolder import find_jobs
 __all__ = ["SMALL", "by_method", "project_root", "results_dir", "shown", "sweep", "transferred"]
 
 SMALL = [
-    "optimizer.rollouts=6",
-    "optimizer.updates=4",
+    "optimizer.popsize=6",
+    "budget.updates=4",
     "method.scenarios=4",
     "policy.n_basis=4",
     "eval.trials=6",

@@ -2,16 +2,16 @@
 simulation.
 
 Groups and their public keys (documented contract): ``task`` (the scene: ``task.name``,
-``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric field
-of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
+``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric
+field of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
 ``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
-(``optimizer.name``, ``optimizer.rollouts`` = R, ``optimizer.updates``, ``optimizer.sigma``
-…), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``,
-``k_r``), ``uncertainty`` (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``,
-``uncertainty.frame`` and ``uncertainty.pivot_depth``: :mod:`mcexp.core.uncertainty`),
-``eval`` (``eval.trials``, ``eval.seed``, success thresholds), ``world`` (the test world:
-``world.name`` sim or proxy and the proxy's ranges, :mod:`mcexp.core.world`), and the top-level
-``seed``.
+(``_target_`` the class, ``optimizer.popsize`` = R, ``optimizer.sigma`` and the class's own
+options), ``budget`` (``budget.updates``, ``budget.tol``, ``budget.patience``), ``policy`` (DMP
+basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``, ``k_r``), ``uncertainty``
+(``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``, ``uncertainty.frame`` and
+``uncertainty.pivot_depth``: :mod:`mcexp.core.uncertainty`), ``eval`` (``eval.trials``,
+``eval.seed``, success thresholds), ``world`` (the test world: ``world.name`` sim or proxy and
+the proxy's ranges, :mod:`mcexp.core.world`), and the top-level ``seed``.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ __all__ = [
     "ConfigError",
     "cost_params",
     "criteria",
+    "optimizer_name",
     "pose_uncertainty",
     "register",
     "scene_params",
@@ -83,18 +84,40 @@ class MethodConfig:
 
 
 @dataclass
-class OptimizerConfig:
-    name: str = "pibb"
-    rollouts: int = 15  # R
+class PIBBConfig:
+    """PI-BB's options (``conf/optimizer/pibb.yaml``), instantiated with the start mean and the
+    per-weight exploration that ``sigma`` gives (:func:`mcexp.experiment.job.exploration`)."""
+
+    _target_: str = "mcexp.core.optim.PIBB"
+    popsize: int = 15  # R
+    sigma: float = 0.005  # exploration: m the controls move per σ of any weight
+    eliteness: float = 10.0
+    covariance_decay: float = 0.95
+    adapt_covariance: bool = False
+    elitist: bool = True  # the best policy so far joins each update's average
+
+
+@dataclass
+class CMAESConfig:
+    """CMA-ES's options (``conf/optimizer/cmaes.yaml``), through pycma."""
+
+    _target_: str = "mcexp.core.optim.CMAES"
+    popsize: int = 15  # R
+    sigma: float = 0.005  # as PI-BB's: m of control motion per weight's σ0
+    options: dict[str, Any] = field(default_factory=dict)  # further cma.CMAOptions
+
+
+OPTIMIZERS = {PIBBConfig._target_: "pibb", CMAESConfig._target_: "cmaes"}
+"""The optimiser classes a config may name, and their short names (in ``metrics.json``)."""
+
+
+@dataclass
+class BudgetConfig:
+    """How long a training runs (``conf/budget/``): at most ``updates``, or until converged."""
+
     updates: int = 60  # the most updates
-    sigma: float = 0.005  # exploration: m the controls move per σ of any weight (job.exploration)
     tol: float = 1e-3  # convergence: the best cost improved by less than tol (relative) ...
     patience: int = 10  # ... over this many updates (and by FLAT on its start)
-    eliteness: float = 10.0  # PI-BB
-    covariance_decay: float = 0.95  # PI-BB
-    adapt_covariance: bool = False  # PI-BB
-    elitist: bool = True  # PI-BB: the best policy so far joins each update's average
-    options: dict[str, Any] = field(default_factory=dict)  # extra pycma options
 
 
 @dataclass
@@ -156,7 +179,8 @@ class Config:
     task: TaskConfig = MISSING  # type: ignore[valid-type]
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     method: MethodConfig = field(default_factory=MethodConfig)
-    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    optimizer: Any = MISSING  # PIBBConfig or CMAESConfig (conf/optimizer/)
+    budget: BudgetConfig = field(default_factory=BudgetConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     cost: CostConfig = field(default_factory=CostConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
@@ -174,7 +198,7 @@ def register() -> None:
         ("task", TaskConfig),
         ("physics", PhysicsConfig),
         ("method", MethodConfig),
-        ("optimizer", OptimizerConfig),
+        ("budget", BudgetConfig),
         ("policy", PolicyConfig),
         ("cost", CostConfig),
         ("uncertainty", UncertaintyConfig),
@@ -182,6 +206,8 @@ def register() -> None:
         ("world", WorldConfig),
     ):
         cs.store(group="schema", name=group, node=node)
+    cs.store(group="schema", name="optimizer_pibb", node=PIBBConfig)
+    cs.store(group="schema", name="optimizer_cmaes", node=CMAESConfig)
     if not OmegaConf.has_resolver("jobdir"):
         OmegaConf.register_new_resolver("jobdir", lambda s: s.replace("/", "_") or "default")
 
@@ -222,6 +248,11 @@ def pose_uncertainty(cfg: DictConfig) -> PoseUncertainty:
         raise ConfigError(err.args[0]) from None
 
 
+def optimizer_name(cfg: DictConfig) -> str:
+    """The short name (``pibb``, ``cmaes``) of the optimiser ``cfg.optimizer`` instantiates."""
+    return OPTIMIZERS[cfg.optimizer._target_]
+
+
 def world_ranges(cfg: DictConfig) -> WorldRanges:
     """The test world of ``cfg.world``; bad values raise ConfigError naming the key."""
     w = OmegaConf.to_container(cfg.world)
@@ -248,7 +279,7 @@ def _need(ok: bool, key: str, value, accepted: str) -> None:
 
 def validate(cfg: DictConfig) -> SceneParams:
     """Check every value a job uses; raise ConfigError (one line) at the first bad one."""
-    m, o, p, e = cfg.method, cfg.optimizer, cfg.policy, cfg.eval
+    m, o, b, p, e = cfg.method, cfg.optimizer, cfg.budget, cfg.policy, cfg.eval
     _need(
         m.name in ("base", "robust", "robust_dr"),
         "method.name",
@@ -256,12 +287,13 @@ def validate(cfg: DictConfig) -> SceneParams:
         "'base', 'robust' or 'robust_dr'",
     )
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
-    _need(o.name in ("pibb", "cmaes"), "optimizer.name", o.name, "'pibb' or 'cmaes'")
-    _need(o.rollouts >= 2, "optimizer.rollouts", o.rollouts, "an integer >= 2 (R)")
-    _need(o.updates >= 1, "optimizer.updates", o.updates, "an integer >= 1")
+    target = o.get("_target_")
+    _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
+    _need(o.popsize >= 2, "optimizer.popsize", o.popsize, "an integer >= 2 (R)")
     _need(o.sigma > 0, "optimizer.sigma", o.sigma, "> 0")
-    _need(o.tol >= 0, "optimizer.tol", o.tol, ">= 0")
-    _need(o.patience >= 1, "optimizer.patience", o.patience, "an integer >= 1")
+    _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
+    _need(b.tol >= 0, "budget.tol", b.tol, ">= 0")
+    _need(b.patience >= 1, "budget.patience", b.patience, "an integer >= 1")
     _need(p.n_basis >= 1, "policy.n_basis", p.n_basis, "an integer >= 1")
     _need(p.duration > 0, "policy.duration", p.duration, "> 0 seconds")
     _need(p.dt > 0, "policy.dt", p.dt, "> 0 seconds")

@@ -18,21 +18,24 @@ import json
 import logging
 import subprocess
 import time
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from mcexp.core.costs import CostParams
 from mcexp.core.dmp import DMP
-from mcexp.core.optim import make_optimizer
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import (
     cost_params,
     criteria,
+    optimizer_name,
     pose_uncertainty,
     threads_for_job,
     validate,
@@ -43,9 +46,17 @@ from mcexp.experiment.jobfolder import write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import FLAT, TrainState, improvement, train
 from mcexp.sim.rollout import Simulator
-from mcexp.sim.scene import build_scene
+from mcexp.sim.scene import Scene, SceneParams, build_scene
 
-__all__ = ["run_job"]
+__all__ = [
+    "Setup",
+    "build",
+    "make_optimizer",
+    "run_job",
+    "test_policy",
+    "train_job",
+    "write_results",
+]
 
 log = logging.getLogger(__name__)
 
@@ -176,22 +187,194 @@ def exploration(dmp: DMP, sigma: float) -> np.ndarray:
     return np.tile(sigma / dmp.mode_peaks(), dmp.n_dims)
 
 
-def optimizer_options(o) -> dict:
-    """The options of ``optimizer`` (its config group) that its class takes."""
-    if o.name == "cmaes":
-        return dict(o.options)
-    return {
-        "eliteness": o.eliteness,
-        "covariance_decay": o.covariance_decay,
-        "adapt_covariance": o.adapt_covariance,
-        "elitist": o.elitist,
+@dataclass
+class Setup:
+    """What a job builds from its config before training: the scene (its parameters), the
+    scenarios (hole poses and, for robust_dr, physics), the DMP, its goal and the cost."""
+
+    params: SceneParams
+    scene: Scene
+    poses: np.ndarray
+    physics: TrialPhysics | None
+    dmp: DMP
+    goal: np.ndarray
+    cost: CostParams
+
+
+def build(cfg: DictConfig, params: SceneParams) -> Setup:
+    """The scene, the training scenarios (base: the estimate alone; robust: S poses drawn
+    from the camera's error; robust_dr: those poses with physics from the world's ranges),
+    the DMP and its goal (a full insertion at the estimate), and the cost's parameters."""
+    scene = build_scene(params)
+    scenario_seed = np.random.SeedSequence(cfg.seed).spawn(2)[0]
+    estimate = scene.nominal_pose()
+    if cfg.method.name == "base":
+        poses = estimate[None]
+    else:
+        rng = np.random.default_rng(scenario_seed)
+        poses = sample_hole_poses(rng, pose_uncertainty(cfg), params, cfg.method.scenarios)
+    policy = cfg.policy
+    dmp = DMP(4, policy.n_basis, policy.duration, policy.dt, alpha=policy.alpha)
+    return Setup(
+        params=params,
+        scene=scene,
+        poses=poses,
+        physics=training_physics(cfg, poses.shape[0], params.timestep),
+        dmp=dmp,
+        goal=scene.insertion_goal(estimate).ravel(),
+        cost=cost_params(cfg),
+    )
+
+
+def make_optimizer(cfg: DictConfig, dmp: DMP):
+    """The optimiser of ``cfg.optimizer`` (its ``_target_`` class with its own options),
+    starting at the straight insertion (Θ = 0) with the per-weight exploration of
+    ``optimizer.sigma``."""
+    factory = instantiate(cfg.optimizer, _partial_=True, _convert_="all")
+    return factory(mean=np.zeros(dmp.n_weights), sigma=exploration(dmp, cfg.optimizer.sigma))
+
+
+def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started: float, progress):
+    """Train (or resume) the job's policy, checkpointing after every update; returns the
+    training state, the objective and the wall time of earlier runs of this job."""
+    objective = Objective(
+        sim, setup.dmp, setup.poses, setup.goal, params=setup.cost, physics=setup.physics
+    )
+    resumed = _resume(out, digest)
+    if resumed is None:
+        rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(2)[1])
+        state, earlier = TrainState(make_optimizer(cfg, setup.dmp), rng), 0.0
+    else:
+        state, earlier = resumed
+        log.info("%s: resuming after update %d", out, state.updates_done)
+
+    def save(st: TrainState) -> None:
+        checkpoint.save_optimizer(
+            out / "checkpoint",
+            st.optimizer,
+            st.rng,
+            extra={
+                "config_digest": digest,
+                "curve": st.curve,
+                "best": None
+                if st.best_theta is None
+                else {"theta": st.best_theta.tolist(), "cost": st.best_cost},
+                "wall_s": earlier + time.perf_counter() - started,
+            },
+        )
+
+    b = cfg.budget
+    train(
+        objective,
+        state,
+        updates=b.updates,
+        tol=b.tol,
+        patience=b.patience,
+        on_update=save,
+        progress=progress,
+    )
+    return state, objective, earlier
+
+
+def test_policy(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: int):
+    """The policy ``theta`` on the job's paired test trials in its test world (the training
+    world, or ``eval.mu``'s) and, with ``world=proxy``, in the proxy: ``(rows, proxy_rows)``."""
+    proxy = cfg.world.name == "proxy"
+    world = setup.params if cfg.eval.mu is None else setup.params.with_(mu=cfg.eval.mu)
+
+    def both(scene, test_sim):
+        args = (cfg, scene, test_sim, setup.dmp, theta, setup.goal, setup.cost, out)
+        return _evaluate(*args), (_evaluate(*args, True) if proxy else None)
+
+    if world == setup.params:
+        return both(setup.scene, sim)
+    world_scene = build_scene(world)
+    with Simulator(world_scene, nthread=threads) as world_sim:
+        return both(world_scene, world_sim)
+
+
+def write_results(cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, out, info):
+    """``policy.npz``, ``curve.csv``, ``trials.csv`` (and ``trials_proxy.csv``), and last
+    ``metrics.json``; returns the metrics."""
+    policy, o = cfg.policy, cfg.optimizer
+    checkpoint.save_npz(
+        out / "policy.npz",
+        {
+            "theta": theta,
+            "u0": sim.u0.ravel(),
+            "uT": setup.goal,
+            "dt": policy.dt,
+            "duration": policy.duration,
+            "n_basis": policy.n_basis,
+            "n_dims": 4,
+            "alpha": policy.alpha,
+            "width": setup.dmp.width,
+            "physics_timestep": setup.params.timestep,
+            "scenario_poses": setup.poses,
+        },
+    )
+    write_csv(out / "curve.csv", state.curve)
+    write_csv(out / "trials.csv", rows)
+    if proxy_rows is not None:
+        write_csv(out / "trials_proxy.csv", proxy_rows)
+    final = objective.evaluate(theta[None])
+    s = setup.poses.shape[0]
+    tested = len(rows) + (len(proxy_rows) if proxy_rows is not None else 0)
+    simulated = state.updates_done * (o.popsize + 1) * s + s + tested
+    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
+    name = optimizer_name(cfg)
+    metrics = {
+        "study": cfg.study,
+        "task": cfg.task.name,
+        "method": cfg.method.name,
+        "optimizer": name,
+        "exploration_mm": o.sigma * 1e3,
+        "elitist": bool(name == "pibb" and o.elitist),
+        "chamfer_ratio": cfg.task.chamfer_ratio,
+        "mu": cfg.task.mu,
+        "mu_hole": cfg.task.mu_hole,
+        "eval_mu": cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
+        "scenarios": s,
+        "success": int(sum(r["success"] for r in rows)),
+        "trials": len(rows),
+        "reasons": {str(k): int(v) for k, v in reasons.items()},
+        "world": str(cfg.world.name),
+        "success_proxy": None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
+        "final_cost": {
+            k: float(v[0] @ objective.weights)
+            for k, v in {**final.components, "total": final.total}.items()
+        },
+        "frame": str(cfg.uncertainty.frame),
+        "start_cost": state.curve[0]["mean_total"],
+        "best_cost": state.best_cost,
+        "mean_final_cost": state.curve[-1]["mean_total"],
+        "improvement": improvement(state.curve),
+        "flat_curve": improvement(state.curve) < FLAT,
+        "crossed_fraction": float(np.mean([r["crossed_fraction"] for r in rows])),
+        "max_rotation_deg": float(np.max([r["max_rotation_deg"] for r in rows])),
+        "mean_squeeze_N": float(np.mean([r["mean_squeeze_N"] for r in rows])),
+        "updates": state.updates_done,
+        "converged": state.updates_done < cfg.budget.updates,
+        "rollouts_simulated": int(simulated),
+        "diverged_rollouts": int(sum(row["diverged"] for row in state.curve)),
+        "seed": cfg.seed,
+        "eval_seed": cfg.eval.seed,
+        **info,
+        "finished_at": time.time(),
+        "versions": _versions(),
+        "git_commit": _git_commit(),
     }
+    checkpoint.save_json(out / "metrics.json", metrics)
+    return metrics
 
 
 def run_job(
     cfg: DictConfig, out: str | Path, *, parallel_jobs: int = 1, progress: bool | None = None
 ) -> dict:
-    """Train and evaluate the policy of ``cfg`` into the folder ``out``; returns metrics."""
+    """Train and evaluate the policy of ``cfg`` into the folder ``out``; returns metrics.
+
+    :func:`build`, :func:`train_job`, :func:`test_policy`, :func:`write_results`; a finished job
+    made with the same config is skipped, an interrupted one resumes."""
     out = Path(out)
     params = validate(cfg)
     resolved = OmegaConf.to_container(cfg, resolve=True)
@@ -203,149 +386,20 @@ def run_job(
         return {**done, "skipped": True}
     started = time.perf_counter()
     checkpoint.atomic_write_bytes(out / "config.yaml", OmegaConf.to_yaml(resolved).encode())
-
-    scene = build_scene(params)
-    m, o, policy = cfg.method, cfg.optimizer, cfg.policy
-    scenario_seed, optimizer_seed = np.random.SeedSequence(cfg.seed).spawn(2)
-    estimate = scene.nominal_pose()
-    poses = (
-        estimate[None]
-        if m.name == "base"
-        else sample_hole_poses(
-            np.random.default_rng(scenario_seed), pose_uncertainty(cfg), params, m.scenarios
-        )
-    )
-    goal = scene.insertion_goal(estimate).ravel()
-    dmp = DMP(4, policy.n_basis, policy.duration, policy.dt, alpha=policy.alpha)
-    cost = cost_params(cfg)
+    setup = build(cfg, params)
     threads = threads_for_job(cfg, parallel_jobs)
-    physics = training_physics(cfg, poses.shape[0], params.timestep)
-    proxy = cfg.world.name == "proxy"
-
-    with Simulator(scene, nthread=threads) as sim:
-        objective = Objective(sim, dmp, poses, goal, params=cost, physics=physics)
-        resumed = _resume(out, digest)
-        if resumed is None:
-            opt = make_optimizer(
-                o.name,
-                np.zeros(dmp.n_weights),
-                exploration(dmp, o.sigma),
-                popsize=o.rollouts,
-                **optimizer_options(o),
-            )
-            state, earlier = TrainState(opt, np.random.default_rng(optimizer_seed)), 0.0
-        else:
-            state, earlier = resumed
-            log.info("%s: resuming after update %d", out, state.updates_done)
-
-        def save(st: TrainState) -> None:
-            checkpoint.save_optimizer(
-                out / "checkpoint",
-                st.optimizer,
-                st.rng,
-                extra={
-                    "config_digest": digest,
-                    "curve": st.curve,
-                    "best": None
-                    if st.best_theta is None
-                    else {"theta": st.best_theta.tolist(), "cost": st.best_cost},
-                    "wall_s": earlier + time.perf_counter() - started,
-                },
-            )
-
-        train(
-            objective,
-            state,
-            updates=o.updates,
-            tol=o.tol,
-            patience=o.patience,
-            on_update=save,
-            progress=progress,
+    with Simulator(setup.scene, nthread=threads) as sim:
+        state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
+        theta = state.best_theta.reshape(setup.dmp.shape)
+        rows, proxy_rows = test_policy(cfg, setup, sim, theta, out, threads)
+        info = {
+            "threads": threads,
+            "wall_s": earlier + time.perf_counter() - started,
+            "config_digest": digest,
+        }
+        metrics = write_results(
+            cfg, setup, sim, state, objective, theta, rows, proxy_rows, out, info
         )
-        theta = state.best_theta.reshape(dmp.shape)
-        final = objective.evaluate(theta[None])
-        world = params if cfg.eval.mu is None else params.with_(mu=cfg.eval.mu)
-        if world == params:
-            rows = _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out)
-            if proxy:
-                proxy_rows = _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out, True)
-    if world != params:
-        world_scene = build_scene(world)
-        with Simulator(world_scene, nthread=threads) as world_sim:
-            rows = _evaluate(cfg, world_scene, world_sim, dmp, theta, goal, cost, out)
-            if proxy:
-                proxy_rows = _evaluate(
-                    cfg, world_scene, world_sim, dmp, theta, goal, cost, out, True
-                )
-
-    s = poses.shape[0]
-    simulated = state.updates_done * (o.rollouts + 1) * s + s + len(rows) * (1 + proxy)
-    start = state.curve[0]["mean_total"]
-    checkpoint.save_npz(
-        out / "policy.npz",
-        {
-            "theta": theta,
-            "u0": sim.u0.ravel(),
-            "uT": goal,
-            "dt": policy.dt,
-            "duration": policy.duration,
-            "n_basis": policy.n_basis,
-            "n_dims": 4,
-            "alpha": policy.alpha,
-            "width": dmp.width,
-            "physics_timestep": scene.params.timestep,
-            "scenario_poses": poses,
-        },
-    )
-    write_csv(out / "curve.csv", state.curve)
-    write_csv(out / "trials.csv", rows)
-    if proxy:
-        write_csv(out / "trials_proxy.csv", proxy_rows)
-    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
-    metrics = {
-        "study": cfg.study,
-        "task": cfg.task.name,
-        "method": m.name,
-        "optimizer": o.name,
-        "exploration_mm": o.sigma * 1e3,
-        "elitist": bool(o.name == "pibb" and o.elitist),
-        "chamfer_ratio": cfg.task.chamfer_ratio,
-        "mu": cfg.task.mu,
-        "mu_hole": cfg.task.mu_hole,
-        "eval_mu": cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
-        "scenarios": s,
-        "success": int(sum(r["success"] for r in rows)),
-        "trials": len(rows),
-        "reasons": {str(k): int(v) for k, v in reasons.items()},
-        "world": str(cfg.world.name),
-        "success_proxy": int(sum(r["success"] for r in proxy_rows)) if proxy else None,
-        "final_cost": {
-            k: float(v[0] @ objective.weights)
-            for k, v in {**final.components, "total": final.total}.items()
-        },
-        "frame": str(cfg.uncertainty.frame),
-        "start_cost": start,
-        "best_cost": state.best_cost,
-        "mean_final_cost": state.curve[-1]["mean_total"],
-        "improvement": improvement(state.curve),
-        "flat_curve": improvement(state.curve) < FLAT,
-        "crossed_fraction": float(np.mean([r["crossed_fraction"] for r in rows])),
-        "max_rotation_deg": float(np.max([r["max_rotation_deg"] for r in rows])),
-        "mean_squeeze_N": float(np.mean([r["mean_squeeze_N"] for r in rows])),
-        "updates": state.updates_done,
-        "converged": state.updates_done < o.updates,
-        "rollouts_simulated": int(simulated),
-        "diverged_rollouts": int(sum(row["diverged"] for row in state.curve)),
-        "seed": cfg.seed,
-        "eval_seed": cfg.eval.seed,
-        "threads": threads,
-        "wall_s": earlier + time.perf_counter() - started,
-        "finished_at": time.time(),
-        "versions": _versions(),
-        "git_commit": _git_commit(),
-        "config_digest": digest,
-    }
-    checkpoint.save_json(out / "metrics.json", metrics)
     log.info(
         "%s: %d/%d successes after %d updates",
         out,

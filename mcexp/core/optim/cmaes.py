@@ -31,15 +31,16 @@ class CMAES:
         mean: initial mean ``(D,)``.
         sigma: initial step size, scalar or ``(D,)`` (the latter through pycma's ``CMA_stds``).
         popsize: ``R``, samples per update.
-        **options: further ``cma.CMAOptions`` (JSON-serialisable values, for checkpoints).
+        options: ``cma.CMAOptions`` as a dict (JSON-serialisable values, for checkpoints);
+        **more: further options, merged into ``options``.
     """
 
     name = "cmaes"
 
-    def __init__(self, mean, sigma, *, popsize: int = 15, **options):
+    def __init__(self, mean, sigma, *, popsize: int = 15, options: dict | None = None, **more):
         mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
         self._init = {"mean": mean, "sigma": sigma}
-        self.options = dict(options)
+        self.options = {**(options or {}), **more}
         self._draws: list[np.ndarray] = []
         self._told: list[tuple[np.ndarray, np.ndarray]] = []
         self._pending = False
