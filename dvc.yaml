@@ -162,7 +162,7 @@ stages:
     outs:
       - results/sensitivity
   maps:
-    cmd: python -m mcexp.analysis.maps results/pih results/mmpih --out results/maps --grid 9
+    cmd: python -m mcexp.analysis.maps results/pih results/mmpih --out results/maps
     deps:
       - mcexp
       - results/pih
@@ -221,12 +221,12 @@ stages:
       - book/findings.md
       - README.md
       - book/add_task.md
-      - results/report
       - results/pih
       - results/mmpih
       - results/pih_dr
       - results/mmpih_dr
       - results/transfer
+      - results/maps
       - results/friction
       - results/stability
       - results/sensitivity

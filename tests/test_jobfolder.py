@@ -40,7 +40,7 @@ def job(tmp_path_factory):
 def test_the_readme_names_every_file_of_the_folder():
     text = (ROOT / "README.md").read_text()
     section = text[text.index("**Job folder**") :].split("\n\n")[0]
-    for name in (*RESULT_FILES, "trials_proxy.csv"):
+    for name in (*RESULT_FILES, "trials_proxy.csv", "nominal.npz"):
         assert f"`{name}`" in section, name
 
 
@@ -60,6 +60,14 @@ def test_a_finished_job_round_trips(job):
     drop = scene.tip_drop - scene.insertion_depth  # the goal: the grasp at full insertion
     np.testing.assert_allclose(goal.reshape(2, 2)[:, 1], [drop, drop])
     np.testing.assert_array_equal(load_policy(job / "policy.npz")[1], theta)
+    # the saved nominal rollout is the policy re-simulated at the estimate (a slow twin)
+    from mcexp.experiment.jobfolder import read_nominal
+    from mcexp.experiment.replay import simulate_job
+
+    saved = read_nominal(job)
+    _, traj, _ = simulate_job(job, np.zeros(3))
+    np.testing.assert_array_equal(saved["z"], traj.z[0])
+    np.testing.assert_array_equal(saved["normal_force"], traj.normal_force[0])
     # the controls alone replay every trial to its recorded end
     result = replay(job, 0, video=False)
     assert result["agree"] == result["trials"] == len(sim)

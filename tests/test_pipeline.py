@@ -1,6 +1,7 @@
 """The experiments end to end at a tiny size, the report on their results, and dvc.yaml."""
 
 import math
+import re
 import shlex
 import shutil
 import subprocess
@@ -181,3 +182,52 @@ def test_targets_are_judged_from_the_table():
     rows[1]["success"] = 15  # pih 0.385 robust below 16/20
     text = "\n".join(_targets(table1(pd.DataFrame(rows))))
     assert "- NOT met: robust median over seeds >= 16/20" in text
+
+
+def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
+    """Every results folder a notebook reads (through the notebook helpers) is a dependency
+    of the book stage, and the stage depends on no other (results/training is read only
+    where present: the training study stays outside the book's pipeline)."""
+    from mcexp.analysis.notebook import TRANSFERRED
+
+    read = set()
+    for page in (ROOT / "notebooks").glob("*.md"):
+        text = page.read_text()
+        read |= {f"results/{s}" for s in re.findall(r'sweep\("([a-z_]+)"\)', text)}
+        if "transferred()" in text:
+            read |= {"results/transfer", *(f"results/{s}" for s in TRANSFERRED)}
+        if "success_maps(" in text:
+            read.add("results/maps")
+        if "notebook_results()" in text:
+            read.add("results/sensitivity")
+        optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
+        assert optional <= {"training"}, optional
+    deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
+    assert deps == read
+
+
+def test_the_report_reads_files_and_needs_no_mujoco(tiny_results, tmp_path):
+    """The report of the tiny results, built with MuJoCo and dm_control made unimportable:
+    every figure comes from the job folders (nominal.npz, trials, maps), nothing is
+    simulated again."""
+    assert all(
+        (job.parent / "nominal.npz").exists()
+        for job in (tiny_results / "friction").glob("*/metrics.json")
+    )
+    block = (
+        "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
+        "from mcexp.analysis.report import main; main(sys.argv[1:])"
+    )
+    args = [str(tiny_results / s) for s in ("pih", "mmpih", "friction", "stability")]
+    args += ["--maps", str(tiny_results / "maps"), "--transfer", str(tiny_results / "transfer")]
+    proc = subprocess.run(
+        [sys.executable, "-c", block, *args, "--out", str(tmp_path / "report")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    figures = tmp_path / "report" / "figures"
+    assert (figures / "friction_squeeze.png").exists()
+    assert (figures / "stability_trajectories.png").exists()

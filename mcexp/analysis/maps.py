@@ -25,7 +25,10 @@ from mcexp.experiment.config import pose_uncertainty, scene_params
 from mcexp.experiment.jobfolder import find_jobs, write_csv
 from mcexp.experiment.replay import simulate_job
 
-__all__ = ["grid_poses", "success_grid"]
+__all__ = ["GRID", "grid_poses", "success_grid"]
+
+GRID = 9
+"""Points per axis of a success map (the ``maps`` stage and the book)."""
 
 
 def grid_poses(sigma_x: float, sigma_theta: float, n: int, span: float) -> np.ndarray:
@@ -63,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("paths", nargs="+", help="job folders or sweep folders")
     parser.add_argument("--out", default="results/maps", help="folder for the CSV files")
-    parser.add_argument("--grid", type=int, default=9, help="points per axis")
+    parser.add_argument("--grid", type=int, default=GRID, help="points per axis")
     parser.add_argument("--span", type=float, default=3.0, help="half width in sigmas")
     args = parser.parse_args(argv)
     if args.grid < 2 or args.span <= 0:

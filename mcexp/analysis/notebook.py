@@ -19,7 +19,16 @@ import yaml
 
 from mcexp.experiment.jobfolder import find_jobs
 
-__all__ = ["SMALL", "by_method", "project_root", "results_dir", "shown", "sweep", "transferred"]
+__all__ = [
+    "SMALL",
+    "by_method",
+    "project_root",
+    "results_dir",
+    "shown",
+    "success_maps",
+    "sweep",
+    "transferred",
+]
 
 SMALL = [
     "optimizer.popsize=6",
@@ -151,3 +160,27 @@ def by_method(folder: Path, **where) -> dict[str, Path]:
             "e.g. seed=0"
         )
     return {m: jobs[0] for m, jobs in sorted(found.items())}
+
+
+def success_maps(jobs: dict[str, Path]) -> dict:
+    """Each job's success map: read from the ``maps`` stage's folder (``results/maps``),
+    computed on the stage's own grid (:data:`mcexp.analysis.maps.GRID`) where it is absent."""
+    import pandas as pd
+
+    from mcexp.analysis.maps import GRID, success_grid
+
+    out, computed = {}, []
+    for name, job in jobs.items():
+        csv = results_dir() / "maps" / f"{Path(job).parent.name}__{Path(job).name}.csv"
+        if csv.exists():
+            out[name] = pd.read_csv(csv)
+        else:
+            out[name] = success_grid(job, GRID)
+            computed.append(name)
+    where = shown(results_dir() / "maps")
+    print(
+        f"maps: {where}"
+        if not computed
+        else f"maps of {', '.join(computed)} absent from {where}: computed on the same grid"
+    )
+    return out

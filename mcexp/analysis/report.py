@@ -36,10 +36,9 @@ from scipy.stats import binomtest
 from mcexp.analysis import plots
 from mcexp.core.paper import TABLE1, TABLE1_REAL
 from mcexp.experiment import checkpoint
-from mcexp.experiment.jobfolder import find_jobs, write_csv
-from mcexp.experiment.replay import simulate_job
+from mcexp.experiment.jobfolder import find_jobs, read_nominal, write_csv
 from mcexp.experiment.train import FLAT, improvement
-from mcexp.sim.scene import TASKS
+from mcexp.sim.params import TASKS
 
 __all__ = [
     "PAPER_REAL",
@@ -1112,13 +1111,18 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
     return [str(p) for p in made]
 
 
+PATH_KEYS = {"u": "controls", "z": "z", "pivots": "pivots"}
+"""What :func:`mcexp.analysis.plots.trajectories` draws, from a job's nominal rollout."""
+
+
 def _policy_figures(jobs: pd.DataFrame, label, stem: Path) -> list[Path]:
-    """Squeeze force and trajectories of each job's policy at the estimated pose."""
+    """Squeeze force and trajectories of each job's policy at the estimated pose, read from
+    its ``nominal.npz``."""
     forces, paths = {}, {}
     for _, row in jobs.iterrows():
-        _, traj, _ = simulate_job(row["path"], np.zeros(3))
-        forces[label(row)] = (traj.time, traj.normal_force[0])
-        paths[label(row)] = {"u": traj.controls[0], "z": traj.z[0], "pivots": traj.pivots[0]}
+        nominal = read_nominal(row["path"])
+        forces[label(row)] = (nominal["time"], nominal["normal_force"])
+        paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(
         plots.squeeze_forces(forces), stem.with_name(stem.name + "_squeeze")
     ) + plots.save(plots.trajectories(paths), stem.with_name(stem.name + "_trajectories"))

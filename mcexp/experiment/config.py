@@ -29,7 +29,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from mcexp.core.costs import CostParams
 from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
 from mcexp.core.world import WorldError, WorldRanges
-from mcexp.sim.scene import SceneParamError, SceneParams
+from mcexp.sim.params import SceneParamError, SceneParams
 from mcexp.sim.success import SuccessCriteria
 
 __all__ = [

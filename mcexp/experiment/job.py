@@ -42,7 +42,7 @@ from mcexp.experiment.config import (
     world_ranges,
 )
 from mcexp.experiment.evaluate import evaluate_policy, trial_poses
-from mcexp.experiment.jobfolder import write_csv
+from mcexp.experiment.jobfolder import NOMINAL, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import FLAT, TrainState, improvement, train
 from mcexp.sim.rollout import Simulator
@@ -278,13 +278,15 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
 
 def test_policy(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: int):
     """The policy ``theta`` on the job's paired test trials in its test world (the training
-    world, or ``eval.mu``'s) and, with ``world=proxy``, in the proxy: ``(rows, proxy_rows)``."""
+    world, or ``eval.mu``'s) and, with ``world=proxy``, in the proxy, and its rollout at the
+    estimated pose there: ``(rows, proxy_rows, nominal)``."""
     proxy = cfg.world.name == "proxy"
     world = setup.params if cfg.eval.mu is None else setup.params.with_(mu=cfg.eval.mu)
 
     def both(scene, test_sim):
         args = (cfg, scene, test_sim, setup.dmp, theta, setup.goal, setup.cost, out)
-        return _evaluate(*args), (_evaluate(*args, True) if proxy else None)
+        rows, proxy_rows = _evaluate(*args), (_evaluate(*args, True) if proxy else None)
+        return rows, proxy_rows, _nominal(test_sim, setup, theta)
 
     if world == setup.params:
         return both(setup.scene, sim)
@@ -293,7 +295,26 @@ def test_policy(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: in
         return both(world_scene, world_sim)
 
 
-def write_results(cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, out, info):
+def _nominal(sim: Simulator, setup: Setup, theta) -> dict[str, np.ndarray]:
+    """The policy's rollout at the estimated hole pose, as :data:`~mcexp.experiment.jobfolder.
+    NOMINAL` stores it (what the report's and the notebooks' force and path figures read)."""
+    controls = Objective(sim, setup.dmp, setup.scene.nominal_pose()[None], setup.goal).controls(
+        np.asarray(theta)[None]
+    )
+    traj = sim.rollout(controls, setup.scene.nominal_pose())
+    return {
+        "time": traj.time,
+        "z": traj.z[0],
+        "controls": traj.controls[0],
+        "pivots": traj.pivots[0],
+        "normal_force": traj.normal_force[0],
+        "tangential_force": traj.tangential_force[0],
+    }
+
+
+def write_results(
+    cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, nominal, out, info
+):
     """``policy.npz``, ``curve.csv``, ``trials.csv`` (and ``trials_proxy.csv``), and last
     ``metrics.json``; returns the metrics."""
     policy, o = cfg.policy, cfg.optimizer
@@ -313,6 +334,7 @@ def write_results(cfg, setup: Setup, sim, state, objective, theta, rows, proxy_r
             "scenario_poses": setup.poses,
         },
     )
+    checkpoint.save_npz(out / NOMINAL, nominal)
     write_csv(out / "curve.csv", state.curve)
     write_csv(out / "trials.csv", rows)
     if proxy_rows is not None:
@@ -391,14 +413,14 @@ def run_job(
     with Simulator(setup.scene, nthread=threads) as sim:
         state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
         theta = state.best_theta.reshape(setup.dmp.shape)
-        rows, proxy_rows = test_policy(cfg, setup, sim, theta, out, threads)
+        rows, proxy_rows, nominal = test_policy(cfg, setup, sim, theta, out, threads)
         info = {
             "threads": threads,
             "wall_s": earlier + time.perf_counter() - started,
             "config_digest": digest,
         }
         metrics = write_results(
-            cfg, setup, sim, state, objective, theta, rows, proxy_rows, out, info
+            cfg, setup, sim, state, objective, theta, rows, proxy_rows, nominal, out, info
         )
     log.info(
         "%s: %d/%d successes after %d updates",

@@ -10,6 +10,10 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
 - ``trials.csv``: one row per test trial in the model's world (the hole's offset, success,
   failure reason, depth, tilt, cost, …), and ``trials_proxy.csv`` the same trials in the proxy
   world (with each trial's drawn physics) when the job ran with ``world=proxy``;
+- ``nominal.npz``: the policy's rollout at the estimated hole pose in its test world,
+  ``time (n,)``, ``z (n, 3)``, ``controls (n, 2, 2)``, ``pivots (n, 2, 2)``,
+  ``normal_force (n, 2)``, ``tangential_force (n, 2)``: what the force and path figures
+  read (folders written before it existed lack it; :func:`read_nominal` re-simulates those);
 - ``metrics.json``: written last, the mark of completion;
 - while training, ``checkpoint.json``/``checkpoint.npz``.
 
@@ -29,15 +33,18 @@ from mcexp.experiment import checkpoint
 
 __all__ = [
     "METRICS",
+    "NOMINAL",
     "RESULT_FILES",
     "find_jobs",
     "load_policy",
     "read_metrics",
+    "read_nominal",
     "read_trials",
     "write_csv",
 ]
 
 METRICS = "metrics.json"
+NOMINAL = "nominal.npz"
 RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
 """The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
 
@@ -86,3 +93,22 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
         width=float(data["width"]),
     )
     return dmp, data["theta"], data["u0"], data["uT"]
+
+
+def read_nominal(job: str | Path) -> dict[str, np.ndarray]:
+    """A job's rollout at the estimated hole pose (:data:`NOMINAL`): read from the folder;
+    an older folder without it is re-simulated from its policy (which needs MuJoCo)."""
+    job = Path(job)
+    if (job / NOMINAL).exists():
+        return checkpoint.load_npz(job / NOMINAL)
+    from mcexp.experiment.replay import simulate_job
+
+    _, traj, _ = simulate_job(job, np.zeros(3))
+    return {
+        "time": traj.time,
+        "z": traj.z[0],
+        "controls": traj.controls[0],
+        "pivots": traj.pivots[0],
+        "normal_force": traj.normal_force[0],
+        "tangential_force": traj.tangential_force[0],
+    }

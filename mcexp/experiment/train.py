@@ -21,12 +21,15 @@ import logging
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
 
 from mcexp.core.costs import COMPONENTS
-from mcexp.experiment.objective import Objective
+
+if TYPE_CHECKING:  # the objective simulates; the training loop only calls it
+    from mcexp.experiment.objective import Objective
 
 __all__ = ["FLAT", "SHRUNK", "TrainState", "improvement", "train"]
 

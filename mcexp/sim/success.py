@@ -35,12 +35,15 @@ out between the pads was dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mcexp.core import model as quasistatic
-from mcexp.sim.rollout import Trajectories
-from mcexp.sim.scene import SceneParams
+from mcexp.sim.params import SceneParams
+
+if TYPE_CHECKING:  # judging reads recorded arrays; it needs no MuJoCo
+    from mcexp.sim.rollout import Trajectories
 
 __all__ = ["REASONS", "Outcome", "SuccessCriteria", "grasp_mode", "judge"]
 
