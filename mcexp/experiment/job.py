@@ -42,7 +42,7 @@ from mcexp.experiment.config import (
     world_ranges,
 )
 from mcexp.experiment.evaluate import evaluate_policy, trial_poses
-from mcexp.experiment.jobfolder import NOMINAL, write_csv
+from mcexp.experiment.jobfolder import NOMINAL, nominal_arrays, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import FLAT, TrainState, improvement, train
 from mcexp.sim.rollout import Simulator
@@ -301,15 +301,7 @@ def _nominal(sim: Simulator, setup: Setup, theta) -> dict[str, np.ndarray]:
     controls = Objective(sim, setup.dmp, setup.scene.nominal_pose()[None], setup.goal).controls(
         np.asarray(theta)[None]
     )
-    traj = sim.rollout(controls, setup.scene.nominal_pose())
-    return {
-        "time": traj.time,
-        "z": traj.z[0],
-        "controls": traj.controls[0],
-        "pivots": traj.pivots[0],
-        "normal_force": traj.normal_force[0],
-        "tangential_force": traj.tangential_force[0],
-    }
+    return nominal_arrays(sim.rollout(controls, setup.scene.nominal_pose()))
 
 
 def write_results(

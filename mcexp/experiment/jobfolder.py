@@ -37,6 +37,7 @@ __all__ = [
     "RESULT_FILES",
     "find_jobs",
     "load_policy",
+    "nominal_arrays",
     "read_metrics",
     "read_nominal",
     "read_trials",
@@ -104,6 +105,12 @@ def read_nominal(job: str | Path) -> dict[str, np.ndarray]:
     from mcexp.experiment.replay import simulate_job
 
     _, traj, _ = simulate_job(job, np.zeros(3))
+    return nominal_arrays(traj)
+
+
+def nominal_arrays(traj) -> dict[str, np.ndarray]:
+    """What :data:`NOMINAL` holds, from the first rollout of a :class:`~mcexp.sim.rollout.
+    Trajectories`."""
     return {
         "time": traj.time,
         "z": traj.z[0],
