@@ -380,3 +380,18 @@ def test_diverging_rollouts_are_penalised_counted_and_do_not_stop_training(tmp_p
     assert metrics["updates"] == 2 and metrics["diverged_rollouts"] > 0
     assert np.isfinite(metrics["final_cost"]["total"])
     assert (job / "trial0.mp4").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_checking_a_config_needs_no_mujoco():
+    """The config layer reads SceneParams as plain data: validating a config imports no
+    simulator (MuJoCo and dm_control made unimportable in a fresh interpreter)."""
+    block = (
+        "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
+        "from mcexp.experiment.app import precheck; print(precheck(['+task=mmpih', '-m']))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", block], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "12"  # 2 chamfers x 2 methods x 3 seeds

@@ -206,6 +206,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
     assert deps == read
 
 
+@pytest.mark.slow
 def test_the_report_reads_files_and_needs_no_mujoco(tiny_results, tmp_path):
     """The report of the tiny results, built with MuJoCo and dm_control made unimportable:
     every figure comes from the job folders (nominal.npz, trials, maps), nothing is
