@@ -395,3 +395,18 @@ def test_checking_a_config_needs_no_mujoco():
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "12"  # 2 chamfers x 2 methods x 3 seeds
+
+
+def test_no_module_of_mcexp_imports_itself_back():
+    """No import cycle, counting imports inside functions too (grimp, import-linter's
+    graph): for every import a → b, b does not reach a."""
+    import grimp
+
+    graph = grimp.build_graph("mcexp")
+    cycles = [
+        (a, b)
+        for a in sorted(graph.modules)
+        for b in graph.find_modules_directly_imported_by(a)
+        if graph.find_shortest_chain(importer=b, imported=a)
+    ]
+    assert not cycles, cycles[:5]

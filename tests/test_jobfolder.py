@@ -62,9 +62,12 @@ def test_a_finished_job_round_trips(job):
     np.testing.assert_array_equal(load_policy(job / "policy.npz")[1], theta)
     # the saved nominal rollout is the policy re-simulated at the estimate (a slow twin)
     from mcexp.experiment.jobfolder import read_nominal
-    from mcexp.experiment.replay import simulate_job
+    from mcexp.experiment.replay import nominal, simulate_job
 
     saved = read_nominal(job)
+    assert read_nominal(job.parent) is None  # not a job folder: nothing saved
+    for key, value in nominal(job).items():
+        np.testing.assert_array_equal(value, saved[key])
     _, traj, _ = simulate_job(job, np.zeros(3))
     np.testing.assert_array_equal(saved["z"], traj.z[0])
     np.testing.assert_array_equal(saved["normal_force"], traj.normal_force[0])

@@ -36,7 +36,7 @@ from scipy.stats import binomtest
 from mcexp.analysis import plots
 from mcexp.core.paper import TABLE1, TABLE1_REAL
 from mcexp.experiment import checkpoint
-from mcexp.experiment.jobfolder import find_jobs, read_nominal, write_csv
+from mcexp.experiment.jobfolder import find_jobs, read_nominal, read_trials, write_csv
 from mcexp.experiment.train import FLAT, improvement
 from mcexp.sim.params import TASKS
 
@@ -306,10 +306,7 @@ def _paired(base: pd.DataFrame, robust: pd.DataFrame) -> dict:
         unknown = dict.fromkeys(("b", "c", "mcnemar_p"), math.nan)
         return {**row, **unknown, "paired_trials": 0 if not seeds else math.nan}
     for seed in seeds:
-        trials = [
-            pd.read_csv(Path(m.loc[m["seed"] == seed, "path"].iloc[0]) / "trials.csv")
-            for m in (base, robust)
-        ]
+        trials = [read_trials(m.loc[m["seed"] == seed, "path"].iloc[0]) for m in (base, robust)]
         b, c, pairs = paired_discordant(*trials)
         row["b"] += b
         row["c"] += c
@@ -1092,10 +1089,7 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
         )
     for (task, ratio), g in table1_jobs(df, "target").groupby(["task", "chamfer_ratio"]):
         jobs = _first_seed(g)
-        trials = {
-            f"{m}, seed {job['seed']}": pd.read_csv(Path(job["path"]) / "trials.csv")
-            for m, job in jobs.items()
-        }
+        trials = {f"{m}, seed {job['seed']}": read_trials(job["path"]) for m, job in jobs.items()}
         made += plots.save(plots.success_scatter(trials), figs / f"trials_{task}_{ratio:g}")
         if maps is not None:
             grids = {}
@@ -1121,6 +1115,10 @@ def _policy_figures(jobs: pd.DataFrame, label, stem: Path) -> list[Path]:
     forces, paths = {}, {}
     for _, row in jobs.iterrows():
         nominal = read_nominal(row["path"])
+        if nominal is None:  # a folder from before jobs saved it: simulate it once more
+            from mcexp.experiment.replay import nominal as simulated
+
+            nominal = simulated(row["path"])
         forces[label(row)] = (nominal["time"], nominal["normal_force"])
         paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(

@@ -44,7 +44,7 @@ from mcexp.core.uncertainty import (
     entrance_lateral_std,
 )
 from mcexp.experiment.evaluate import trial_poses
-from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.jobfolder import find_jobs, read_trials, write_csv
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import REASONS
@@ -285,7 +285,7 @@ def trained_table(paths) -> pd.DataFrame:
     for key, cell in cells.items():
         row = dict(zip(_KEY, key, strict=True))
         row["sigma_xy_mm"] *= 1e3
-        trials = {m: pd.read_csv(job["path"] / "trials.csv") for m, job in cell.items()}
+        trials = {m: read_trials(job["path"]) for m, job in cell.items()}
         for m in ("base", "robust"):
             row[m] = int(as_bool(trials[m]["success"]).sum()) if m in trials else pd.NA
         if len(trials) == 2:

@@ -13,7 +13,8 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
 - ``nominal.npz``: the policy's rollout at the estimated hole pose in its test world,
   ``time (n,)``, ``z (n, 3)``, ``controls (n, 2, 2)``, ``pivots (n, 2, 2)``,
   ``normal_force (n, 2)``, ``tangential_force (n, 2)``: what the force and path figures
-  read (folders written before it existed lack it; :func:`read_nominal` re-simulates those);
+  read (folders written before it existed lack it; :func:`mcexp.experiment.replay.nominal`
+  re-simulates those);
 - ``metrics.json``: written last, the mark of completion;
 - while training, ``checkpoint.json``/``checkpoint.npz``.
 
@@ -96,16 +97,13 @@ def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarr
     return dmp, data["theta"], data["u0"], data["uT"]
 
 
-def read_nominal(job: str | Path) -> dict[str, np.ndarray]:
-    """A job's rollout at the estimated hole pose (:data:`NOMINAL`): read from the folder;
-    an older folder without it is re-simulated from its policy (which needs MuJoCo)."""
+def read_nominal(job: str | Path) -> dict[str, np.ndarray] | None:
+    """A job's rollout at the estimated hole pose (:data:`NOMINAL`), or None for a folder
+    written before it existed (:func:`mcexp.experiment.replay.nominal` re-simulates those)."""
     job = Path(job)
-    if (job / NOMINAL).exists():
-        return checkpoint.load_npz(job / NOMINAL)
-    from mcexp.experiment.replay import simulate_job
-
-    _, traj, _ = simulate_job(job, np.zeros(3))
-    return nominal_arrays(traj)
+    if not (job / NOMINAL).exists():
+        return None
+    return checkpoint.load_npz(job / NOMINAL)
 
 
 def nominal_arrays(traj) -> dict[str, np.ndarray]:

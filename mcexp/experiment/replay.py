@@ -12,18 +12,17 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp.experiment.config import criteria, scene_params
-from mcexp.experiment.jobfolder import load_policy
+from mcexp.experiment.jobfolder import load_policy, nominal_arrays, read_nominal, read_trials
 from mcexp.experiment.objective import Objective
 from mcexp.sim.render import render_frames, save_video
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import Scene, build_scene
 from mcexp.sim.success import judge
 
-__all__ = ["load_job", "render_trial", "replay", "simulate_job"]
+__all__ = ["load_job", "nominal", "render_trial", "replay", "simulate_job"]
 
 
 def render_trial(
@@ -70,13 +69,23 @@ def simulate_job(job_dir: str | Path, poses: np.ndarray):
     return scene, traj, judge(traj, scene.params, criteria(cfg))
 
 
+def nominal(job_dir: str | Path) -> dict[str, np.ndarray]:
+    """The job's rollout at the estimated pose: its ``nominal.npz``, or for a folder written
+    before jobs saved it, the policy simulated again at the estimate."""
+    saved = read_nominal(job_dir)
+    if saved is not None:
+        return saved
+    _, traj, _ = simulate_job(job_dir, np.zeros(3))
+    return nominal_arrays(traj)
+
+
 def replay(
     job_dir: str | Path, trial: int = 0, out: str | Path | None = None, video: bool = True
 ) -> dict:
     """Re-simulate the job in ``job_dir`` on its trials; returns agreement counts and the
     video path."""
     job_dir = Path(job_dir)
-    trials = pd.read_csv(job_dir / "trials.csv")
+    trials = read_trials(job_dir)
     if not 0 <= trial < len(trials):
         raise ValueError(f"trial must be in [0, {len(trials)}), got {trial}")
     offsets = np.column_stack(

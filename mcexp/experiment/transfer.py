@@ -30,7 +30,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp.core.world import WorldRanges, apply_bias, extremes, physics_at
@@ -45,7 +44,7 @@ from mcexp.experiment.config import (
 )
 from mcexp.experiment.evaluate import evaluate_policy, trial_poses
 from mcexp.experiment.job import proxy_trials
-from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.jobfolder import find_jobs, read_trials, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
 from mcexp.sim.rollout import Simulator
@@ -112,10 +111,9 @@ def transfer(
             columns = physics.as_columns()
             for i, row in enumerate(rows):
                 row.update({k: v[i].item() for k, v in columns.items()})
-            own = job / "trials_proxy.csv"
-            if own.exists():
+            if (job / "trials_proxy.csv").exists():
                 compared += 1
-                mine = pd.read_csv(own)["success"].astype(bool).to_numpy()
+                mine = read_trials(job, "proxy")["success"].astype(bool).to_numpy()
                 reproduced += int(np.array_equal(mine, [r["success"] for r in rows]))
             trial_rows += [{**keys, **row} for row in rows]
             if with_gaps:
@@ -142,7 +140,7 @@ def _gap_rows(cfg, keys, sim, dmp, theta, goal, job: Path) -> list[dict]:
     unc = pose_uncertainty(cfg)
     scene = sim.scene
     poses = trial_poses([cfg.eval.seed, cfg.seed], unc, scene.params, cfg.eval.trials)
-    sim_trials = pd.read_csv(job / "trials.csv")
+    sim_trials = read_trials(job)
     sim_success = int(sim_trials["success"].astype(str).str.lower().isin(["true", "1"]).sum())
     rows = []
     for key in WorldRanges.keys():
