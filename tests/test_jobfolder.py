@@ -40,7 +40,7 @@ def job(tmp_path_factory):
 def test_the_readme_names_every_file_of_the_folder():
     text = (ROOT / "README.md").read_text()
     section = text[text.index("**Job folder**") :].split("\n\n")[0]
-    for name in (*RESULT_FILES, "trials_proxy.csv", "nominal.npz"):
+    for name in (*RESULT_FILES, "trials_proxy.csv", "nominal.npz", "frames.npz"):
         assert f"`{name}`" in section, name
 
 
@@ -71,6 +71,16 @@ def test_a_finished_job_round_trips(job):
     _, traj, _ = simulate_job(job, np.zeros(3))
     np.testing.assert_array_equal(saved["z"], traj.z[0])
     np.testing.assert_array_equal(saved["normal_force"], traj.normal_force[0])
+    # the saved frames are the test trials' states (float32), every 1/25 s and the last step
+    from mcexp.experiment.jobfolder import read_frames
+
+    frames = read_frames(job)
+    offsets = sim[["dx_mm", "dy_mm", "dtheta_deg"]].to_numpy() * [1e-3, 1e-3, np.pi / 180]
+    _, again, _ = simulate_job(job, offsets)
+    steps = frames["steps"]
+    assert steps[0] == 0 and steps[-1] == again.state.shape[1] - 1 and np.all(np.diff(steps) > 0)
+    np.testing.assert_allclose(frames["state"], again.state[:, steps], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(frames["fixture"], again.fixture, atol=1e-12)
     # the controls alone replay every trial to its recorded end
     result = replay(job, 0, video=False)
     assert result["agree"] == result["trials"] == len(sim)

@@ -11,9 +11,10 @@ import numpy as np
 
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 from mcexp.experiment.objective import Objective
+from mcexp.sim.rollout import Trajectories
 from mcexp.sim.success import SuccessCriteria, grasp_mode, judge
 
-__all__ = ["evaluate_policy", "trial_poses"]
+__all__ = ["evaluate_policy", "evaluate_trials", "trial_poses"]
 
 
 def trial_poses(
@@ -28,12 +29,20 @@ def trial_poses(
 def evaluate_policy(
     objective: Objective, theta: np.ndarray, criteria: SuccessCriteria | None = None
 ) -> list[dict]:
+    """:func:`evaluate_trials`' rows alone."""
+    return evaluate_trials(objective, theta, criteria)[0]
+
+
+def evaluate_trials(
+    objective: Objective, theta: np.ndarray, criteria: SuccessCriteria | None = None
+) -> tuple[list[dict], Trajectories]:
     """Simulate ``theta (K, P)`` on every pose of ``objective`` (the trials): one row each.
 
     A row holds the trial index, the hole's offset from the estimate (mm, mm, deg), success,
     the failure reason, the peg depth, the final tilt, the trial's cost, the fraction of time
     the controls crossed the contacts (``(u1 − u2)·(c1 − c2) <= 0``, Eq. c_st:dual), the
-    object's largest rotation from its start, and the mean pad squeeze force.
+    object's largest rotation from its start, and the mean pad squeeze force.  Returns the
+    rows and the trials' trajectories.
     """
     ev = objective.evaluate(np.asarray(theta, dtype=float)[None])
     traj = ev.trajectories
@@ -61,4 +70,4 @@ def evaluate_policy(
                 "mean_squeeze_N": float(squeeze[i]),
             }
         )
-    return rows
+    return rows, traj

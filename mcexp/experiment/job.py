@@ -41,8 +41,8 @@ from mcexp.experiment.config import (
     validate,
     world_ranges,
 )
-from mcexp.experiment.evaluate import evaluate_policy, trial_poses
-from mcexp.experiment.jobfolder import NOMINAL, nominal_arrays, write_csv
+from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.jobfolder import FRAMES, NOMINAL, nominal_arrays, trial_frames, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import FLAT, TrainState, improvement, train
 from mcexp.sim.rollout import Simulator
@@ -160,7 +160,7 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = 
             [cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), scene.params, cfg.eval.trials
         )
     test = Objective(sim, dmp, poses, goal, params=cost, physics=physics)
-    rows = evaluate_policy(test, theta, criteria(cfg))
+    rows, traj = evaluate_trials(test, theta, criteria(cfg))
     if physics is not None:
         columns = physics.as_columns()
         for i, row in enumerate(rows):
@@ -169,7 +169,7 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = 
         from mcexp.experiment.replay import render_trial
 
         render_trial(scene, test, theta, 0, out / "trial0.mp4")
-    return rows
+    return rows, traj
 
 
 def training_physics(cfg, n: int, timestep: float) -> TrialPhysics | None:
@@ -279,14 +279,16 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
 def test_policy(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: int):
     """The policy ``theta`` on the job's paired test trials in its test world (the training
     world, or ``eval.mu``'s) and, with ``world=proxy``, in the proxy, and its rollout at the
-    estimated pose there: ``(rows, proxy_rows, nominal)``."""
+    estimated pose there, and the test trials' frames for videos: ``(rows, proxy_rows,
+    nominal, frames)``."""
     proxy = cfg.world.name == "proxy"
     world = setup.params if cfg.eval.mu is None else setup.params.with_(mu=cfg.eval.mu)
 
     def both(scene, test_sim):
         args = (cfg, scene, test_sim, setup.dmp, theta, setup.goal, setup.cost, out)
-        rows, proxy_rows = _evaluate(*args), (_evaluate(*args, True) if proxy else None)
-        return rows, proxy_rows, _nominal(test_sim, setup, theta)
+        rows, traj = _evaluate(*args)
+        proxy_rows = _evaluate(*args, True)[0] if proxy else None
+        return rows, proxy_rows, _nominal(test_sim, setup, theta), trial_frames(traj)
 
     if world == setup.params:
         return both(setup.scene, sim)
@@ -305,7 +307,7 @@ def _nominal(sim: Simulator, setup: Setup, theta) -> dict[str, np.ndarray]:
 
 
 def write_results(
-    cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, nominal, out, info
+    cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, nominal, frames, out, info
 ):
     """``policy.npz``, ``curve.csv``, ``trials.csv`` (and ``trials_proxy.csv``), and last
     ``metrics.json``; returns the metrics."""
@@ -327,6 +329,7 @@ def write_results(
         },
     )
     checkpoint.save_npz(out / NOMINAL, nominal)
+    checkpoint.save_npz(out / FRAMES, frames)
     write_csv(out / "curve.csv", state.curve)
     write_csv(out / "trials.csv", rows)
     if proxy_rows is not None:
@@ -405,14 +408,14 @@ def run_job(
     with Simulator(setup.scene, nthread=threads) as sim:
         state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
         theta = state.best_theta.reshape(setup.dmp.shape)
-        rows, proxy_rows, nominal = test_policy(cfg, setup, sim, theta, out, threads)
+        rows, proxy_rows, nominal, frames = test_policy(cfg, setup, sim, theta, out, threads)
         info = {
             "threads": threads,
             "wall_s": earlier + time.perf_counter() - started,
             "config_digest": digest,
         }
         metrics = write_results(
-            cfg, setup, sim, state, objective, theta, rows, proxy_rows, nominal, out, info
+            cfg, setup, sim, state, objective, theta, rows, proxy_rows, nominal, frames, out, info
         )
     log.info(
         "%s: %d/%d successes after %d updates",

@@ -15,6 +15,9 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
   ``normal_force (n, 2)``, ``tangential_force (n, 2)``: what the force and path figures
   read (folders written before it existed lack it; :func:`mcexp.experiment.replay.nominal`
   re-simulates those);
+- ``frames.npz``: the sim test trials at :data:`FPS` frames a second, for videos:
+  ``state (B, F, nstate)`` (MuJoCo's full physics state, float32), ``controls (B, F, 2, 2)``,
+  ``pivots (B, F, 2, 2)``, ``fixture (B, 3)`` and the physics ``steps (F,)`` they were taken at;
 - ``metrics.json``: written last, the mark of completion;
 - while training, ``checkpoint.json``/``checkpoint.npz``.
 
@@ -33,20 +36,27 @@ from mcexp.core.dmp import DMP
 from mcexp.experiment import checkpoint
 
 __all__ = [
+    "FPS",
+    "FRAMES",
     "METRICS",
     "NOMINAL",
     "RESULT_FILES",
     "find_jobs",
     "load_policy",
     "nominal_arrays",
+    "read_frames",
     "read_metrics",
     "read_nominal",
     "read_trials",
+    "trial_frames",
     "write_csv",
 ]
 
 METRICS = "metrics.json"
 NOMINAL = "nominal.npz"
+FRAMES = "frames.npz"
+FPS = 25.0
+"""Frames a second that ``frames.npz`` keeps (of the physics' 500 steps a second)."""
 RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
 """The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
 
@@ -117,3 +127,25 @@ def nominal_arrays(traj) -> dict[str, np.ndarray]:
         "normal_force": traj.normal_force[0],
         "tangential_force": traj.tangential_force[0],
     }
+
+
+def trial_frames(traj, fps: float = FPS) -> dict[str, np.ndarray]:
+    """What :data:`FRAMES` holds, from a batch of :class:`~mcexp.sim.rollout.Trajectories`:
+    every ``1/fps`` s of each rollout, and its last step."""
+    n = traj.state.shape[1]
+    dt = float(traj.time[1] - traj.time[0]) if n > 1 else 1.0
+    stride = max(1, round(1.0 / (fps * dt)))
+    steps = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+    return {
+        "state": traj.state[:, steps].astype(np.float32),
+        "controls": traj.controls[:, steps],
+        "pivots": traj.pivots[:, steps],
+        "fixture": traj.fixture,
+        "steps": steps,
+    }
+
+
+def read_frames(job: str | Path) -> dict[str, np.ndarray] | None:
+    """A job's test-trial frames (:data:`FRAMES`), or None for a folder written before it."""
+    job = Path(job)
+    return checkpoint.load_npz(job / FRAMES) if (job / FRAMES).exists() else None

@@ -16,7 +16,7 @@ import numpy as np
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.scene import Scene
 
-__all__ = ["render_frames", "save_video"]
+__all__ = ["render_frames", "render_states", "save_video"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _TARGET_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
@@ -75,19 +75,45 @@ def render_frames(
         raise ValueError(f"index must be in [0, {traj.z.shape[0]}), got {index}")
     if stride < 1:
         raise ValueError(f"stride must be >= 1, got {stride}")
+    steps = np.unique(np.r_[np.arange(0, traj.z.shape[1], stride), traj.z.shape[1] - 1])
+    return render_states(
+        scene,
+        traj.fixture[index],
+        traj.state[index, steps],
+        traj.controls[index, steps],
+        traj.pivots[index, steps],
+        width=width,
+        height=height,
+        camera=camera,
+    )
+
+
+def render_states(
+    scene: Scene,
+    fixture: np.ndarray,
+    states: np.ndarray,
+    controls: np.ndarray,
+    pivots: np.ndarray,
+    *,
+    width: int = 480,
+    height: int = 360,
+    camera: str = "side",
+) -> np.ndarray:
+    """RGB frames ``(F, height, width, 3)`` of recorded full physics ``states (F, nstate)``
+    with the control targets ``controls (F, 2, 2)`` and pad pivots ``pivots (F, 2, 2)``
+    drawn, the fixture at ``fixture (3,)`` (e.g. a job's ``frames.npz``: no simulation)."""
     m = mujoco.MjModel.from_xml_string(
         scene.mjcf_model.to_xml_string(), assets=scene.mjcf_model.get_assets()
     )
-    scene.set_fixture(m, traj.fixture[index])
+    scene.set_fixture(m, fixture)
     d = mujoco.MjData(m)
-    steps = np.unique(np.r_[np.arange(0, traj.z.shape[1], stride), traj.z.shape[1] - 1])
-    frames = np.empty((steps.size, height, width, 3), dtype=np.uint8)
+    frames = np.empty((len(states), height, width, 3), dtype=np.uint8)
     with mujoco.Renderer(m, height=height, width=width) as renderer:
-        for f, k in enumerate(steps):
-            mujoco.mj_setState(m, d, traj.state[index, k], _FULL)
+        for f, state in enumerate(states):
+            mujoco.mj_setState(m, d, np.asarray(state, dtype=float), _FULL)
             mujoco.mj_forward(m, d)
             renderer.update_scene(d, camera=camera)
-            _add_targets(renderer.scene, scene, traj.controls[index, k], traj.pivots[index, k])
+            _add_targets(renderer.scene, scene, controls[f], pivots[f])
             frames[f] = renderer.render()
     return frames
 
