@@ -2,6 +2,7 @@
 
 import json
 
+import imageio.v3 as iio
 import numpy as np
 import pandas as pd
 import pytest
@@ -83,6 +84,32 @@ def test_a_proxy_with_every_range_zero_reproduces_the_sim_trials(jobs, tmp_path)
         mine = trials[trials["method"] == method].reset_index(drop=True)
         np.testing.assert_array_equal(mine["success"], sim["success"])
         np.testing.assert_array_equal(mine["cost"], sim["cost"])
+
+
+def test_the_side_by_side_video_renders_from_saved_frames(jobs, tmp_path):
+    """From the job's and the transfer's frames (no simulation: MuJoCo's rollout is not
+    called), with the recorded outcomes; the same video as simulating both worlds again."""
+    from unittest import mock
+
+    from mcexp.experiment.transfer import side_by_side
+
+    transfer([jobs], tmp_path / "t", world=proxy_ranges())
+    frames = np.load(tmp_path / "t" / "frames" / f"{jobs.name}__robust_dr.npz")
+    assert frames["state"].shape[:2] == (3, len(frames["steps"]))
+    with mock.patch("mcexp.experiment.transfer.in_both_worlds", side_effect=AssertionError):
+        video, reasons = side_by_side(
+            jobs / "robust_dr", tmp_path / "a.mp4", 1, transferred=tmp_path / "t"
+        )
+    own = pd.read_csv(jobs / "robust_dr" / "trials_proxy.csv")
+    assert reasons == (
+        pd.read_csv(jobs / "robust_dr" / "trials.csv").loc[1, "reason"],
+        own.loc[1, "reason"],
+    )
+    again, simulated = side_by_side(jobs / "robust_dr", tmp_path / "b.mp4", 1)
+    assert simulated == reasons and video.stat().st_size > 1000
+    a = iio.imread(video, plugin="FFMPEG")
+    b = iio.imread(again, plugin="FFMPEG")
+    assert a.shape == b.shape and np.abs(a.astype(int) - b.astype(int)).mean() < 2.0
 
 
 def test_both_worlds_replay_the_recorded_trials(jobs):

@@ -26,9 +26,9 @@ __all__ = [
     "results_dir",
     "shown",
     "success_maps",
-    "trial_video",
     "sweep",
     "transferred",
+    "trial_video",
 ]
 
 SMALL = [

@@ -18,6 +18,8 @@ Writes into ``--out`` (default ``results/transfer``):
 - ``gaps.csv`` (``--gaps``): one row per job, range and level: ``key``, ``level`` (low or
   high), ``value`` (the signed offset: a fraction for relative ranges, m, s, degrees), the
   successes and the trials, and the job's successes in ``sim`` on the same trials;
+- ``frames/<sweep>__<job>.npz``: each job's proxy trials at 25 frames a second (as a job's
+  ``frames.npz``), so the book's sim/proxy video is rendered without simulating;
 - ``transfer.json``: the ranges used, the jobs, the wall time, and how many robust_dr jobs'
   own proxy trials this reproduced.
 """
@@ -30,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp.core.world import WorldRanges, apply_bias, extremes, physics_at
@@ -42,9 +45,15 @@ from mcexp.experiment.config import (
     pose_uncertainty,
     world_ranges,
 )
-from mcexp.experiment.evaluate import evaluate_policy, trial_poses
+from mcexp.experiment.evaluate import evaluate_policy, evaluate_trials, trial_poses
 from mcexp.experiment.job import proxy_trials
-from mcexp.experiment.jobfolder import find_jobs, read_trials, write_csv
+from mcexp.experiment.jobfolder import (
+    find_jobs,
+    read_frames,
+    read_trials,
+    trial_frames,
+    write_csv,
+)
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
 from mcexp.sim.rollout import Simulator
@@ -107,7 +116,10 @@ def transfer(
         with Simulator(scene) as sim:
             poses, physics, _ = proxy_trials(cfg, scene.params, scene.params.timestep)
             test = Objective(sim, dmp, poses, goal, params=cost_params(cfg), physics=physics)
-            rows = evaluate_policy(test, theta, criteria(cfg))
+            rows, traj = evaluate_trials(test, theta, criteria(cfg))
+            checkpoint.save_npz(
+                out / "frames" / f"{job.parent.name}__{job.name}.npz", trial_frames(traj)
+            )
             columns = physics.as_columns()
             for i, row in enumerate(rows):
                 row.update({k: v[i].item() for k, v in columns.items()})
@@ -192,20 +204,56 @@ def side_by_side(
     path: str | Path,
     trial: int = 0,
     *,
+    transferred: str | Path | None = None,
     fps: float = 25.0,
     width: int = 320,
     height: int = 240,
 ) -> tuple[Path, tuple[str, str]]:
     """A video of trial ``trial`` in sim (left) and in the proxy (right), the same policy and
-    hole estimate; returns the path and the two outcomes' reasons."""
-    from mcexp.sim.render import render_frames, save_video
+    hole estimate; returns the path and the two outcomes' reasons.
 
-    scene, trajs, outcomes = in_both_worlds(job_dir, trial)
-    stride = max(1, round(1.0 / (fps * scene.params.timestep)))
-    frames = [render_frames(scene, t, stride=stride, width=width, height=height) for t in trajs]
+    Rendered from the saved frames (the job's ``frames.npz`` and, in ``transferred``, the
+    transfer stage's ``frames/<sweep>__<job>.npz``) where both exist; otherwise the trial is
+    simulated in both worlds for the video."""
+    from mcexp.sim.render import render_frames, render_states, save_video
+
+    job_dir = Path(job_dir)
+    saved = [read_frames(job_dir)]
+    if transferred is not None:
+        name = Path(transferred) / "frames" / f"{job_dir.parent.name}__{job_dir.name}.npz"
+        saved.append(checkpoint.load_npz(name) if name.exists() else None)
+    if transferred is not None and all(f is not None for f in saved):
+        scene = load_job(job_dir)[1]
+        frames = [
+            render_states(
+                scene,
+                f["fixture"][trial],
+                f["state"][trial],
+                f["controls"][trial],
+                f["pivots"][trial],
+                width=width,
+                height=height,
+            )
+            for f in saved
+        ]
+        reasons = (
+            str(read_trials(job_dir).loc[trial, "reason"]),
+            str(_proxy_reason(transferred, job_dir, trial)),
+        )
+    else:
+        scene, trajs, outcomes = in_both_worlds(job_dir, trial)
+        stride = max(1, round(1.0 / (fps * scene.params.timestep)))
+        frames = [render_frames(scene, t, stride=stride, width=width, height=height) for t in trajs]
+        reasons = (str(outcomes[0].reason[0]), str(outcomes[1].reason[0]))
     gap = np.full((frames[0].shape[0], height, 8, 3), 255, dtype=np.uint8)
     video = save_video(path, np.concatenate([frames[0], gap, frames[1]], axis=2), fps=fps)
-    return video, (str(outcomes[0].reason[0]), str(outcomes[1].reason[0]))
+    return video, reasons
+
+
+def _proxy_reason(transferred, job_dir: Path, trial: int) -> str:
+    trials = pd.read_csv(Path(transferred) / "trials_proxy.csv")
+    mine = trials[(trials["sweep"] == job_dir.parent.name) & (trials["job"] == job_dir.name)]
+    return mine.set_index("trial").loc[trial, "reason"]
 
 
 def _parse_set(items: list[str]) -> dict:
