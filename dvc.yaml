@@ -161,6 +161,20 @@ stages:
       - conf/task/pih.yaml:
     outs:
       - results/sensitivity
+  # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
+  # (the reference) and at 1, 2, 2.5 and 5 ms (python -m mcexp.experiment.fidelity).
+  fidelity:
+    cmd: >-
+      python -m mcexp.experiment.fidelity results/pih results/mmpih --out results/fidelity
+    deps:
+      - mcexp/__init__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - results/pih
+      - results/mmpih
+    outs:
+      - results/fidelity
   maps:
     cmd: python -m mcexp.analysis.maps results/pih results/mmpih --out results/maps
     deps:
@@ -227,6 +241,7 @@ stages:
       - results/mmpih_dr
       - results/transfer
       - results/maps
+      - results/fidelity
       - results/friction
       - results/stability
       - results/sensitivity

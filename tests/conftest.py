@@ -86,6 +86,12 @@ def tiny_results(tmp_path_factory):
         root,
     )
     run(
+        "mcexp.experiment.fidelity",
+        [f"{root}/results/pih", f"{root}/results/mmpih", "--random", "1", "--trials", "2"]
+        + ["--out", f"{root}/results/fidelity"],
+        root,
+    )
+    run(
         "mcexp.experiment.transfer",
         [f"{root}/results/{s}" for s in TRANSFERRED]
         + ["--gaps", "--out", f"{root}/results/transfer"],

@@ -73,6 +73,7 @@ def test_every_chapter_is_built_without_warnings(built):
     assert "is absent" not in (html / "notebooks" / "05_table1.html").read_text()
     physics = (html / "notebooks" / "04_physics.html").read_text()
     assert physics.count("<video") == 2 and "base: <b>" in physics and "robust: <b>" in physics
+    assert "results: results/fidelity/summary.csv" in physics and "agreement" in physics
     # no page prints this machine's folders
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name

@@ -15,6 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pandas as pd
 import yaml
 
 from mcexp.experiment.jobfolder import find_jobs
@@ -22,6 +23,7 @@ from mcexp.experiment.jobfolder import find_jobs
 __all__ = [
     "SMALL",
     "by_method",
+    "fidelity",
     "project_root",
     "results_dir",
     "shown",
@@ -166,8 +168,6 @@ def by_method(folder: Path, **where) -> dict[str, Path]:
 def success_maps(jobs: dict[str, Path]) -> dict:
     """Each job's success map: read from the ``maps`` stage's folder (``results/maps``),
     computed on the stage's own grid (:data:`mcexp.analysis.maps.GRID`) where it is absent."""
-    import pandas as pd
-
     from mcexp.analysis.maps import GRID, success_grid
 
     out, computed = {}, []
@@ -214,3 +214,23 @@ def trial_video(job: str | Path, trial: int, path: str | Path, width=320, height
         stride = max(1, round(1.0 / (FPS * scene.params.timestep)))
         video = render_frames(scene, traj, stride=stride, width=width, height=height)
     return save_video(path, video, fps=FPS)
+
+
+def fidelity() -> pd.DataFrame:
+    """The timestep study's summary: ``results/fidelity/summary.csv``, or where absent a small
+    run (two random DMPs, four trials) into the notebooks' cache."""
+    path = results_dir() / "fidelity" / "summary.csv"
+    if path.exists():
+        print(f"results: {shown(path)}")
+        return pd.read_csv(path)
+    cache = _cache() / "fidelity"
+    if not (cache / "summary.csv").exists():
+        subprocess.run(
+            [sys.executable, "-m", "mcexp.experiment.fidelity", "--random", "2", "--trials", "4"]
+            + ["--out", str(cache)],
+            check=True,
+            capture_output=True,
+            cwd=project_root(),
+        )
+    print(f"{shown(path)} is absent: ran two random DMPs on four trials into {shown(cache)}")
+    return pd.read_csv(cache / "summary.csv")
