@@ -41,3 +41,14 @@ def test_choose_takes_the_largest_step_as_faithful_as_today():
     table.loc[3, "agreement"] = 0.95
     assert choose(table) == pytest.approx(2.0)
     assert np.isfinite(choose(table))
+
+
+def test_bench_fidelity_runs_the_study(capsys, monkeypatch):
+    import mcexp.experiment.fidelity as fid
+    from mcexp.experiment.bench import main
+
+    monkeypatch.setattr(fid, "policies", lambda paths, n: policies(paths, 1))
+    monkeypatch.setattr(fid, "STEPS", (0.002, 0.005))
+    main(["--fidelity"])
+    out = capsys.readouterr().out
+    assert "reference 0.5 ms" in out and "largest step at least as faithful as 2 ms" in out

@@ -195,7 +195,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer rollouts, under a minute")
     parser.add_argument("--repeat", type=int, default=3, help="take the best of this many runs")
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo threads (cores)")
+    parser.add_argument(
+        "--fidelity",
+        nargs="*",
+        metavar="SWEEP",
+        default=None,
+        help="instead: the timestep fidelity study on these sweeps' policies "
+        "(python -m mcexp.experiment.fidelity)",
+    )
     args = parser.parse_args(argv)
+    if args.fidelity is not None:
+        from mcexp.experiment.fidelity import main as fidelity
+
+        fidelity(args.fidelity)
+        return
     run(quick=args.quick, repeat=args.repeat, nthread=args.threads)
 
 
