@@ -1,6 +1,5 @@
 """The timestep fidelity study: the reference agrees with itself, errors shrink with the step."""
 
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -40,7 +39,6 @@ def test_choose_takes_the_largest_step_as_faithful_as_today():
     assert choose(table) == pytest.approx(2.5)
     table.loc[3, "agreement"] = 0.95
     assert choose(table) == pytest.approx(2.0)
-    assert np.isfinite(choose(table))
 
 
 def test_bench_fidelity_runs_the_study(capsys, monkeypatch):

@@ -17,6 +17,7 @@ from mcexp.experiment.job import run_job
 from mcexp.experiment.jobfolder import (
     RESULT_FILES,
     find_jobs,
+    hole_offsets,
     load_policy,
     read_metrics,
     read_trials,
@@ -76,6 +77,7 @@ def test_a_finished_job_round_trips(job):
 
     frames = read_frames(job)
     offsets = sim[["dx_mm", "dy_mm", "dtheta_deg"]].to_numpy() * [1e-3, 1e-3, np.pi / 180]
+    np.testing.assert_allclose(hole_offsets(sim), offsets, rtol=1e-15, atol=1e-18)
     _, again, _ = simulate_job(job, offsets)
     steps = frames["steps"]
     assert steps[0] == 0 and steps[-1] == again.state.shape[1] - 1 and np.all(np.diff(steps) > 0)

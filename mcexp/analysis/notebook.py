@@ -190,27 +190,16 @@ def success_maps(jobs: dict[str, Path]) -> dict:
 def trial_video(job: str | Path, trial: int, path: str | Path, width=320, height=240) -> Path:
     """A video of test trial ``trial`` of a job, rendered from its ``frames.npz`` (no
     simulation); a folder from before jobs saved frames is re-simulated for it."""
-    from mcexp.experiment.jobfolder import FPS, read_frames, read_trials
+    from mcexp.experiment.jobfolder import FPS, hole_offsets, read_frames, read_trials
     from mcexp.experiment.replay import load_job, simulate_job
-    from mcexp.sim.render import render_frames, render_states, save_video
+    from mcexp.sim.render import render_frames, render_saved, save_video
 
     frames = read_frames(job)
     scene = load_job(job)[1]
     if frames is not None:
-        video = render_states(
-            scene,
-            frames["fixture"][trial],
-            frames["state"][trial],
-            frames["controls"][trial],
-            frames["pivots"][trial],
-            width=width,
-            height=height,
-        )
+        video = render_saved(scene, frames, trial, width=width, height=height)
     else:
-        trials = read_trials(job)
-        pose = trials.loc[trial, ["dx_mm", "dy_mm", "dtheta_deg"]].to_numpy(float)
-        pose = pose * [1e-3, 1e-3, 3.141592653589793 / 180]
-        scene, traj, _ = simulate_job(job, pose)
+        scene, traj, _ = simulate_job(job, hole_offsets(read_trials(job))[trial])
         stride = max(1, round(1.0 / (FPS * scene.params.timestep)))
         video = render_frames(scene, traj, stride=stride, width=width, height=height)
     return save_video(path, video, fps=FPS)

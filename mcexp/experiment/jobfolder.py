@@ -42,6 +42,7 @@ __all__ = [
     "NOMINAL",
     "RESULT_FILES",
     "find_jobs",
+    "hole_offsets",
     "load_policy",
     "nominal_arrays",
     "read_frames",
@@ -77,6 +78,14 @@ def write_csv(path: str | Path, table: pd.DataFrame | list[dict], **to_csv) -> N
     buf = io.StringIO()
     df.to_csv(buf, index=False, **to_csv)
     checkpoint.atomic_write_bytes(Path(path), buf.getvalue().encode())
+
+
+def hole_offsets(trials: pd.DataFrame) -> np.ndarray:
+    """The trials' hole poses ``(n, 3)`` (m, m, rad) relative to the estimate, from a trials
+    table's ``dx_mm``, ``dy_mm``, ``dtheta_deg``."""
+    return np.column_stack(
+        [trials["dx_mm"] / 1e3, trials["dy_mm"] / 1e3, np.deg2rad(trials["dtheta_deg"])]
+    )
 
 
 def read_metrics(job: str | Path) -> dict:

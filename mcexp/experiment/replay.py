@@ -15,7 +15,13 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from mcexp.experiment.config import criteria, scene_params
-from mcexp.experiment.jobfolder import load_policy, nominal_arrays, read_nominal, read_trials
+from mcexp.experiment.jobfolder import (
+    hole_offsets,
+    load_policy,
+    nominal_arrays,
+    read_nominal,
+    read_trials,
+)
 from mcexp.experiment.objective import Objective
 from mcexp.sim.render import render_frames, save_video
 from mcexp.sim.rollout import Simulator
@@ -88,10 +94,7 @@ def replay(
     trials = read_trials(job_dir)
     if not 0 <= trial < len(trials):
         raise ValueError(f"trial must be in [0, {len(trials)}), got {trial}")
-    offsets = np.column_stack(
-        [trials["dx_mm"] / 1e3, trials["dy_mm"] / 1e3, np.deg2rad(trials["dtheta_deg"])]
-    )
-    scene, traj, outcome = simulate_job(job_dir, offsets)  # the estimate is the origin
+    scene, traj, outcome = simulate_job(job_dir, hole_offsets(trials))  # the estimate is the origin
     path = None
     if video:
         fps = 25.0

@@ -215,7 +215,7 @@ def side_by_side(
     Rendered from the saved frames (the job's ``frames.npz`` and, in ``transferred``, the
     transfer stage's ``frames/<sweep>__<job>.npz``) where both exist; otherwise the trial is
     simulated in both worlds for the video."""
-    from mcexp.sim.render import render_frames, render_states, save_video
+    from mcexp.sim.render import render_frames, render_saved, save_video
 
     job_dir = Path(job_dir)
     saved = [read_frames(job_dir)]
@@ -224,18 +224,7 @@ def side_by_side(
         saved.append(checkpoint.load_npz(name) if name.exists() else None)
     if transferred is not None and all(f is not None for f in saved):
         scene = load_job(job_dir)[1]
-        frames = [
-            render_states(
-                scene,
-                f["fixture"][trial],
-                f["state"][trial],
-                f["controls"][trial],
-                f["pivots"][trial],
-                width=width,
-                height=height,
-            )
-            for f in saved
-        ]
+        frames = [render_saved(scene, f, trial, width=width, height=height) for f in saved]
         reasons = (
             str(read_trials(job_dir).loc[trial, "reason"]),
             str(_proxy_reason(transferred, job_dir, trial)),

@@ -16,7 +16,7 @@ import numpy as np
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.scene import Scene
 
-__all__ = ["render_frames", "render_states", "save_video"]
+__all__ = ["render_frames", "render_saved", "render_states", "save_video"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _TARGET_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
@@ -116,6 +116,19 @@ def render_states(
             _add_targets(renderer.scene, scene, controls[f], pivots[f])
             frames[f] = renderer.render()
     return frames
+
+
+def render_saved(scene: Scene, frames: dict, index: int, **kw) -> np.ndarray:
+    """:func:`render_states` of rollout ``index`` of saved frames (a job's ``frames.npz``:
+    ``fixture``, ``state``, ``controls``, ``pivots``)."""
+    return render_states(
+        scene,
+        frames["fixture"][index],
+        frames["state"][index],
+        frames["controls"][index],
+        frames["pivots"][index],
+        **kw,
+    )
 
 
 def save_video(path: str | os.PathLike, frames: np.ndarray, fps: float = 25.0) -> Path:
