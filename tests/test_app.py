@@ -328,7 +328,7 @@ BAD = [
     (["+task=pih", "task.bogus=1"], "task.bogus: Key 'bogus' not in 'TaskConfig'"),
     (["+task=pih", "task.chamfer_ratio=0.1,0.2"], "need -m"),
     (["+task=pih", "cost.alpha=[1,1]"], "cost.alpha=[1.0, 1.0]: must be five"),
-    (["+task=pih", "policy.dt=0.005"], "a whole multiple of physics.timestep"),
+    (["+task=pih", "policy.dt=0.004"], "a whole multiple of physics.timestep"),
     (["+task=pih", "policy.duration=1.005", "policy.dt=0.01"], "whole multiple of policy.dt"),
     (["+task=pih", "-m", "method.scenarios=0"], "method.scenarios=0"),
 ]

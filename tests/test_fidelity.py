@@ -3,6 +3,8 @@
 import pandas as pd
 import pytest
 
+from mcexp.sim.params import MIN_TIMECONST_STEPS
+
 from mcexp.experiment.fidelity import (
     REFERENCE,
     STEPS,
@@ -16,7 +18,8 @@ from mcexp.experiment.fidelity import (
 
 def test_contact_time_constant_stays_stable_at_every_step():
     for step in (REFERENCE, *STEPS):
-        assert contact_timeconst(step) >= 2 * step and contact_timeconst(step) >= 0.004
+        assert contact_timeconst(step) >= MIN_TIMECONST_STEPS * step
+        assert contact_timeconst(step) >= 0.004
         assert abs(0.01 / step - round(0.01 / step)) < 1e-9  # divides the policy's 10 ms
 
 

@@ -94,17 +94,17 @@ def test_a_plateau_is_not_convergence():
     and not while it still explores broadly."""
     flat = [{"mean_total": 10.0, "best_total": 10.0, "sigma": 0.01}] * 30
     assert improvement(flat) == 0.0
-    assert not train_mod._converged(flat, tol=1e-3, patience=10)
+    assert not train_mod.converged(flat, tol=1e-3, patience=10)
     improved = [{"mean_total": 10.0, "best_total": 10.0, "sigma": 1.0}] + [
         {"mean_total": 5.0, "best_total": 5.0, "sigma": 0.2}
     ] * 11
     assert improvement(improved) == pytest.approx(0.5)
-    assert train_mod._converged(improved, tol=1e-3, patience=10)
-    assert not train_mod._converged(improved[:10], tol=1e-3, patience=10)
+    assert train_mod.converged(improved, tol=1e-3, patience=10)
+    assert not train_mod.converged(improved[:10], tol=1e-3, patience=10)
     broad = [{**row, "sigma": 0.3} for row in improved]  # still exploring: keep going
-    assert not train_mod._converged(broad, tol=1e-3, patience=10)
+    assert not train_mod.converged(broad, tol=1e-3, patience=10)
     moving = [*improved[:-1], {"mean_total": 4.0, "best_total": 4.0, "sigma": 0.2}]
-    assert not train_mod._converged(moving, tol=1e-3, patience=10)
+    assert not train_mod.converged(moving, tol=1e-3, patience=10)
 
 
 def test_a_real_training_never_ends_above_its_start():

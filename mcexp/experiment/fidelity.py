@@ -2,9 +2,9 @@
 
 A fixed set of policies (the finished jobs under the given sweeps, e.g. the Table I policies,
 plus random DMPs on ``pih``) runs on the same paired test trials at a reference step of 0.5 ms
-and at each candidate step (1, 2, 2.5 and 5 ms: the steps that divide the policy's 10 ms; 3
-and 4 ms do not), the contact time constant ``max(4 ms, 2 × step)`` so that soft contacts stay
-stable.  Per step it reports, against the reference on the same policy and trial:
+and at each candidate step (1, 2, 2.5, 3⅓ and 5 ms: steps that divide the policy's 10 ms; 3
+and 4 ms do not), the contact time constant ``max(4 ms, 1.6 × step)`` (the calibrated 4 ms wherever
+:data:`~mcexp.sim.params.MIN_TIMECONST_STEPS` allows it) so that soft contacts stay stable.  Per step it reports, against the reference on the same policy and trial:
 
 - ``agreement``: the fraction of trials whose success (and failure reason) is the same;
 - ``pose_error_mm``, ``angle_error_deg``: the mean distance of the final object pose;
@@ -13,8 +13,9 @@ stable.  Per step it reports, against the reference on the same policy and trial
 - ``cost_error``: the median relative difference of the trial's cost;
 - ``steps_per_s`` and ``s_per_rollout``: MuJoCo's speed and a 2 s rollout's time.
 
-The largest step whose agreement is at least that of today's 2 ms is the one a faster
-default may take; ``fidelity.csv`` holds every row.
+The largest step whose agreement is at least that of 2 ms (the step every result was made
+with before this study, :data:`BASELINE`) is the one a faster default may take: the default is
+now 2.5 ms, chosen so.  ``fidelity.csv`` holds every row.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from mcexp.experiment.job import exploration
 from mcexp.experiment.jobfolder import find_jobs, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
-from mcexp.sim.params import TASKS, SceneParams
+from mcexp.sim.params import MIN_TIMECONST_STEPS, TASKS, SceneParams
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 
@@ -42,15 +43,15 @@ __all__ = ["REFERENCE", "STEPS", "compare", "main", "policies"]
 
 REFERENCE = 0.0005
 """The reference step (s)."""
-STEPS = (0.001, 0.002, 0.0025, 0.005)
+STEPS = (0.001, 0.002, 0.0025, 0.01 / 3, 0.005)
 """The candidate steps (s): those that divide the policy's 10 ms."""
-TODAY = 0.002
-"""The default step the candidates are judged against."""
+BASELINE = 0.002
+"""The step the candidates are judged against: the default before this study."""
 
 
 def contact_timeconst(step: float) -> float:
-    """The contact time constant for a step: today's 4 ms, or twice the step if larger."""
-    return max(0.004, 2.0 * step)
+    """The contact time constant for a step: the calibrated 4 ms, or the least stable one."""
+    return max(0.004, MIN_TIMECONST_STEPS * step)
 
 
 def policies(paths, n_random: int = 6, seed: int = 0) -> list[dict]:
@@ -154,9 +155,9 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def choose(table: pd.DataFrame) -> float:
-    """The largest step (ms) whose agreement with the reference is at least today's."""
-    today = float(table.loc[table["step_ms"] == TODAY * 1e3, "agreement"].iloc[0])
-    ok = table[(table["step_ms"] > REFERENCE * 1e3) & (table["agreement"] >= today)]
+    """The largest step (ms) whose agreement with the reference is at least the baseline's."""
+    baseline = float(table.loc[np.isclose(table["step_ms"], BASELINE * 1e3), "agreement"].iloc[0])
+    ok = table[(table["step_ms"] > REFERENCE * 1e3) & (table["agreement"] >= baseline)]
     return float(ok["step_ms"].max())
 
 
@@ -184,7 +185,7 @@ def main(argv: list[str] | None = None) -> None:
     table = summary(rows)
     print(f"{len(pols)} policies x {args.trials} trials, reference {REFERENCE * 1e3:g} ms")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"largest step at least as faithful as {TODAY * 1e3:g} ms: {choose(table):g} ms")
+    print(f"largest step at least as faithful as {BASELINE * 1e3:g} ms: {choose(table):g} ms")
     if args.out:
         write_csv(Path(args.out) / "fidelity.csv", rows)
         write_csv(Path(args.out) / "summary.csv", table)

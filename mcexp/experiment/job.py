@@ -97,7 +97,10 @@ def _resume(out: Path, digest: str) -> tuple[TrainState, float] | None:
         if len(curve) != opt.updates:
             raise checkpoint.CheckpointError("curve and optimizer disagree")
         best = extra["best"]
-        state = TrainState(opt, rng, curve)
+        incumbents = [np.array(t, dtype=float) for t in extra.get("incumbents", [])]
+        if len(incumbents) != len(curve):
+            raise checkpoint.CheckpointError("curve and incumbents disagree")
+        state = TrainState(opt, rng, curve, incumbents=incumbents)
         if best is not None:
             state.best_theta = np.array(best["theta"], dtype=float)
             state.best_cost = float(best["cost"])
@@ -259,6 +262,7 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
                 "best": None
                 if st.best_theta is None
                 else {"theta": st.best_theta.tolist(), "cost": st.best_cost},
+                "incumbents": [t.tolist() for t in st.incumbents],
                 "wall_s": earlier + time.perf_counter() - started,
             },
         )
@@ -326,6 +330,7 @@ def write_results(
             "width": setup.dmp.width,
             "physics_timestep": setup.params.timestep,
             "scenario_poses": setup.poses,
+            "incumbents": np.reshape(state.incumbents, (len(state.incumbents), -1)),
         },
     )
     checkpoint.save_npz(out / NOMINAL, nominal)

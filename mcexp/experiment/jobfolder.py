@@ -5,7 +5,9 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
 - ``config.yaml``: the resolved config;
 - ``policy.npz``: ``theta (K, P)``, ``u0 (K,)``, ``uT (K,)``, the DMP's ``n_dims``, ``n_basis``,
   ``duration``, ``dt``, ``alpha``, ``width``, the ``physics_timestep`` and the training
-  ``scenario_poses (S, 3)``: enough to replay the controls without the config;
+  ``scenario_poses (S, 3)``: enough to replay the controls without the config; and
+  ``incumbents (updates, K·P)``, the policy after every update (a training stopped after
+  ``k`` updates returns row ``k − 1``: what the convergence study tests);
 - ``curve.csv``: one row per update (every cost component of the mean policy, the best so far);
 - ``trials.csv``: one row per test trial in the model's world (the hole's offset, success,
   failure reason, depth, tilt, cost, …), and ``trials_proxy.csv`` the same trials in the proxy

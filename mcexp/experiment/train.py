@@ -31,7 +31,7 @@ from mcexp.core.costs import COMPONENTS
 if TYPE_CHECKING:  # the objective simulates; the training loop only calls it
     from mcexp.experiment.objective import Objective
 
-__all__ = ["FLAT", "SHRUNK", "TrainState", "improvement", "train"]
+__all__ = ["FLAT", "SHRUNK", "TrainState", "converged", "improvement", "train"]
 
 FLAT = 0.05
 """A learning curve whose incumbent improves by less than this fraction of its start is flat."""
@@ -44,14 +44,18 @@ log = logging.getLogger(__name__)
 @dataclass
 class TrainState:
     """Everything a training needs to continue exactly: the optimiser, the generator it
-    draws from, the learning curve so far (one dict per update), and the incumbent (the best
-    policy evaluated so far, flat ``(D,)``, and its cost)."""
+    draws from, the learning curve so far (one dict per update), the incumbent (the best
+    policy evaluated so far, flat ``(D,)``, and its cost) and the incumbent after every update
+    (``incumbents``, one ``(D,)`` each).  A training is deterministic, so the one stopped
+    after ``k`` updates is exactly this one's first ``k``: ``incumbents[k - 1]`` is the policy
+    it returns, whatever the stopping rule (what :mod:`mcexp.experiment.convergence` reads)."""
 
     optimizer: object
     rng: np.random.Generator
     curve: list[dict] = field(default_factory=list)
     best_theta: np.ndarray | None = None
     best_cost: float = np.inf
+    incumbents: list[np.ndarray] = field(default_factory=list)
 
     @property
     def updates_done(self) -> int:
@@ -72,10 +76,12 @@ def improvement(curve: list[dict]) -> float:
     return float((start - best) / abs(start)) if start else 0.0
 
 
-def _converged(curve: list[dict], tol: float, patience: int) -> bool:
+def converged(curve: list[dict], tol: float, patience: int, shrunk: float = SHRUNK) -> bool:
+    """The stopping rule on a learning curve (see the module docstring); ``shrunk = 1``
+    drops the exploration condition."""
     if len(curve) <= patience or improvement(curve) < FLAT:
         return False
-    if curve[-1]["sigma"] > SHRUNK * curve[0]["sigma"]:
+    if curve[-1]["sigma"] > shrunk * curve[0]["sigma"]:
         return False
     then, now = curve[-patience - 1]["best_total"], curve[-1]["best_total"]
     return bool(then - now <= tol * abs(then))
@@ -103,7 +109,7 @@ def train(
     with tqdm(
         total=updates, initial=state.updates_done, disable=not bar, desc="updates", unit="upd"
     ) as pbar:
-        while state.updates_done < updates and not _converged(state.curve, tol, patience):
+        while state.updates_done < updates and not converged(state.curve, tol, patience):
             samples = opt.ask(state.rng)
             mean = opt.mean
             batch = np.concatenate([samples, mean[None]])
@@ -111,6 +117,7 @@ def train(
             state.offer(batch, ev.weighted)
             opt.tell(samples, ev.weighted[:r], elite=(state.best_theta, state.best_cost))
             state.curve.append(_curve_row(state, ev, objective.weights, r, opt))
+            state.incumbents.append(state.best_theta.copy())
             pbar.update(1)
             pbar.set_postfix(cost=f"{state.best_cost:.4g}")
             if not bar and (state.updates_done % 10 == 0 or state.updates_done == 1):

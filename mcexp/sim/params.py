@@ -12,7 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TASKS", "SceneParamError", "SceneParams"]
+__all__ = ["MIN_TIMECONST_STEPS", "TASKS", "SceneParamError", "SceneParams"]
+
+MIN_TIMECONST_STEPS = 1.6
+"""The contact time constant must span at least this many timesteps.  MuJoCo's own guard
+(``refsafe``) would silently raise it to 2 steps; the scene disables that guard so that the
+contacts are the calibrated 4 ms at the 2.5 ms step (1.6 steps).  Measured: 1.6 steps held a
+grasp at rest with the same pad forces as at 2 ms and agreed with the 0.5 ms reference; 1.2
+steps (4 ms at 3⅓ ms) did not (the timestep study, :mod:`mcexp.experiment.fidelity`)."""
 
 
 class SceneParamError(ValueError):
@@ -37,7 +44,10 @@ class SceneParams:
     is 100 mm tall, squeezed over its upper half (the grasp centre is 75 mm above the tip);
     ``mu_hole = 0.5`` is plastic on plastic.  ``contact_timeconst`` is
     the time constant of the pad and hole contacts (MuJoCo ``solref``): stiff enough that the
-    pads sink well under a millimetre into the grasp faces.  ``with_hole=False`` keeps the
+    pads sink well under a millimetre into the grasp faces, and at least
+    :data:`MIN_TIMECONST_STEPS` steps.  The 2.5 ms ``timestep`` is the timestep study's
+    choice (:mod:`mcexp.experiment.fidelity`): the largest step whose outcomes agree with a
+    0.5 ms reference at least as often as the 2 ms used before.  ``with_hole=False`` keeps the
     fixture visible but lets nothing touch it (the free-grasp tests).
     """
 
@@ -61,7 +71,7 @@ class SceneParams:
     insertion_depth: float = 0.02
     wall_width: float = 0.06
     gravity: float = 9.81
-    timestep: float = 0.002
+    timestep: float = 0.0025
     squeeze: float = 0.025
     start_gap: float = 0.02
     settle_time: float = 0.5
@@ -96,10 +106,11 @@ class SceneParams:
                 f"the peg ({self.peg_width * 1e3:g} mm) would be wider than "
                 f"its hole ({self.hole_width * 1e3:g} mm); must be >= 0",
             )
-        if not self.contact_timeconst >= 2 * self.timestep:
+        if not self.contact_timeconst >= MIN_TIMECONST_STEPS * self.timestep - 1e-12:
             self._fail(
                 "contact_timeconst",
-                f"must be at least twice the timestep ({self.timestep}) for stable soft contacts",
+                f"must be at least {MIN_TIMECONST_STEPS:g} x the timestep ({self.timestep}) "
+                "for stable soft contacts",
             )
         if not (isinstance(self.n_pegs, int) and self.n_pegs >= 1):
             self._fail("n_pegs", "must be an integer >= 1")

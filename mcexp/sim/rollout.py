@@ -33,10 +33,14 @@ __all__ = ["MAX_SPEED", "RESETTLE_TIME", "Simulator", "Trajectories"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
-MAX_SPEED = 20.0
+MAX_SPEED = 50.0
 """A rollout in which the object or a pad pivot moves faster than this (m/s, or rad/s for the
-object's hinge) is flagged as diverged.  The pads' free hinges are not watched: a pad that lost
-contact may spin freely without anything being wrong."""
+object's hinge) is flagged as diverged.  A thin handle that rotates away from an unstable
+grasp spins at up to 17 rad/s at a 0.5 ms step and 22 rad/s at 2.5 ms: real motion, so the
+bound sits well above it; a diverging simulation runs far past it or to NaN.  The pads' free
+hinges are not watched: a pad that lost contact may spin freely without anything being
+wrong."""
+
 
 RESETTLE_TIME = 0.1
 """Seconds a rollout with other physics re-settles its pads from the model's settled grasp

@@ -74,6 +74,9 @@ def _build_mjcf(p: SceneParams) -> mjcf.RootElement:
     root.option.integrator = "implicitfast"
     root.option.cone = "elliptic"
     root.option.flag.autoreset = "disable"  # a diverged rollout shows NaN instead of resetting
+    # The contacts' time constant is what SceneParams says (>= MIN_TIMECONST_STEPS steps), not
+    # raised to MuJoCo's 2 steps: 4 ms at the 2.5 ms step keeps the 2 ms calibration's contacts.
+    root.option.flag.refsafe = "disable"
     root.visual.headlight.ambient = [0.3, 0.3, 0.3]
     root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
     root.asset.add(
