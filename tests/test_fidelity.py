@@ -3,8 +3,6 @@
 import pandas as pd
 import pytest
 
-from mcexp.sim.params import MIN_TIMECONST_STEPS
-
 from mcexp.experiment.fidelity import (
     REFERENCE,
     STEPS,
@@ -14,6 +12,7 @@ from mcexp.experiment.fidelity import (
     policies,
     summary,
 )
+from mcexp.sim.params import MIN_TIMECONST_STEPS
 
 
 def test_contact_time_constant_stays_stable_at_every_step():

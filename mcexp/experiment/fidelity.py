@@ -3,8 +3,9 @@
 A fixed set of policies (the finished jobs under the given sweeps, e.g. the Table I policies,
 plus random DMPs on ``pih``) runs on the same paired test trials at a reference step of 0.5 ms
 and at each candidate step (1, 2, 2.5, 3⅓ and 5 ms: steps that divide the policy's 10 ms; 3
-and 4 ms do not), the contact time constant ``max(4 ms, 1.6 × step)`` (the calibrated 4 ms wherever
-:data:`~mcexp.sim.params.MIN_TIMECONST_STEPS` allows it) so that soft contacts stay stable.  Per step it reports, against the reference on the same policy and trial:
+and 4 ms do not), with the contact time constant ``max(4 ms, 1.6 × step)``: the calibrated
+4 ms wherever :data:`~mcexp.sim.params.MIN_TIMECONST_STEPS` allows it, so that soft contacts
+stay stable.  Per step it reports, against the reference on the same policy and trial:
 
 - ``agreement``: the fraction of trials whose success (and failure reason) is the same;
 - ``pose_error_mm``, ``angle_error_deg``: the mean distance of the final object pose;
