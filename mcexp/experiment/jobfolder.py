@@ -59,7 +59,7 @@ METRICS = "metrics.json"
 NOMINAL = "nominal.npz"
 FRAMES = "frames.npz"
 FPS = 25.0
-"""Frames a second that ``frames.npz`` keeps (of the physics' 500 steps a second)."""
+"""Frames a second that ``frames.npz`` keeps (of the physics' 400 steps a second)."""
 RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
 """The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
 

@@ -1,0 +1,248 @@
+"""``python -m mcexp.experiment.convergence SWEEP... --out DIR``: how many rollouts a training
+needs, and what stopping earlier would have cost.
+
+A training is deterministic: the one that stops after ``k`` updates is exactly the first ``k``
+updates of a longer one, and returns the incumbent after update ``k``, which every job keeps
+(``policy.npz``'s ``incumbents``).  So one finished sweep answers, for any stopping rule, how
+many rollouts it would have spent and how its policy does on the job's own held-out trials,
+without training again.  Per job this reports:
+
+- the learning curve over *rollouts* (``(popsize + 1) · S`` per update: the samples and the
+  mean), and the rollouts until the mean policy's cost, and the incumbent's, stay within
+  :data:`WITHIN` of their final values;
+- per rule of :data:`RULES` (at most ``updates``; stop once the incumbent improved by less
+  than ``tol`` over ``patience`` updates, the exploration shrunk to ``shrunk`` of its start
+  and the curve not flat, :func:`mcexp.experiment.train.converged`): the update it stops at,
+  the rollouts, and the successes of its policy on the job's test trials, paired trial by
+  trial with the job's own policy.
+
+Before anything else it checks that the recorded incumbent of the job's last update is the
+job's policy and that it succeeds on the same trials as ``trials.csv`` says.  A rule that
+would stop later than a job ran (the job stopped by its own rule first) is marked
+``exact = False`` and takes the job's end: a lower bound on its rollouts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from mcexp.experiment.config import criteria, pose_uncertainty, scene_params
+from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.jobfolder import find_jobs, load_policy, read_metrics, read_trials, write_csv
+from mcexp.experiment.objective import Objective
+from mcexp.experiment.train import SHRUNK, converged
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
+
+__all__ = ["RULES", "WITHIN", "Rule", "job_curve", "main", "settle_update", "stop_update", "study"]
+
+WITHIN = 0.05
+"""A curve has converged once it stays within this fraction of its final value."""
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A stopping rule: the budget group's ``updates``, ``tol``, ``patience`` and the
+    exploration condition ``shrunk`` (1: none)."""
+
+    name: str
+    updates: int = 60
+    tol: float = 1e-3
+    patience: int = 10
+    shrunk: float = SHRUNK
+
+
+RULES = (
+    Rule("default"),
+    Rule("patience5", patience=5),
+    Rule("tol1%_patience5", tol=0.01, patience=5),
+    Rule("tol1%_patience5_any_sigma", tol=0.01, patience=5, shrunk=1.0),
+    Rule("tol2%_patience5_any_sigma", tol=0.02, patience=5, shrunk=1.0),
+    Rule("budget40", updates=40),
+    Rule("budget30", updates=30),
+    Rule("budget20", updates=20),
+)
+"""The rules compared: the default, then ones that stop sooner."""
+
+
+def stop_update(curve: list[dict], rule: Rule) -> int | None:
+    """The number of updates a training under ``rule`` runs, given the recorded ``curve``
+    (the loop checks the rule before every update); None if it would run past the curve."""
+    for k in range(len(curve) + 1):
+        if k >= rule.updates or converged(curve[:k], rule.tol, rule.patience, rule.shrunk):
+            return k
+    return None
+
+
+def settle_update(values: np.ndarray, within: float = WITHIN) -> int:
+    """The first update (1-based) from which ``values`` stay within ``within`` of the last."""
+    values = np.asarray(values, dtype=float)
+    final = values[-1]
+    inside = np.abs(values - final) <= within * abs(final)
+    outside = np.flatnonzero(~inside)
+    return int(outside[-1] + 2) if outside.size else 1
+
+
+def job_curve(job: Path) -> pd.DataFrame:
+    """The job's learning curve with the rollouts spent after each update."""
+    metrics, cfg = read_metrics(job), OmegaConf.load(job / "config.yaml")
+    curve = pd.read_csv(job / "curve.csv")
+    per_update = (int(cfg.optimizer.popsize) + 1) * int(metrics["scenarios"])
+    curve.insert(1, "rollouts", curve["update"] * per_update)
+    return curve
+
+
+class _Tester:
+    """The job's policies on its own test trials (the trials its job drew), cached by update."""
+
+    def __init__(self, job: Path, threads: int | None):
+        self.cfg = OmegaConf.load(job / "config.yaml")
+        params = scene_params(self.cfg)
+        if self.cfg.eval.get("mu") is not None:
+            params = params.with_(mu=self.cfg.eval.mu)
+        self.scene = build_scene(params)
+        self.dmp, self.theta, _, self.goal = load_policy(job / "policy.npz")
+        self.incumbents = np.load(job / "policy.npz")["incumbents"]
+        self.threads = threads
+        self.poses = trial_poses(
+            [self.cfg.eval.seed, self.cfg.seed],
+            pose_uncertainty(self.cfg),
+            self.scene.params,
+            self.cfg.eval.trials,
+        )
+        self._cache: dict[int, np.ndarray] = {}
+
+    def success(self, sim: Simulator, k: int) -> np.ndarray:
+        """Per-trial success ``(trials,)`` of the incumbent after update ``k``."""
+        if k not in self._cache:
+            theta = self.incumbents[k - 1].reshape(self.dmp.shape)
+            rows, _ = evaluate_trials(
+                Objective(sim, self.dmp, self.poses, self.goal), theta, criteria(self.cfg)
+            )
+            self._cache[k] = np.array([r["success"] for r in rows], dtype=bool)
+        return self._cache[k]
+
+
+def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(per_job_rule, curves)``: one row per (job, rule), and every job's curve."""
+    rows, curves = [], []
+    for job in find_jobs(paths):
+        curve = job_curve(job)
+        metrics = read_metrics(job)
+        name = f"{job.parent.name}/{job.name}"
+        curves.append(curve.assign(job=name))
+        tester = _Tester(job, threads)
+        if tester.incumbents.shape[0] != len(curve):
+            raise ValueError(
+                f"{job}: {tester.incumbents.shape[0]} incumbents for {len(curve)} updates"
+            )
+        if not np.array_equal(tester.incumbents[-1], tester.theta.ravel()):
+            raise ValueError(f"{job}: the last incumbent is not the job's policy")
+        recorded = read_trials(job)["success"].to_numpy(dtype=bool)
+        per_update = int(curve["rollouts"].iloc[0])
+        records = curve.to_dict("records")
+        with Simulator(tester.scene, nthread=threads) as sim:
+            full = tester.success(sim, len(curve))
+            if not np.array_equal(full, recorded):
+                raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
+            base = {
+                "job": name,
+                "task": metrics["task"],
+                "method": metrics["method"],
+                "optimizer": metrics["optimizer"],
+                "chamfer_ratio": metrics["chamfer_ratio"],
+                "seed": metrics["seed"],
+                "job_updates": len(curve),
+                "mean_settles_at": settle_update(curve["mean_total"]),
+                "best_settles_at": settle_update(curve["best_total"]),
+                "per_update": per_update,
+            }
+            for rule in rules:
+                k = stop_update(records, rule)
+                exact = k is not None or len(curve) >= rule.updates
+                k = len(curve) if k is None else k
+                success = tester.success(sim, k)
+                rows.append(
+                    {
+                        **base,
+                        "rule": rule.name,
+                        "updates": k,
+                        "rollouts": k * per_update,
+                        "exact": bool(exact),
+                        "success": int(success.sum()),
+                        "job_success": int(full.sum()),
+                        "gained": int((success & ~full).sum()),
+                        "lost": int((~success & full).sum()),
+                        "trials": len(success),
+                    }
+                )
+    return pd.DataFrame(rows), pd.concat(curves, ignore_index=True) if curves else pd.DataFrame()
+
+
+def summary(per_job: pd.DataFrame) -> pd.DataFrame:
+    """Per rule and method: successes against the jobs' own, the trials gained and lost
+    (paired), the rollouts as a fraction of the jobs', and whether every row is exact."""
+    g = per_job.assign(job_rollouts=per_job["job_updates"] * per_job["per_update"]).groupby(
+        ["rule", "method"], sort=False
+    )
+    out = g.agg(
+        jobs=("job", "size"),
+        success=("success", "sum"),
+        job_success=("job_success", "sum"),
+        gained=("gained", "sum"),
+        lost=("lost", "sum"),
+        trials=("trials", "sum"),
+        rollouts=("rollouts", "sum"),
+        job_rollouts=("job_rollouts", "sum"),
+        mean_updates=("updates", "mean"),
+        exact=("exact", "all"),
+    ).reset_index()
+    out["rollout_fraction"] = out["rollouts"] / out["job_rollouts"]
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m mcexp.experiment.convergence", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("paths", nargs="+", help="sweep folders of finished jobs")
+    parser.add_argument(
+        "--out", default=None, help="write convergence.csv, curves.csv, summary.csv"
+    )
+    args = parser.parse_args(argv)
+    missing = [p for p in args.paths if not Path(p).exists()]
+    if missing:
+        print(f"mcexp.experiment.convergence: error: no such folder: {missing[0]}", file=sys.stderr)
+        sys.exit(2)
+    jobs = find_jobs(args.paths)
+    old = [j for j in jobs if "incumbents" not in np.load(j / "policy.npz").files]
+    if not jobs or old:
+        what = f"{old[0]} has no incumbents (made before jobs kept them)" if old else "no jobs"
+        print(f"mcexp.experiment.convergence: error: {what}", file=sys.stderr)
+        sys.exit(2)
+    per_job, curves = study(args.paths)
+    table = summary(per_job)
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    settle = per_job.drop_duplicates("job")
+    print(
+        f"mean policy within {WITHIN:.0%} of its final cost after "
+        f"{(settle['mean_settles_at'] * settle['per_update']).mean():,.0f} rollouts on average "
+        f"(incumbent: {(settle['best_settles_at'] * settle['per_update']).mean():,.0f}); the jobs "
+        f"ran {(settle['job_updates'] * settle['per_update']).mean():,.0f}"
+    )
+    if args.out:
+        out = Path(args.out)
+        write_csv(out / "convergence.csv", per_job)
+        write_csv(out / "curves.csv", curves)
+        write_csv(out / "summary.csv", table)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""The convergence study: a shorter training is a longer one's prefix, and the rules' stops."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import TINY
+from hydra import compose, initialize_config_dir
+
+from mcexp.experiment.app import CONF_DIR
+from mcexp.experiment.convergence import Rule, main, settle_update, stop_update, study, summary
+from mcexp.experiment.job import run_job
+from mcexp.experiment.jobfolder import load_policy, read_trials
+
+SHORT = [t for t in TINY if not t.startswith("budget.updates")]
+
+
+def _job(root, updates):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["+task=pih", *SHORT, f"budget.updates={updates}"])
+    out = root / f"u{updates}" / "job"
+    run_job(cfg, out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def jobs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("conv")
+    return _job(root, 2), _job(root, 4)
+
+
+def test_a_shorter_training_is_the_longer_ones_prefix(jobs):
+    short, long = jobs
+    incumbents = np.load(long / "policy.npz")["incumbents"]
+    assert incumbents.shape == (4, load_policy(long)[1].size)
+    np.testing.assert_array_equal(incumbents[1], load_policy(short)[1].ravel())
+    np.testing.assert_array_equal(incumbents[-1], load_policy(long)[1].ravel())
+    a, b = pd.read_csv(short / "curve.csv"), pd.read_csv(long / "curve.csv")
+    pd.testing.assert_frame_equal(a, b.iloc[:2])
+
+
+def test_the_study_tests_a_budget_rule_as_the_shorter_job_did(jobs):
+    short, long = jobs
+    rules = (Rule("two", updates=2), Rule("four", updates=4), Rule("sooner", updates=1))
+    per_job, curves = study([long.parent], rules)
+    rows = per_job.set_index("rule")
+    assert rows.loc["two", "updates"] == 2 and rows.loc["four", "updates"] == 4
+    assert rows.loc["two", "success"] == read_trials(short)["success"].sum()
+    assert rows.loc["four", "success"] == read_trials(long)["success"].sum()
+    assert rows.loc["two", "rollouts"] == 2 * (3 + 1) * 2  # (popsize + mean) x S per update
+    assert rows["exact"].all()
+    assert list(curves["rollouts"]) == [8, 16, 24, 32]
+    table = summary(per_job).set_index("rule")
+    assert table.loc["two", "rollout_fraction"] == pytest.approx(0.5)
+    assert table.loc["four", "gained"] == table.loc["four", "lost"] == 0
+
+
+def test_stop_update_follows_the_training_loop():
+    sigma = 0.95 ** np.arange(40)
+    best = np.r_[np.linspace(100, 50, 20), np.full(20, 50.0)]
+    curve = [
+        {"mean_total": 100.0, "best_total": b, "sigma": s} for b, s in zip(best, sigma, strict=True)
+    ]
+    # flat from update 20: patience 5 sees no change first after update 25 (and sigma is free)
+    assert stop_update(curve, Rule("a", tol=1e-3, patience=5, shrunk=1.0)) == 25
+    # sigma must also reach 25 % of its start: update k has 0.95^(k - 1), <= 0.25 from k = 29
+    assert stop_update(curve, Rule("b", tol=1e-3, patience=5)) == 29
+    assert stop_update(curve, Rule("c", updates=12)) == 12
+    assert stop_update(curve[:22], Rule("d", tol=1e-3, patience=5, shrunk=1.0)) is None
+
+
+def test_settle_update():
+    assert settle_update([10.0, 5.0, 2.0, 1.04, 1.0]) == 4
+    assert settle_update([1.0, 1.0]) == 1
+    assert settle_update([1.0, 2.0, 1.0]) == 3
+
+
+def test_bad_folders_are_refused_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        main([str(tmp_path / "nope")])
+    assert err.value.code == 2
+    assert capsys.readouterr().err.strip().count("\n") == 0
+    with pytest.raises(SystemExit):
+        main([str(tmp_path)])
+    assert "no jobs" in capsys.readouterr().err
