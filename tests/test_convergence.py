@@ -82,3 +82,36 @@ def test_bad_folders_are_refused_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([str(tmp_path)])
     assert "no jobs" in capsys.readouterr().err
+
+
+def test_decided_after_counts_the_steps_past_a_lost_grasp():
+    from types import SimpleNamespace
+
+    from mcexp.experiment.bench import decided_after
+    from mcexp.sim.rollout import MAX_SPEED
+
+    # two rollouts of 10 steps: one loses its grasp at step 7 (1-based), one diverges at 3
+    lay = SimpleNamespace(qvel=slice(0, 2), watched=np.array([0, 1]))
+    state = np.zeros((2, 10, 2))
+    state[1, 2:, 1] = 2 * MAX_SPEED
+    slip = np.zeros((2, 10, 2))
+    slip[0, 6:, 0] = 0.05
+    traj = SimpleNamespace(state=state, slip=slip)
+    assert decided_after(SimpleNamespace(_layout=lay), traj) == pytest.approx((3 + 7) / 20)
+
+
+def test_table1_estimate_sums_the_table_rows_rollouts():
+    from mcexp.experiment.bench import table1_estimate
+
+    conv = pd.DataFrame(
+        {
+            "job": ["a", "b", "c", "a", "b", "c"],
+            "task": ["pih", "mmpih", "thin"] * 2,
+            "rule": ["x"] * 3 + ["y"] * 3,
+            "rollouts": [600, 300, 10_000, 60, 30, 1],
+        }
+    )
+    table = table1_estimate(conv, s_per_rollout=0.1).set_index("rule")
+    assert table.loc["x", "rollouts"] == 900 and table.loc["y", "rollouts"] == 90
+    assert table.loc["x", "minutes"] == pytest.approx(900 * 0.1 / 60)
+    assert table.loc["x", "jobs"] == 2

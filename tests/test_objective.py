@@ -86,7 +86,12 @@ def test_bench_quick_reports_its_figures():
     assert f"b/a = {project / raw:.3f}" in proc.stdout
     assert f"b/c = {project / seq:.2f}" in proc.stdout
     assert f"{raw:12,.0f} steps/s" in proc.stdout and f"{seq:12,.0f} steps/s" in proc.stdout
-    assert f"R = 15, S = 20: {result['update_s']:.2f} s" in proc.stdout
+    assert f"R = 15, S = 20: {result['update_s']:.2f} s at 2.5 ms" in proc.stdout
+    assert f"{result['update_baseline_s']:.2f} s at 2 ms" in proc.stdout
+    assert result["update_ratio"] == pytest.approx(result["update_s"] / result["update_baseline_s"])
+    assert f"ratio {result['update_ratio']:.3f}" in proc.stdout
+    assert 0 <= result["decided_after"] <= 1
+    assert f"decided: {result['decided_after']:.1%}" in proc.stdout
     assert result["threads"] == os.cpu_count() and result["quick"] is True
     assert result["proxy_over_sim"] == pytest.approx(result["proxy_eval_s"] / result["sim_eval_s"])
     assert f"d/e = {result['proxy_over_sim']:.3f}" in proc.stdout

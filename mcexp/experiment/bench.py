@@ -7,12 +7,22 @@ On the default ``pih`` scene and horizon it times, in one process:
     DMP → controls → rollouts → recorded quantities → costs;
 (c) a sequential reference: one rollout at a time, ``mj_step`` in a Python loop;
 
-and prints steps/s for each, the ratios b/a and b/c, how (b) scales with R × S, and the time of
-one PI-BB update with R = 15, S = 20.  Then (d) evaluating a policy on 20 test trials in the
-proxy world (``conf/world/proxy.yaml``: per-trial physics, latency, noise, a camera bias)
-against (e) the same in ``sim``, each round on fresh trials so neither reuses models or settled
-starts, and prints d/e.  The last line is one JSON object.  Each figure is the
-best of ``--repeat`` runs, the usual way to time on a shared machine.
+and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R × S.  Then:
+
+- one training update (:func:`mcexp.experiment.train.train`: R = 15 samples and the mean on
+  S = 20 scenarios, 5 mm exploration) at the default physics step and at the 2 ms step used
+  before the timestep study, side by side, and their ratio;
+- how much of that update's simulation comes after its rollouts were decided (diverged, or
+  the grasp lost: what stopping decided rollouts early could save at most);
+- (d) evaluating a policy on 20 test trials in the proxy world (``conf/world/proxy.yaml``:
+  per-trial physics, latency, noise, a camera bias) against (e) the same in ``sim``, each round
+  on fresh trials so neither reuses models or settled starts, and d/e;
+- with ``--convergence`` (a :mod:`mcexp.experiment.convergence` table), the rollouts each
+  stopping rule spends on the Table I rows and the Table I time it implies on this machine:
+  those rollouts at the measured update's seconds per rollout.
+
+The last line is one JSON object.  Each figure is the best of ``--repeat`` runs, the usual
+way to time on a shared machine.
 """
 
 from __future__ import annotations
@@ -20,19 +30,25 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
+import pandas as pd
 
 from mcexp.core.dmp import DMP
 from mcexp.core.optim import PIBB
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 from mcexp.core.world import WorldRanges, apply_bias, sample_bias, sample_physics
 from mcexp.experiment.evaluate import evaluate_policy
+from mcexp.experiment.job import exploration
 from mcexp.experiment.objective import Objective
-from mcexp.sim.rollout import Simulator
+from mcexp.experiment.train import TrainState, train
+from mcexp.sim.rollout import MAX_SPEED, Simulator
 from mcexp.sim.scene import build_scene
+from mcexp.sim.success import SuccessCriteria
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -81,6 +97,46 @@ def _proxy_against_sim(sim, dmp, goal, rng, *, repeat: int, trials: int = 20):
     return tuple(_best(in_proxy, in_sim, repeat=max(3, repeat)))
 
 
+BASELINE_STEP = 0.002
+"""The physics step (s) before the timestep study, timed beside the default."""
+
+
+def _one_update(sim: Simulator, dmp: DMP, poses: np.ndarray, goal: np.ndarray, seed: int = 0):
+    """A function that runs one more update of a PI-BB training (the real loop) each call."""
+    objective = Objective(sim, dmp, poses, goal)
+    state = TrainState(
+        PIBB(np.zeros(dmp.n_weights), exploration(dmp, 0.005), popsize=15),
+        np.random.default_rng(seed),
+    )
+
+    def update():
+        train(objective, state, updates=state.updates_done + 1, progress=False)
+
+    return update, objective
+
+
+def decided_after(sim: Simulator, traj) -> float:
+    """The fraction of a batch's simulated steps that came after each rollout was decided:
+    it diverged (a watched speed above ``MAX_SPEED``, or NaN) or lost its grasp (a pad more
+    than the success criteria's ``hold_tol`` off its contact point)."""
+    lay = sim._layout
+    speed = np.abs(traj.state[..., lay.qvel][..., lay.watched]).max(axis=-1)
+    with np.errstate(invalid="ignore"):
+        decided = ~(speed <= MAX_SPEED) | ~(traj.slip.max(axis=-1) <= SuccessCriteria().hold_tol)
+    n = decided.shape[1]
+    first = np.where(decided.any(axis=1), decided.argmax(axis=1) + 1, n)
+    return float((n - first).sum() / decided.size)
+
+
+def table1_estimate(convergence: pd.DataFrame, s_per_rollout: float) -> pd.DataFrame:
+    """Per stopping rule: the Table I rows' rollouts (pih and mmpih, base and robust, every
+    seed of the table) and the hours they take at ``s_per_rollout``."""
+    rows = convergence[convergence["task"].isin(["pih", "mmpih"])]
+    out = rows.groupby("rule", sort=False).agg(jobs=("job", "size"), rollouts=("rollouts", "sum"))
+    out["minutes"] = out["rollouts"] * s_per_rollout / 60
+    return out.reset_index()
+
+
 def run(
     *,
     quick: bool = False,
@@ -88,6 +144,7 @@ def run(
     nthread: int | None = None,
     duration: float = 2.0,
     policy_dt: float = 0.01,
+    convergence: str | None = None,
 ) -> dict:
     nthread = nthread or os.cpu_count() or 1
     scene = build_scene("pih")
@@ -138,15 +195,17 @@ def run(
             (t,) = _best(lambda o=o, th=th: o.evaluate(th), repeat=max(1, repeat - 1))
             growth[r_main * o.poses.shape[0]] = r_main * o.poses.shape[0] * controls.shape[1] / t
 
-        upd = objective(r_main * 20)
-        opt = PIBB(np.zeros(dmp.n_weights), 0.002, popsize=r_main)
-
-        def update():
-            samples = opt.ask(rng)
-            ev = upd.evaluate(samples.reshape(r_main, 4, 10))
-            opt.tell(samples, ev.weighted)
-
-        (update_s,) = _best(update, repeat=max(1, repeat - 1))
+        update, upd = _one_update(sim, dmp, poses[:20], goal)
+        params = scene.params
+        old = build_scene(params.with_(timestep=BASELINE_STEP))
+        with Simulator(old, nthread=nthread) as old_sim:
+            old_dmp = DMP(4, 10, duration, policy_dt)
+            update_old, _ = _one_update(old_sim, old_dmp, poses[:20], goal)
+            update_s, update_old_s = _best(update, update_old, repeat=max(1, repeat - 1))
+        samples = upd.evaluate(
+            rng.normal(size=(r_main, 4, 10)) * exploration(dmp, 0.005).reshape(4, 10)
+        )
+        after = decided_after(sim, samples.trajectories)
         proxy_s, sim_s = _proxy_against_sim(sim, dmp, goal, rng, repeat=repeat)
 
     raw_rate, project_rate = steps / raw_s, steps / project_s
@@ -165,16 +224,36 @@ def run(
             f"{k}: {v:,.0f} steps/s ({k * controls.shape[1] / v:.2f} s)" for k, v in growth.items()
         )
     )
-    print(f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s")
+    print(
+        f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s at {params.timestep * 1e3:g} ms, "
+        f"{update_old_s:.2f} s at {BASELINE_STEP * 1e3:g} ms; ratio {update_s / update_old_s:.3f}"
+    )
+    print(f"steps simulated after their rollout was decided: {after:.1%}")
     print(
         f"(d) a policy on 20 trials in the proxy world: {proxy_s:.3f} s; (e) in sim: "
         f"{sim_s:.3f} s; d/e = {proxy_s / sim_s:.3f}"
     )
+    s_per_rollout = update_s / (16 * 20)
+    estimate = None
+    if convergence is not None:
+        table = table1_estimate(pd.read_csv(convergence), s_per_rollout)
+        estimate = table.to_dict("records")
+        print(
+            f"Table I at {s_per_rollout * 1e3:.1f} ms a rollout ({nthread} threads), per rule:\n"
+            + table.to_string(index=False, float_format=lambda v: f"{v:.1f}")
+        )
     result = {
         "raw_steps_per_s": raw_rate,
         "project_steps_per_s": project_rate,
         "sequential_steps_per_s": seq_rate,
         "update_s": update_s,
+        "update_baseline_s": update_old_s,
+        "update_ratio": update_s / update_old_s,
+        "timestep": params.timestep,
+        "baseline_timestep": BASELINE_STEP,
+        "decided_after": after,
+        "s_per_rollout": s_per_rollout,
+        "table1": estimate,
         "threads": nthread,
         "b_over_a": project_rate / raw_rate,
         "b_over_c": project_rate / seq_rate,
@@ -203,13 +282,26 @@ def main(argv: list[str] | None = None) -> None:
         help="instead: the timestep fidelity study on these sweeps' policies "
         "(python -m mcexp.experiment.fidelity)",
     )
+    parser.add_argument(
+        "--convergence",
+        default=None,
+        metavar="CSV",
+        help="a convergence study's convergence.csv: Table I's rollouts and time per rule",
+    )
     args = parser.parse_args(argv)
     if args.fidelity is not None:
         from mcexp.experiment.fidelity import main as fidelity
 
         fidelity(args.fidelity)
         return
-    run(quick=args.quick, repeat=args.repeat, nthread=args.threads)
+    if args.convergence is not None and not Path(args.convergence).is_file():
+        print(
+            f"mcexp.experiment.bench: error: --convergence {args.convergence}: no such file "
+            "(a convergence.csv of python -m mcexp.experiment.convergence)",
+            file=sys.stderr,
+        )
+        sys.exit(2)
+    run(quick=args.quick, repeat=args.repeat, nthread=args.threads, convergence=args.convergence)
 
 
 if __name__ == "__main__":

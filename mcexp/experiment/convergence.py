@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp.experiment.config import criteria, pose_uncertainty, scene_params
+from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty, scene_params
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
 from mcexp.experiment.jobfolder import find_jobs, load_policy, read_metrics, read_trials, write_csv
 from mcexp.experiment.objective import Objective
@@ -53,14 +53,14 @@ class Rule:
     exploration condition ``shrunk`` (1: none)."""
 
     name: str
-    updates: int = 60
-    tol: float = 1e-3
-    patience: int = 10
+    updates: int = BudgetConfig.updates
+    tol: float = BudgetConfig.tol
+    patience: int = BudgetConfig.patience
     shrunk: float = SHRUNK
 
 
 RULES = (
-    Rule("default"),
+    Rule("default"),  # conf/budget/default.yaml
     Rule("patience5", patience=5),
     Rule("tol1%_patience5", tol=0.01, patience=5),
     Rule("tol1%_patience5_any_sigma", tol=0.01, patience=5, shrunk=1.0),
