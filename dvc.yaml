@@ -161,8 +161,43 @@ stages:
       - conf/task/pih.yaml:
     outs:
       - results/sensitivity
+  # CMA-ES on the Table I rows (robust, seed 0): the other optimiser's learning curves for the
+  # convergence study.
+  cmaes:
+    cmd:
+      - >-
+        python -m mcexp +task=pih optimizer=cmaes study=convergence -m method=robust seed=0
+        hydra.sweep.dir=results/cmaes/pih
+      - >-
+        python -m mcexp +task=mmpih optimizer=cmaes study=convergence -m method=robust seed=0
+        hydra.sweep.dir=results/cmaes/mmpih
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/cmaes
+  # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
+  # what each stopping rule would have spent and kept (python -m mcexp.experiment.convergence).
+  convergence:
+    cmd: >-
+      python -m mcexp.experiment.convergence results/pih results/mmpih results/cmaes
+      --out results/convergence
+    deps:
+      - mcexp/__init__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - results/pih
+      - results/mmpih
+      - results/cmaes
+    outs:
+      - results/convergence
   # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
-  # (the reference) and at 1, 2, 2.5 and 5 ms (python -m mcexp.experiment.fidelity).
+  # (the reference) and at 1, 2, 2.5, 3.3 and 5 ms (python -m mcexp.experiment.fidelity).
   fidelity:
     cmd: >-
       python -m mcexp.experiment.fidelity results/pih results/mmpih --out results/fidelity

@@ -106,6 +106,7 @@ def test_table1_estimate_sums_the_table_rows_rollouts():
     conv = pd.DataFrame(
         {
             "job": ["a", "b", "c", "a", "b", "c"],
+            "study": ["table1", "table1", "table1", "table1", "table1", "training"],
             "task": ["pih", "mmpih", "thin"] * 2,
             "rule": ["x"] * 3 + ["y"] * 3,
             "rollouts": [600, 300, 10_000, 60, 30, 1],

@@ -42,6 +42,14 @@ def test_every_dvc_sweep_is_a_valid_hydra_sweep(stage, jobs):
     assert precheck(args) == jobs
 
 
+def test_the_cmaes_stage_trains_the_table_rows_robust_seed_0():
+    pih, mmpih = (shlex.split(cmd)[3:] for cmd in STAGES["cmaes"]["cmd"])
+    for args, task, rows in ((pih, "pih", 3), (mmpih, "mmpih", 2)):
+        assert f"+task={task}" in args and f"hydra.sweep.dir=results/cmaes/{task}" in args
+        assert "optimizer=cmaes" in args and "method=robust" in args and "seed=0" in args
+        assert precheck(args) == rows
+
+
 def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
     assert set(STAGES) >= {"pih", "mmpih", "friction", "stability", "maps", "report", "book"}
     text = (ROOT / "dvc.yaml").read_text()

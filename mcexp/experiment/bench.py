@@ -129,9 +129,11 @@ def decided_after(sim: Simulator, traj) -> float:
 
 
 def table1_estimate(convergence: pd.DataFrame, s_per_rollout: float) -> pd.DataFrame:
-    """Per stopping rule: the Table I rows' rollouts (pih and mmpih, base and robust, every
-    seed of the table) and the hours they take at ``s_per_rollout``."""
-    rows = convergence[convergence["task"].isin(["pih", "mmpih"])]
+    """Per stopping rule: the Table I rows' rollouts (study ``table1``, pih and mmpih, base and
+    robust, every seed) and the minutes they take at ``s_per_rollout``."""
+    rows = convergence[
+        (convergence["study"] == "table1") & convergence["task"].isin(["pih", "mmpih"])
+    ]
     out = rows.groupby("rule", sort=False).agg(jobs=("job", "size"), rollouts=("rollouts", "sum"))
     out["minutes"] = out["rollouts"] * s_per_rollout / 60
     return out.reset_index()

@@ -154,6 +154,7 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                 raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
             base = {
                 "job": name,
+                "study": metrics["study"],
                 "task": metrics["task"],
                 "method": metrics["method"],
                 "optimizer": metrics["optimizer"],
