@@ -277,6 +277,7 @@ stages:
       - results/transfer
       - results/maps
       - results/fidelity
+      - results/convergence
       - results/friction
       - results/stability
       - results/sensitivity

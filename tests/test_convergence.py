@@ -116,3 +116,38 @@ def test_table1_estimate_sums_the_table_rows_rollouts():
     assert table.loc["x", "rollouts"] == 900 and table.loc["y", "rollouts"] == 90
     assert table.loc["x", "minutes"] == pytest.approx(900 * 0.1 / 60)
     assert table.loc["x", "jobs"] == 2
+
+
+def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
+    from mcexp.analysis import plots
+
+    jobs = pd.DataFrame(
+        {
+            "job": ["p/a", "p/b", "p/c", "m/d"],
+            "task": ["pih", "pih", "pih", "mmpih"],
+            "method": ["robust", "robust", "base", "robust"],
+            "optimizer": ["pibb", "cmaes", "pibb", "pibb"],
+            "chamfer_ratio": [0.385, 0.385, 0.385, 0.128],
+            "best_settles_at": [2, 3, 1, 1],
+        }
+    )
+    curves = pd.concat(
+        [
+            pd.DataFrame(
+                {"update": [1, 2, 3], "rollouts": [336, 672, 1008], "best_total": [9.0, 5, 4.9]}
+            ).assign(job=j)
+            for j in jobs["job"]
+        ]
+    )
+    fig = plots.rollout_curves(curves, jobs)
+    pih, mmpih = fig.axes
+    # two robust pih jobs, a curve and a dot each; the base job is left out
+    assert len(pih.lines) == 4 and len(mmpih.lines) == 2
+    dot = pih.lines[1]
+    assert dot.get_xdata()[0] == pytest.approx(0.672) and dot.get_ydata()[0] == 5.0
+    assert pih.get_xlabel() == "rollouts simulated (thousands)"
+    assert pih.get_title().startswith("pih: robust training")
+    assert {t.get_text() for t in pih.get_legend().get_texts()} == {
+        "pibb, chamfer 0.385",
+        "cmaes, chamfer 0.385",
+    }

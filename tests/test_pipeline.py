@@ -210,6 +210,8 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read.add("results/sensitivity")
         if "fidelity()" in text:
             read.add("results/fidelity")
+        if "convergence()" in text:
+            read.add("results/convergence")
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
         assert optional <= {"training"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}

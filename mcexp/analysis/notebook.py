@@ -23,6 +23,7 @@ from mcexp.experiment.jobfolder import find_jobs
 __all__ = [
     "SMALL",
     "by_method",
+    "convergence",
     "fidelity",
     "project_root",
     "results_dir",
@@ -223,3 +224,26 @@ def fidelity() -> pd.DataFrame:
         )
     print(f"{shown(path)} is absent: ran two random DMPs on four trials into {shown(cache)}")
     return pd.read_csv(cache / "summary.csv")
+
+
+def convergence() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """The convergence study's tables ``(per_job_rule, curves, summary)``:
+    ``results/convergence``, or where absent the study of the stand-in pih sweep (a few
+    updates) into the notebooks' cache."""
+    folder = results_dir() / "convergence"
+    if (folder / "summary.csv").exists():
+        print(f"results: {shown(folder)}")
+    else:
+        cache = _cache() / "convergence"
+        if not (cache / "summary.csv").exists():
+            subprocess.run(
+                [sys.executable, "-m", "mcexp.experiment.convergence", str(sweep("pih"))]
+                + ["--out", str(cache)],
+                check=True,
+                capture_output=True,
+                cwd=project_root(),
+            )
+        print(f"{shown(folder)} is absent: the study of the stand-in pih sweep, {shown(cache)}")
+        folder = cache
+    names = ("convergence", "curves", "summary")
+    return tuple(pd.read_csv(folder / f"{name}.csv") for name in names)

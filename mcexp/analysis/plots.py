@@ -24,6 +24,7 @@ __all__ = [
     "gap_label",
     "learning_curve",
     "pool_gaps",
+    "rollout_curves",
     "save",
     "sensitivity_heatmap",
     "squeeze_forces",
@@ -92,6 +93,45 @@ def learning_curve(curve: pd.DataFrame, title: str = "", flat: bool = False):
     else:
         ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, ncol=3)
+    return fig
+
+
+def rollout_curves(curves: pd.DataFrame, jobs: pd.DataFrame, within: float = 0.05):
+    """Robust trainings' incumbent cost against the rollouts they simulated, one panel per
+    task, one colour per chamfer ratio, PI-BB solid and CMA-ES dashed (every seed a line);
+    a dot where each curve comes within ``within`` of its final cost and stays.
+
+    ``curves``: rows of ``update``, ``rollouts``, ``best_total`` and ``job``; ``jobs``: one row
+    per job with ``task``, ``method``, ``optimizer``, ``chamfer_ratio`` and ``best_settles_at``
+    (a convergence study's tables)."""
+    jobs = jobs.drop_duplicates("job").set_index("job")
+    robust = jobs[jobs["method"] == "robust"]
+    tasks = sorted(robust["task"].unique(), key=["pih", "mmpih"].index)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+    ratios = sorted(robust["chamfer_ratio"].unique())
+    colours = dict(zip(ratios, plt.cm.viridis(np.linspace(0.1, 0.85, len(ratios))), strict=True))
+    styles = {"pibb": "-", "cmaes": "--"}
+    for ax, task in zip(axes[0], tasks, strict=True):
+        shown = set()
+        for name, job in robust[robust["task"] == task].iterrows():
+            c = curves[curves["job"] == name]
+            key = (job["optimizer"], job["chamfer_ratio"])
+            label = None if key in shown else f"{job['optimizer']}, chamfer {key[1]:g}"
+            shown.add(key)
+            style = dict(color=colours[key[1]], ls=styles.get(key[0], ":"), lw=1.2)
+            ax.plot(c["rollouts"] / 1e3, c["best_total"], label=label, **style)
+            settled = c[c["update"] == job["best_settles_at"]]
+            dot = settled["rollouts"] / 1e3, settled["best_total"]
+            ax.plot(*dot, "o", ms=4, color=style["color"])
+        ax.set_yscale("log")
+        ax.set_xlabel("rollouts simulated (thousands)")
+        ax.set_ylabel("cost J of the best policy so far")
+        ax.set_title(
+            f"{task}: robust training, cost over rollouts (dot: within {within:.0%} of final)",
+            fontsize=9,
+        )
+        ax.legend(fontsize=7)
+    fig.tight_layout()
     return fig
 
 
