@@ -18,6 +18,10 @@ seed: 0
 study: table1  # the report table a job belongs to; experiments set their own
 
 hydra:
+  callbacks:
+    # job names in every log line, a progress bar over the sweep's jobs, summary.csv at the end
+    sweep_report:
+      _target_: mcexp.experiment.sweeplog.SweepReport
   run:
     dir: outputs/${task.name}/${jobdir:${hydra.job.override_dirname}}
   sweep:

@@ -200,11 +200,23 @@ def test_tiny_sweep_writes_complete_job_folders(basic_sweep):
 @pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["local_cores", "submitit_local"])
 def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
-    mcexp(
-        [*SMOKE, "-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", f"hydra/launcher={launcher}"],
-        tmp_path,
-    )
-    assert job_metrics(tmp_path / "sweep") == job_metrics(basic_sweep)
+    sweep = tmp_path / "sweep"
+    proc = mcexp([*SMOKE, "-m", f"hydra.sweep.dir={sweep}", f"hydra/launcher={launcher}"], tmp_path)
+    assert job_metrics(sweep) == job_metrics(basic_sweep)
+    # the sweep reports itself (mcexp.experiment.sweeplog) whichever launcher runs the jobs
+    out = proc.stdout + proc.stderr
+    summary = pd.read_csv(sweep / "summary.csv")
+    assert sorted(summary["job"]) == ["method=base", "method=robust"]
+    for row in summary.itertuples():
+        m = json.loads((sweep / row.folder / "metrics.json").read_text())
+        assert row.success == f"{m['success']}/{m['trials']}" and row.status == "done"
+    assert "2/2 jobs done" in out and "the report: python -m mcexp.analysis.report" in out
+    for name, folder in zip(summary["job"], summary["folder"], strict=True):
+        # each job's own log names it on every line
+        lines = (sweep / folder / "app.log").read_text().splitlines()
+        assert lines and all(f"][{name}][" in line for line in lines if line.startswith("["))
+        assert any("mcexp.sweep: start" in line for line in lines)
+        assert any("mcexp.sweep: end (done)" in line for line in lines)
 
 
 @pytest.mark.slow
@@ -410,3 +422,37 @@ def test_no_module_of_mcexp_imports_itself_back():
         if graph.find_shortest_chain(importer=b, imported=a)
     ]
     assert not cycles, cycles[:5]
+
+
+def test_a_job_is_named_by_the_overrides_that_vary_in_its_sweep():
+    from mcexp.experiment.sweeplog import job_name
+
+    overrides = ["+task=pih", "task.chamfer_ratio=0.128", "method=robust", "seed=1"]
+    assert job_name(overrides, ["method", "seed"]) == "method=robust,seed=1"
+    assert job_name(overrides, ["task.chamfer_ratio"]) == "task.chamfer_ratio=0.128"
+    assert job_name(overrides, []) == ",".join(overrides)  # nothing varies: all of them
+    assert job_name([], None) == "default"
+
+
+def test_plan_names_the_keys_that_vary():
+    from mcexp.experiment.app import plan
+
+    jobs, keys = plan(["+task=pih", "-m", "seed=0", "method=base,robust"])
+    assert jobs == 2 * 3 and set(keys) == {"method", "task.chamfer_ratio"}
+
+
+def test_the_summary_table_reads_each_jobs_metrics(tmp_path):
+    from mcexp.experiment.sweeplog import summary_table
+
+    (tmp_path / "a").mkdir()
+    metrics = {"task": "pih", "method": "base", "chamfer_ratio": 0.128, "seed": 0}
+    metrics |= {"success": 7, "trials": 20, "best_cost": 12.5, "updates": 60, "wall_s": 30.0}
+    (tmp_path / "a" / "metrics.json").write_text(json.dumps(metrics))
+    table = summary_table(
+        [
+            {"job": "seed=0", "folder": str(tmp_path / "a"), "status": "done"},
+            {"job": "seed=1", "folder": str(tmp_path / "b"), "status": "failed"},
+        ]
+    ).set_index("job")
+    assert table.loc["seed=0", "success"] == "7/20" and table.loc["seed=0", "updates"] == 60
+    assert table.loc["seed=1", "status"] == "failed" and pd.isna(table.loc["seed=1", "success"])

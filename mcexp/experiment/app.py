@@ -26,7 +26,7 @@ from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from mcexp.experiment.config import ConfigError, register, validate
 
-__all__ = ["CONF_DIR", "main", "precheck"]
+__all__ = ["CONF_DIR", "main", "plan", "precheck"]
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 _NO_JOB = {
@@ -110,9 +110,15 @@ def precheck(argv: list[str]) -> int:
 
     Raises ConfigError with a one-line message for the first bad one.
     """
+    return plan(argv)[0]
+
+
+def plan(argv: list[str]) -> tuple[int, list[str]]:
+    """:func:`precheck`'s work: ``(jobs checked, the override keys that vary within the
+    sweep)``."""
     overrides, multirun, config_dir, runs = _split_args(argv)
     if not runs:
-        return 0
+        return 0, []
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
     except HydraException as err:
@@ -154,7 +160,8 @@ def precheck(argv: list[str]) -> int:
             context = ", ".join(f"{k}={v}" for k, v in zip(sweeps, combo, strict=True))
             raise ConfigError(f"{err}" + (f" (in the job {context})" if context else "")) from None
         checked += 1
-    return checked
+    varying = [k for k, values in sweeps.items() if len(set(map(str, values))) > 1]
+    return checked, varying
 
 
 def _parallel_jobs() -> int:
@@ -179,18 +186,23 @@ def hydra_main(cfg: DictConfig) -> float:
     from mcexp.experiment.job import run_job
 
     logging.getLogger("mcexp").setLevel(logging.INFO)
-    out = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_job(cfg, out, parallel_jobs=_parallel_jobs())
+    hc = HydraConfig.get()
+    out = Path(hc.runtime.output_dir)
+    # in a sweep the sweep's bar (mcexp.experiment.sweeplog) is the one progress bar
+    progress = False if hc.mode == RunMode.MULTIRUN else None
+    metrics = run_job(cfg, out, parallel_jobs=_parallel_jobs(), progress=progress)
     return metrics["success"] / metrics["trials"]
 
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     try:
-        os.environ["MCEXP_SWEEP_JOBS"] = str(max(1, precheck(argv)))
+        jobs, varying = plan(argv)
     except ConfigError as err:
         print(f"mcexp: error: {err}", file=sys.stderr)
         sys.exit(2)
+    os.environ["MCEXP_SWEEP_JOBS"] = str(max(1, jobs))
+    os.environ["MCEXP_SWEEP_KEYS"] = ",".join(varying)  # names the jobs' log lines
     # Hydra's parser takes -m only before or after all overrides; accept it anywhere.
     flags = [a for a in argv if a in ("-m", "--multirun")]
     sys.argv = [sys.argv[0], *[a for a in argv if a not in flags], *flags[:1]]
