@@ -22,7 +22,7 @@ from omegaconf import OmegaConf
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import pose_uncertainty, scene_params
-from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.jobfolder import check_out, find_jobs, write_csv
 from mcexp.experiment.replay import simulate_job
 
 __all__ = ["GRID", "grid_poses", "success_grid"]
@@ -69,6 +69,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--grid", type=int, default=GRID, help="points per axis")
     parser.add_argument("--span", type=float, default=3.0, help="half width in sigmas")
     args = parser.parse_args(argv)
+    check_out("python -m mcexp.analysis.maps", args.out)
     if args.grid < 2 or args.span <= 0:
         parser.error("--grid must be >= 2 and --span > 0")
     jobs = find_jobs(args.paths)

@@ -36,7 +36,7 @@ from scipy.stats import binomtest
 from mcexp.analysis import plots
 from mcexp.core.paper import TABLE1, TABLE1_REAL
 from mcexp.experiment import checkpoint
-from mcexp.experiment.jobfolder import find_jobs, read_nominal, read_trials, write_csv
+from mcexp.experiment.jobfolder import check_out, find_jobs, read_nominal, read_trials, write_csv
 from mcexp.experiment.train import FLAT, improvement
 from mcexp.sim.params import TASKS
 
@@ -1373,6 +1373,7 @@ def main(argv: list[str] | None = None) -> None:
         help="folder written by python -m mcexp.experiment.transfer (trials_proxy.csv, gaps.csv)",
     )
     args = parser.parse_args(argv)
+    check_out("mcexp.analysis.report", args.out)
     try:
         written = report(args.paths, args.out, args.maps, args.transfer)
     except ValueError as err:

@@ -44,7 +44,7 @@ from mcexp.core.uncertainty import (
     entrance_lateral_std,
 )
 from mcexp.experiment.evaluate import trial_poses
-from mcexp.experiment.jobfolder import find_jobs, read_trials, write_csv
+from mcexp.experiment.jobfolder import check_out, find_jobs, read_trials, write_csv
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import REASONS
@@ -464,6 +464,7 @@ def main(argv: list[str] | None = None) -> None:
         help="tabulate these finished trained sweeps into trained.csv (no probe run)",
     )
     args = parser.parse_args(argv)
+    check_out("python -m mcexp.analysis.sensitivity", args.out)
     out = Path(args.out)
     if args.trained:
         missing = [p for p in args.trained if not find_jobs([p])]

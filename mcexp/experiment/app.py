@@ -25,6 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from mcexp.experiment.config import ConfigError, register, validate
+from mcexp.experiment.jobfolder import unwritable
 
 __all__ = ["CONF_DIR", "main", "plan", "precheck"]
 
@@ -105,6 +106,20 @@ def _compose(overrides: list[str], config_dir: str | None) -> DictConfig:
         return compose("config", overrides=overrides + extra, return_hydra_config=True)
 
 
+def _check_writable(cfg: DictConfig, key: str) -> None:
+    """Refuse an output folder that cannot be written, before anything runs (where the path
+    depends on the job: its fixed leading part)."""
+    raw = str(OmegaConf.select(cfg, key, throw_on_resolution_failure=False) or "")
+    if "${" in raw or not raw:
+        unresolved = OmegaConf.to_container(cfg, resolve=False)
+        for part in key.split("."):
+            unresolved = unresolved[part]
+        raw = str(unresolved)
+    why = unwritable(raw.split("${")[0] or ".")
+    if why:
+        raise ConfigError(f"{key}={raw}: {why}; accepted: a folder you can create and write to")
+
+
 def precheck(argv: list[str]) -> int:
     """Compose and validate every job of the command line; returns how many were checked.
 
@@ -147,6 +162,7 @@ def plan(argv: list[str]) -> tuple[int, list[str]]:
                     )
     except Exception as err:  # YAML syntax errors and the like get one line too
         raise ConfigError(_explain(err)) from None
+    _check_writable(cfg, "hydra.sweep.dir" if multirun else "hydra.run.dir")
     combos = itertools.islice(itertools.product(*sweeps.values()), _MAX_CHECKED)
     checked = 0
     for combo in combos:

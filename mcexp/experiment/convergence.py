@@ -35,7 +35,14 @@ from omegaconf import OmegaConf
 
 from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty, scene_params
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
-from mcexp.experiment.jobfolder import find_jobs, load_policy, read_metrics, read_trials, write_csv
+from mcexp.experiment.jobfolder import (
+    check_out,
+    find_jobs,
+    load_policy,
+    read_metrics,
+    read_trials,
+    write_csv,
+)
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import SHRUNK, converged
 from mcexp.sim.rollout import Simulator
@@ -218,6 +225,7 @@ def main(argv: list[str] | None = None) -> None:
         "--out", default=None, help="write convergence.csv, curves.csv, summary.csv"
     )
     args = parser.parse_args(argv)
+    check_out("mcexp.experiment.convergence", args.out)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing:
         print(f"mcexp.experiment.convergence: error: no such folder: {missing[0]}", file=sys.stderr)

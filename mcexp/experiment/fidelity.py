@@ -33,7 +33,7 @@ from mcexp.core.dmp import DMP
 from mcexp.core.uncertainty import PoseUncertainty
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
 from mcexp.experiment.job import exploration
-from mcexp.experiment.jobfolder import find_jobs, write_csv
+from mcexp.experiment.jobfolder import check_out, find_jobs, write_csv
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
 from mcexp.sim.params import MIN_TIMECONST_STEPS, TASKS, SceneParams
@@ -171,6 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--trials", type=int, default=20, help="paired trials per policy")
     parser.add_argument("--out", default=None, help="write fidelity.csv and summary.csv here")
     args = parser.parse_args(argv)
+    check_out("mcexp.experiment.fidelity", args.out)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing or args.trials < 1 or args.random < 0:
         what = f"no such folder: {missing[0]}" if missing else "--trials >= 1, --random >= 0"

@@ -29,6 +29,8 @@ Every file is written atomically (:mod:`mcexp.experiment.checkpoint`), JSON, CSV
 from __future__ import annotations
 
 import io
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +64,30 @@ FPS = 25.0
 """Frames a second that ``frames.npz`` keeps (of the physics' 400 steps a second)."""
 RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
 """The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
+
+
+def unwritable(folder: str | Path) -> str | None:
+    """Why nothing could be written to ``folder`` (which need not exist yet), or None: a file
+    must be creatable in the deepest existing folder on the way to it.  Nothing is left."""
+    folder = Path(folder).absolute()
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    try:
+        if not existing.is_dir():
+            raise NotADirectoryError(20, "not a folder")
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as err:
+        return f"cannot write in {existing} ({err.strerror or err})"
+    return None
+
+
+def check_out(prog: str, out: str | Path | None) -> None:
+    """A command's ``--out`` check, before any work: exit with status 2 and one line naming
+    the folder and why it cannot be written."""
+    why = None if out is None else unwritable(out)
+    if why:
+        print(f"{prog}: error: --out {out}: {why}", file=sys.stderr)
+        sys.exit(2)
 
 
 def find_jobs(paths) -> list[Path]:

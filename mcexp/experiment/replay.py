@@ -23,7 +23,7 @@ from mcexp.experiment.jobfolder import (
     read_trials,
 )
 from mcexp.experiment.objective import Objective
-from mcexp.sim.render import render_frames, save_video
+from mcexp.sim.render import VIDEO_SUFFIXES, render_frames, save_video
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import Scene, build_scene
 from mcexp.sim.success import judge
@@ -124,13 +124,18 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     job = Path(args.job_dir)
     missing = [n for n in ("config.yaml", "policy.npz", "trials.csv") if not (job / n).exists()]
-    if missing:
-        print(
-            f"mcexp.experiment.replay: error: {job} is not a finished job folder (missing "
-            f"{', '.join(missing)})",
-            file=sys.stderr,
-        )
+
+    def refuse(what: str) -> None:
+        print(f"mcexp.experiment.replay: error: {what}", file=sys.stderr)
         sys.exit(2)
+
+    if missing:
+        refuse(f"{job} is not a finished job folder (missing {', '.join(missing)})")
+    trials = len(read_trials(job))
+    if not 0 <= args.trial < trials:
+        refuse(f"--trial {args.trial}: the job has trials 0 to {trials - 1}")
+    if args.out is not None and Path(args.out).suffix.lower() not in VIDEO_SUFFIXES:
+        refuse(f"--out {args.out}: a video path ending in {' or '.join(VIDEO_SUFFIXES)}")
     result = replay(job, args.trial, args.out, video=not args.no_video)
     print(
         f"{result['agree']}/{result['trials']} trials end as recorded; "

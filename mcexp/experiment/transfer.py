@@ -48,6 +48,7 @@ from mcexp.experiment.config import (
 from mcexp.experiment.evaluate import evaluate_policy, evaluate_trials, trial_poses
 from mcexp.experiment.job import proxy_trials
 from mcexp.experiment.jobfolder import (
+    check_out,
     find_jobs,
     read_frames,
     read_trials,
@@ -269,6 +270,7 @@ def main(argv: list[str] | None = None) -> None:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="change a proxy range"
     )
     args = parser.parse_args(argv)
+    check_out("mcexp.experiment.transfer", args.out)
     try:
         world = proxy_ranges(_parse_set(args.set))
     except ConfigError as err:

@@ -16,7 +16,7 @@ import numpy as np
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.scene import Scene
 
-__all__ = ["render_frames", "render_saved", "render_states", "save_video"]
+__all__ = ["VIDEO_SUFFIXES", "render_frames", "render_saved", "render_states", "save_video"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _TARGET_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
@@ -129,6 +129,10 @@ def render_saved(scene: Scene, frames: dict, index: int, **kw) -> np.ndarray:
         frames["pivots"][index],
         **kw,
     )
+
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+"""The video formats :func:`save_video` writes."""
 
 
 def save_video(path: str | os.PathLike, frames: np.ndarray, fps: float = 25.0) -> Path:

@@ -1,0 +1,92 @@
+"""Every entry point refuses bad input in one line, with exit status 2, before any work."""
+
+import importlib
+
+import pytest
+from conftest import TINY
+from hydra import compose, initialize_config_dir
+
+from mcexp.experiment.app import CONF_DIR, precheck
+from mcexp.experiment.config import ConfigError
+from mcexp.experiment.job import run_job
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["+task=pih", *TINY])
+    out = tmp_path_factory.mktemp("cli") / "sweep" / "job"
+    run_job(cfg, out)
+    return out
+
+
+@pytest.fixture
+def blocked(tmp_path):
+    """A path below a regular file: no folder can be made there."""
+    (tmp_path / "file").write_text("")
+    return tmp_path / "file" / "out"
+
+
+def refused(capsys, module: str, argv: list[str]) -> str:
+    main = importlib.import_module(module).main
+    with pytest.raises(SystemExit) as err:
+        main(argv)
+    assert err.value.code == 2
+    text = capsys.readouterr().err.strip()
+    assert text and "Traceback" not in text
+    return text.splitlines()[-1]
+
+
+@pytest.mark.parametrize(
+    "module",
+    [
+        "mcexp.analysis.report",
+        "mcexp.analysis.maps",
+        "mcexp.experiment.transfer",
+        "mcexp.experiment.fidelity",
+        "mcexp.experiment.convergence",
+    ],
+)
+def test_an_unwritable_out_is_refused_before_any_work(module, job, blocked, capsys):
+    line = refused(capsys, module, [str(job.parent), "--out", str(blocked)])
+    assert f"--out {blocked}: cannot write in" in line and "not a folder" in line
+
+
+def test_the_sensitivity_probe_refuses_an_unwritable_out(blocked, capsys):
+    line = refused(capsys, "mcexp.analysis.sensitivity", ["--out", str(blocked)])
+    assert "cannot write in" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--trial", "99"], "--trial 99: the job has trials 0 to 1"),
+        (["--trial", "-1"], "--trial -1: the job has trials 0 to 1"),
+        (["--out", "video"], "--out video: a video path ending in .mp4 or .gif"),
+    ],
+)
+def test_replay_refuses_bad_arguments_before_simulating(job, args, message, capsys):
+    line = refused(capsys, "mcexp.experiment.replay", [str(job), *args])
+    assert line == f"mcexp.experiment.replay: error: {message}"
+
+
+def test_replay_refuses_a_folder_that_is_not_a_job(tmp_path, capsys):
+    line = refused(capsys, "mcexp.experiment.replay", [str(tmp_path)])
+    assert "is not a finished job folder" in line
+
+
+def test_bench_refuses_a_missing_convergence_table(tmp_path, capsys):
+    line = refused(capsys, "mcexp.experiment.bench", ["--convergence", str(tmp_path / "x.csv")])
+    assert "no such file" in line
+
+
+def test_probe_refuses_an_unknown_field(capsys):
+    line = refused(capsys, "mcexp.analysis.probe", ["nonsense=1"])
+    assert "'nonsense=1': expected KEY=VALUE" in line
+
+
+@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir"])
+def test_the_app_refuses_an_unwritable_output_folder(key, blocked):
+    argv = ["+task=pih", f"{key}={blocked}"] + (["-m"] if "sweep" in key else [])
+    with pytest.raises(ConfigError, match=f"{key}={blocked}: cannot write in .*not a folder"):
+        precheck(argv)
