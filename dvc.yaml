@@ -161,16 +161,16 @@ stages:
       - conf/task/pih.yaml:
     outs:
       - results/sensitivity
-  # CMA-ES on the Table I rows (robust, seed 0): the other optimiser's learning curves for the
-  # convergence study.
+  # CMA-ES on the two hardware rows of Table I (chamfer 0.128; robust, seed 0): the other
+  # optimiser's learning curves for the convergence study.
   cmaes:
     cmd:
       - >-
         python -m mcexp +task=pih optimizer=cmaes study=convergence -m method=robust seed=0
-        hydra.sweep.dir=results/cmaes/pih
+        task.chamfer_ratio=0.128 hydra.sweep.dir=results/cmaes/pih
       - >-
         python -m mcexp +task=mmpih optimizer=cmaes study=convergence -m method=robust seed=0
-        hydra.sweep.dir=results/cmaes/mmpih
+        task.chamfer_ratio=0.128 hydra.sweep.dir=results/cmaes/mmpih
     deps:
       - mcexp/__init__.py
       - mcexp/__main__.py

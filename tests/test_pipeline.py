@@ -42,12 +42,12 @@ def test_every_dvc_sweep_is_a_valid_hydra_sweep(stage, jobs):
     assert precheck(args) == jobs
 
 
-def test_the_cmaes_stage_trains_the_table_rows_robust_seed_0():
-    pih, mmpih = (shlex.split(cmd)[3:] for cmd in STAGES["cmaes"]["cmd"])
-    for args, task, rows in ((pih, "pih", 3), (mmpih, "mmpih", 2)):
+def test_the_cmaes_stage_trains_the_hardware_rows_robust_seed_0():
+    for cmd, task in zip(STAGES["cmaes"]["cmd"], ("pih", "mmpih"), strict=True):
+        args = shlex.split(cmd)[3:]
         assert f"+task={task}" in args and f"hydra.sweep.dir=results/cmaes/{task}" in args
         assert "optimizer=cmaes" in args and "method=robust" in args and "seed=0" in args
-        assert precheck(args) == rows
+        assert "task.chamfer_ratio=0.128" in args and precheck(args) == 1
 
 
 def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
