@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test test-fast lint run repro study book clean
+.PHONY: install test test-fast lint run repro study book lab clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,19 @@ $(MATHJAX):
 	  tar xzf mathjax-3.2.2.tgz && cp -r package/es5/. $(CURDIR)/book/_static/mathjax/
 
 install: $(STAMP)
+
+# JupyterLab with the notebook extra; the MyST notebooks open as notebooks (Jupytext), reading
+# results/ (or MCEXP_RESULTS).
+LAB_STAMP := $(VENV)/.lab
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
+$(LAB_STAMP): pyproject.toml notebooks/lab-settings.json | $(STAMP)
+	$(PY) -m pip install --quiet -e '.[dev,pipeline,book,notebook]'
+	mkdir -p $(dir $(LAB_SETTINGS)) && cp notebooks/lab-settings.json $(LAB_SETTINGS)
+	touch $(LAB_STAMP)
+
+lab: $(LAB_STAMP)
+	MCEXP_RESULTS="$${MCEXP_RESULTS:-$(CURDIR)/results}" $(VENV)/bin/jupyter lab notebooks \
+	  $$([ "$$(id -u)" = 0 ] && echo --allow-root) $(LAB_ARGS)
 
 test: $(STAMP)
 	$(PY) -m ruff check .
