@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test test-fast lint run repro study book lab clean
+.PHONY: install test test-fast lint run repro study book book-results lab clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -63,9 +63,17 @@ repro: $(STAMP) $(MATHJAX)
 study: $(STAMP)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training
 
-# The report as a Jupyter Book, from results/ (notebooks run small stand-ins where absent).
-book: $(STAMP) $(MATHJAX)
-	MCEXP_RESULTS="$${MCEXP_RESULTS:-$(CURDIR)/results}" $(VENV)/bin/jupyter-book build book \
+# The report as a Jupyter Book, from results/ or RESULTS=<a folder of sweeps named like the
+# stages, e.g. multirun after python -m mcexp +task=pih -m>; each page says which sweep it
+# shows, and runs a small stand-in (saying so) for a sweep that is absent.
+RESULTS ?= $(if $(MCEXP_RESULTS),$(MCEXP_RESULTS),results)
+book-results:
+ifeq ($(origin RESULTS),command line)
+	@test -d "$(RESULTS)" || { echo "make book: error: RESULTS=$(RESULTS): no such folder" >&2; exit 2; }
+endif
+
+book: book-results $(STAMP) $(MATHJAX)
+	MCEXP_RESULTS="$(abspath $(RESULTS))" $(VENV)/bin/jupyter-book build book \
 	  --warningiserror --keep-going
 
 clean:

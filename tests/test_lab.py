@@ -84,3 +84,34 @@ def test_jupyterlab_serves_the_myst_files_as_notebooks(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_make_book_refuses_a_missing_results_folder_first(tmp_path):
+    proc = subprocess.run(
+        ["make", "-C", str(ROOT), "book", f"RESULTS={tmp_path / 'nope'}"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode != 0
+    assert f"make book: error: RESULTS={tmp_path / 'nope'}: no such folder" in proc.stderr
+    assert "jupyter-book" not in proc.stdout and "npm" not in proc.stdout
+
+
+def test_coverage_names_the_rows_shown_and_missing():
+    import pandas as pd
+
+    from mcexp.analysis.notebook import coverage
+
+    jobs = pd.DataFrame(
+        {
+            "task": ["pih"] * 4 + ["mmpih"],
+            "chamfer_ratio": [0.128] * 4 + [0.192],
+            "method": ["base", "robust", "base", "robust", "base"],
+            "seed": [0, 0, 1, 1, 0],
+        }
+    )
+    text = coverage(jobs)
+    assert text.startswith("rows shown: pih 0.128 (2 seeds); missing from these sweeps: ")
+    assert text.endswith("pih 0.385, pih 0.256, mmpih 0.192, mmpih 0.128")  # 0.192: no robust

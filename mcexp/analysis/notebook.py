@@ -24,6 +24,7 @@ __all__ = [
     "SMALL",
     "by_method",
     "convergence",
+    "coverage",
     "fidelity",
     "project_root",
     "results_dir",
@@ -247,3 +248,22 @@ def convergence() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
         folder = cache
     names = ("convergence", "curves", "summary")
     return tuple(pd.read_csv(folder / f"{name}.csv") for name in names)
+
+
+def coverage(jobs: pd.DataFrame) -> str:
+    """What a Table I page shows of the paper's rows: which (task, chamfer) rows have both
+    methods among ``jobs`` (the report's :func:`~mcexp.analysis.report.collect`), with how
+    many seeds, and which rows are missing."""
+    from mcexp.core.paper import TABLE1_ROWS
+
+    sel = jobs[jobs["method"].isin(["base", "robust"])] if "method" in jobs else jobs.iloc[:0]
+    shown_rows, missing = [], []
+    for task, ratio in TABLE1_ROWS:
+        cell = sel[(sel["task"] == task) & ((sel["chamfer_ratio"] - ratio).abs() < 1e-9)]
+        if set(cell["method"]) >= {"base", "robust"}:
+            seeds = cell.groupby("method")["seed"].nunique().min()
+            shown_rows.append(f"{task} {ratio:g} ({seeds} seed{'s' if seeds > 1 else ''})")
+        else:
+            missing.append(f"{task} {ratio:g}")
+    text = "rows shown: " + (", ".join(shown_rows) or "none")
+    return text + ("; missing from these sweeps: " + ", ".join(missing) if missing else "")
