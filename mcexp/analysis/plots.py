@@ -188,12 +188,20 @@ def friction_region(
         ax.set_aspect("equal")
         ax.set_xlim(x[0] * 1e3, x[-1] * 1e3)
     axes[0].set_ylabel(r"$u_{1y}$ (mm)")
+    fig.suptitle(
+        "Friction term: where the left pad's control keeps the contact force in its cone "
+        "(the paper's Fig. compare friction, left)",
+        fontsize=9,
+    )
     return fig
 
 
-def squeeze_forces(series: dict[str, tuple[np.ndarray, np.ndarray]]):
+def squeeze_forces(
+    series: dict[str, tuple[np.ndarray, np.ndarray]], title: str = "Pad squeeze force over time"
+):
     """Pad normal (squeeze) force over time, one line per policy: ``label → (t, F (n, 2))``."""
     fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.set_title(title, fontsize=9)
     for label, (t, force) in series.items():
         (line,) = ax.plot(t, force[:, 0], label=f"{label}, pad 1")
         ax.plot(t, force[:, 1], ls="--", color=line.get_color(), label=f"{label}, pad 2")
