@@ -151,3 +151,47 @@ def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
         "pibb, chamfer 0.385",
         "cmaes, chamfer 0.385",
     }
+
+
+def test_the_budget_files_are_the_studys_default_and_fast_rules():
+    import yaml
+
+    from mcexp.experiment.app import CONF_DIR as conf
+    from mcexp.experiment.convergence import RULES
+
+    rules = {r.name: r for r in RULES}
+    for name in ("default", "fast"):
+        values = yaml.safe_load((conf / "budget" / f"{name}.yaml").read_text())
+        rule = rules[name]
+        assert values == {
+            "updates": rule.updates,
+            "tol": rule.tol,
+            "patience": rule.patience,
+            "shrunk": rule.shrunk,
+        }
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = compose("config", overrides=["+task=pih", "budget=fast"])
+    assert cfg.budget.shrunk == 1.0 and cfg.budget.patience == 5
+
+
+def test_a_fast_budget_stops_a_training_as_its_rule_says(tmp_path):
+    from mcexp.experiment.jobfolder import read_metrics
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            "config",
+            overrides=[
+                "+task=pih",
+                *SHORT,
+                "budget.updates=12",
+                "budget.tol=0.5",
+                "budget.patience=2",
+            ]
+            + ["budget.shrunk=1.0"],
+        )
+    run_job(cfg, tmp_path / "job")
+    curve = pd.read_csv(tmp_path / "job" / "curve.csv").to_dict("records")
+    rule = Rule("x", updates=12, tol=0.5, patience=2, shrunk=1.0)
+    assert read_metrics(tmp_path / "job")["updates"] == len(curve)
+    # the job ran exactly as long as the study says the rule would, from its own curve
+    assert stop_update(curve, rule) == len(curve) < 12

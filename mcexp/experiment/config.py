@@ -6,8 +6,9 @@ Groups and their public keys (documented contract): ``task`` (the scene: ``task.
 field of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
 ``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
 (``_target_`` the class, ``optimizer.popsize`` = R, ``optimizer.sigma`` and the class's own
-options), ``budget`` (``budget.updates``, ``budget.tol``, ``budget.patience``), ``policy`` (DMP
-basis count, duration, dt), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``, ``k_r``), ``uncertainty``
+options), ``budget`` (``budget.updates``, ``budget.tol``, ``budget.patience``,
+``budget.shrunk``), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``,
+``l0``, ``k_t``, ``k_r``), ``uncertainty``
 (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``, ``uncertainty.frame`` and
 ``uncertainty.pivot_depth``: :mod:`mcexp.core.uncertainty`), ``eval`` (``eval.trials``,
 ``eval.seed``, success thresholds), ``world`` (the test world: ``world.name`` sim or proxy and
@@ -118,6 +119,7 @@ class BudgetConfig:
     updates: int = 60  # the most updates
     tol: float = 1e-3  # convergence: the best cost improved by less than tol (relative) ...
     patience: int = 10  # ... over this many updates (and by FLAT on its start)
+    shrunk: float = 0.25  # ... with the exploration at most this fraction of its start (1: any)
 
 
 @dataclass
@@ -294,6 +296,7 @@ def validate(cfg: DictConfig) -> SceneParams:
     _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
     _need(b.tol >= 0, "budget.tol", b.tol, ">= 0")
     _need(b.patience >= 1, "budget.patience", b.patience, "an integer >= 1")
+    _need(0 < b.shrunk <= 1, "budget.shrunk", b.shrunk, "in (0, 1]")
     _need(p.n_basis >= 1, "policy.n_basis", p.n_basis, "an integer >= 1")
     _need(p.duration > 0, "policy.duration", p.duration, "> 0 seconds")
     _need(p.dt > 0, "policy.dt", p.dt, "> 0 seconds")

@@ -44,7 +44,7 @@ from mcexp.experiment.jobfolder import (
     write_csv,
 )
 from mcexp.experiment.objective import Objective
-from mcexp.experiment.train import SHRUNK, converged
+from mcexp.experiment.train import converged
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 
@@ -63,14 +63,14 @@ class Rule:
     updates: int = BudgetConfig.updates
     tol: float = BudgetConfig.tol
     patience: int = BudgetConfig.patience
-    shrunk: float = SHRUNK
+    shrunk: float = BudgetConfig.shrunk
 
 
 RULES = (
     Rule("default"),  # conf/budget/default.yaml
     Rule("patience5", patience=5),
     Rule("tol1%_patience5", tol=0.01, patience=5),
-    Rule("tol1%_patience5_any_sigma", tol=0.01, patience=5, shrunk=1.0),
+    Rule("fast", tol=0.01, patience=5, shrunk=1.0),  # conf/budget/fast.yaml
     Rule("tol2%_patience5_any_sigma", tol=0.02, patience=5, shrunk=1.0),
     Rule("budget40", updates=40),
     Rule("budget30", updates=30),
@@ -184,6 +184,8 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                         "updates": k,
                         "rollouts": k * per_update,
                         "exact": bool(exact),
+                        "best_cost": float(curve["best_total"].iloc[k - 1]),
+                        "job_best_cost": float(curve["best_total"].iloc[-1]),
                         "success": int(success.sum()),
                         "job_success": int(full.sum()),
                         "gained": int((success & ~full).sum()),
@@ -196,10 +198,13 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
 
 def summary(per_job: pd.DataFrame) -> pd.DataFrame:
     """Per rule and method: successes against the jobs' own, the trials gained and lost
-    (paired), the rollouts as a fraction of the jobs', and whether every row is exact."""
-    g = per_job.assign(job_rollouts=per_job["job_updates"] * per_job["per_update"]).groupby(
-        ["rule", "method"], sort=False
-    )
+    (paired), the rollouts as a fraction of the jobs', how much costlier the returned policy
+    is than the job's (median and max of ``J_k / J_final − 1``), and whether every row is
+    exact."""
+    g = per_job.assign(
+        job_rollouts=per_job["job_updates"] * per_job["per_update"],
+        cost_increase=per_job["best_cost"] / per_job["job_best_cost"] - 1,
+    ).groupby(["rule", "method"], sort=False)
     out = g.agg(
         jobs=("job", "size"),
         success=("success", "sum"),
@@ -210,6 +215,8 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
         rollouts=("rollouts", "sum"),
         job_rollouts=("job_rollouts", "sum"),
         mean_updates=("updates", "mean"),
+        median_cost_increase=("cost_increase", "median"),
+        max_cost_increase=("cost_increase", "max"),
         exact=("exact", "all"),
     ).reset_index()
     out["rollout_fraction"] = out["rollouts"] / out["job_rollouts"]
@@ -240,12 +247,13 @@ def main(argv: list[str] | None = None) -> None:
     table = summary(per_job)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     settle = per_job.drop_duplicates("job")
-    print(
-        f"mean policy within {WITHIN:.0%} of its final cost after "
-        f"{(settle['mean_settles_at'] * settle['per_update']).mean():,.0f} rollouts on average "
-        f"(incumbent: {(settle['best_settles_at'] * settle['per_update']).mean():,.0f}); the jobs "
-        f"ran {(settle['job_updates'] * settle['per_update']).mean():,.0f}"
-    )
+    for (method, optimizer), g in settle.groupby(["method", "optimizer"]):
+        print(
+            f"{method}, {optimizer} ({len(g)} jobs): within {WITHIN:.0%} of the final cost after "
+            f"{(g['mean_settles_at'] * g['per_update']).mean():,.0f} rollouts (mean policy), "
+            f"{(g['best_settles_at'] * g['per_update']).mean():,.0f} (incumbent), of "
+            f"{(g['job_updates'] * g['per_update']).mean():,.0f} run (means over jobs)"
+        )
     if args.out:
         out = Path(args.out)
         write_csv(out / "convergence.csv", per_job)

@@ -274,6 +274,7 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
         updates=b.updates,
         tol=b.tol,
         patience=b.patience,
+        shrunk=b.shrunk,
         on_update=save,
         progress=progress,
     )

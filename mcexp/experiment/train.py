@@ -94,6 +94,7 @@ def train(
     updates: int,
     tol: float = 1e-3,
     patience: int = 10,
+    shrunk: float = SHRUNK,
     on_update: Callable[[TrainState], None] | None = None,
     progress: bool | None = None,
 ) -> TrainState:
@@ -109,7 +110,7 @@ def train(
     with tqdm(
         total=updates, initial=state.updates_done, disable=not bar, desc="updates", unit="upd"
     ) as pbar:
-        while state.updates_done < updates and not converged(state.curve, tol, patience):
+        while state.updates_done < updates and not converged(state.curve, tol, patience, shrunk):
             samples = opt.ask(state.rng)
             mean = opt.mean
             batch = np.concatenate([samples, mean[None]])
