@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from mcexp.core import costs
 from mcexp.core.costs import COMPONENTS
@@ -124,6 +125,10 @@ def rollout_curves(curves: pd.DataFrame, jobs: pd.DataFrame, within: float = 0.0
             dot = settled["rollouts"] / 1e3, settled["best_total"]
             ax.plot(*dot, "o", ms=4, color=style["color"])
         ax.set_yscale("log")
+        plain = FuncFormatter(lambda v, _: f"{v:g}")
+        ax.yaxis.set_major_formatter(plain)
+        low, high = ax.get_ylim()
+        ax.yaxis.set_minor_formatter(plain if high < 10 * low else NullFormatter())
         ax.set_xlabel("rollouts simulated (thousands)")
         ax.set_ylabel("cost J of the best policy so far")
         ax.set_title(
