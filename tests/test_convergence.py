@@ -16,7 +16,8 @@ SHORT = [t for t in TINY if not t.startswith("budget.updates")]
 
 def _job(root, updates):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["+task=pih", *SHORT, f"budget.updates={updates}"])
+        overrides = ["+task=pih", *SHORT, f"budget.updates={updates}", "world=proxy"]
+        cfg = compose("config", overrides=overrides)
     out = root / f"u{updates}" / "job"
     run_job(cfg, out)
     return out
@@ -46,6 +47,10 @@ def test_the_study_tests_a_budget_rule_as_the_shorter_job_did(jobs):
     assert rows.loc["two", "updates"] == 2 and rows.loc["four", "updates"] == 4
     assert rows.loc["two", "success"] == read_trials(short)["success"].sum()
     assert rows.loc["four", "success"] == read_trials(long)["success"].sum()
+    # the proxy yardstick is the job's own proxy trials (it ran with world=proxy)
+    assert rows.loc["two", "success_proxy"] == read_trials(short, "proxy")["success"].sum()
+    assert rows.loc["four", "success_proxy"] == read_trials(long, "proxy")["success"].sum()
+    assert rows.loc["four", "gained_proxy"] == rows.loc["four", "lost_proxy"] == 0
     assert rows.loc["two", "rollouts"] == 2 * (3 + 1) * 2  # (popsize + mean) x S per update
     assert rows["exact"].all()
     assert list(curves["rollouts"]) == [8, 16, 24, 32]

@@ -13,8 +13,10 @@ without training again.  Per job this reports:
 - per rule of :data:`RULES` (at most ``updates``; stop once the incumbent improved by less
   than ``tol`` over ``patience`` updates, the exploration shrunk to ``shrunk`` of its start
   and the curve not flat, :func:`mcexp.experiment.train.converged`): the update it stops at,
-  the rollouts, and the successes of its policy on the job's test trials, paired trial by
-  trial with the job's own policy.
+  the rollouts, the incumbent's cost, and the successes of its policy on the job's test
+  trials, paired trial by trial with the job's own policy, in sim and in the proxy world
+  (``conf/world/proxy.yaml``, the same trials as :mod:`mcexp.experiment.transfer`'s): where
+  every policy succeeds in sim, the proxy is the harder yardstick.
 
 Before anything else it checks that the recorded incumbent of the job's last update is the
 job's policy and that it succeeds on the same trials as ``trials.csv`` says.  A rule that
@@ -35,6 +37,7 @@ from omegaconf import OmegaConf
 
 from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty, scene_params
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.job import proxy_trials
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,
@@ -45,6 +48,7 @@ from mcexp.experiment.jobfolder import (
 )
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import converged
+from mcexp.experiment.transfer import job_cfg, proxy_ranges
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 
@@ -124,17 +128,22 @@ class _Tester:
             self.scene.params,
             self.cfg.eval.trials,
         )
-        self._cache: dict[int, np.ndarray] = {}
+        proxy = job_cfg(job, proxy_ranges())
+        self.proxy_poses, self.proxy_physics, _ = proxy_trials(
+            proxy, self.scene.params, self.scene.params.timestep
+        )
+        self._cache: dict[tuple[int, bool], np.ndarray] = {}
 
-    def success(self, sim: Simulator, k: int) -> np.ndarray:
-        """Per-trial success ``(trials,)`` of the incumbent after update ``k``."""
-        if k not in self._cache:
+    def success(self, sim: Simulator, k: int, proxy: bool = False) -> np.ndarray:
+        """Per-trial success ``(trials,)`` of the incumbent after update ``k`` (in sim, or
+        with ``proxy`` in the proxy world)."""
+        if (k, proxy) not in self._cache:
             theta = self.incumbents[k - 1].reshape(self.dmp.shape)
-            rows, _ = evaluate_trials(
-                Objective(sim, self.dmp, self.poses, self.goal), theta, criteria(self.cfg)
-            )
-            self._cache[k] = np.array([r["success"] for r in rows], dtype=bool)
-        return self._cache[k]
+            poses, physics = (self.proxy_poses, self.proxy_physics) if proxy else (self.poses, None)
+            test = Objective(sim, self.dmp, poses, self.goal, physics=physics)
+            rows, _ = evaluate_trials(test, theta, criteria(self.cfg))
+            self._cache[k, proxy] = np.array([r["success"] for r in rows], dtype=bool)
+        return self._cache[k, proxy]
 
 
 def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -157,6 +166,7 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
         records = curve.to_dict("records")
         with Simulator(tester.scene, nthread=threads) as sim:
             full = tester.success(sim, len(curve))
+            full_proxy = tester.success(sim, len(curve), proxy=True)
             if not np.array_equal(full, recorded):
                 raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
             base = {
@@ -177,6 +187,7 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                 exact = k is not None or len(curve) >= rule.updates
                 k = len(curve) if k is None else k
                 success = tester.success(sim, k)
+                proxy = tester.success(sim, k, proxy=True)
                 rows.append(
                     {
                         **base,
@@ -191,6 +202,10 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                         "gained": int((success & ~full).sum()),
                         "lost": int((~success & full).sum()),
                         "trials": len(success),
+                        "success_proxy": int(proxy.sum()),
+                        "job_success_proxy": int(full_proxy.sum()),
+                        "gained_proxy": int((proxy & ~full_proxy).sum()),
+                        "lost_proxy": int((~proxy & full_proxy).sum()),
                     }
                 )
     return pd.DataFrame(rows), pd.concat(curves, ignore_index=True) if curves else pd.DataFrame()
@@ -212,6 +227,10 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
         gained=("gained", "sum"),
         lost=("lost", "sum"),
         trials=("trials", "sum"),
+        success_proxy=("success_proxy", "sum"),
+        job_success_proxy=("job_success_proxy", "sum"),
+        gained_proxy=("gained_proxy", "sum"),
+        lost_proxy=("lost_proxy", "sum"),
         rollouts=("rollouts", "sum"),
         job_rollouts=("job_rollouts", "sum"),
         mean_updates=("updates", "mean"),

@@ -84,7 +84,7 @@ def proxy_ranges(overrides: dict | None = None) -> dict:
     return OmegaConf.to_container(base)
 
 
-def _job_cfg(job: Path, world: dict):
+def job_cfg(job: Path, world: dict):
     """The job's config with the proxy world (the job's own, if it was tested in one)."""
     cfg = OmegaConf.load(job / "config.yaml")
     if cfg.get("world") is None or cfg.world.get("name", "sim") != "proxy":
@@ -111,7 +111,7 @@ def transfer(
     jobs = find_jobs(paths)
     for job in jobs:
         metrics = checkpoint.load_json(job / "metrics.json")
-        cfg = _job_cfg(job, world)
+        cfg = job_cfg(job, world)
         keys = _keys(job, metrics)
         _, scene, dmp, theta, _, goal = load_job(job)
         with Simulator(scene) as sim:
@@ -184,7 +184,7 @@ def in_both_worlds(job_dir: str | Path, trial: int = 0, world: dict | None = Non
     from mcexp.sim.success import judge
 
     job_dir = Path(job_dir)
-    cfg = _job_cfg(job_dir, world or proxy_ranges())
+    cfg = job_cfg(job_dir, world or proxy_ranges())
     _, scene, dmp, theta, _, goal = load_job(job_dir)
     if not 0 <= trial < cfg.eval.trials:
         raise ValueError(f"trial must be in [0, {cfg.eval.trials}), got {trial}")
