@@ -35,22 +35,21 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty, scene_params
+from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
 from mcexp.experiment.job import proxy_trials
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,
-    load_policy,
     read_metrics,
     read_trials,
     write_csv,
 )
 from mcexp.experiment.objective import Objective
+from mcexp.experiment.replay import load_job
 from mcexp.experiment.train import converged
 from mcexp.experiment.transfer import job_cfg, proxy_ranges
 from mcexp.sim.rollout import Simulator
-from mcexp.sim.scene import build_scene
 
 __all__ = ["RULES", "WITHIN", "Rule", "job_curve", "main", "settle_update", "stop_update", "study"]
 
@@ -114,12 +113,7 @@ class _Tester:
     """The job's policies on its own test trials (the trials its job drew), cached by update."""
 
     def __init__(self, job: Path, threads: int | None):
-        self.cfg = OmegaConf.load(job / "config.yaml")
-        params = scene_params(self.cfg)
-        if self.cfg.eval.get("mu") is not None:
-            params = params.with_(mu=self.cfg.eval.mu)
-        self.scene = build_scene(params)
-        self.dmp, self.theta, _, self.goal = load_policy(job / "policy.npz")
+        self.cfg, self.scene, self.dmp, self.theta, _, self.goal = load_job(job)
         self.incumbents = np.load(job / "policy.npz")["incumbents"]
         self.threads = threads
         self.poses = trial_poses(
