@@ -90,3 +90,30 @@ def test_the_app_refuses_an_unwritable_output_folder(key, blocked):
     argv = ["+task=pih", f"{key}={blocked}"] + (["-m"] if "sweep" in key else [])
     with pytest.raises(ConfigError, match=f"{key}={blocked}: cannot write in .*not a folder"):
         precheck(argv)
+
+
+@pytest.mark.parametrize(
+    ("short", "long"),
+    [
+        ("mcexp.replay", "mcexp.experiment.replay"),
+        ("mcexp.bench", "mcexp.experiment.bench"),
+        ("mcexp.report", "mcexp.analysis.report"),
+        ("mcexp.maps", "mcexp.analysis.maps"),
+        ("mcexp.probe", "mcexp.analysis.probe"),
+    ],
+)
+def test_the_short_module_names_run_the_same_command(short, long):
+    assert importlib.import_module(short).main is importlib.import_module(long).main
+
+
+@pytest.mark.slow
+def test_a_short_module_name_refuses_bad_input_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "mcexp.replay", str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert "Traceback" not in proc.stderr and "is not a finished job folder" in lines[-1]

@@ -435,12 +435,13 @@ def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monk
     for method, k in (("base", 4), ("robust", 6)):
         write_job(results, "pih_entrance", method=method, success=outcomes(k), frame="entrance")
     # seed order on disk must not decide which policy the scatters show
-    scattered = {}
+    scattered, papers = {}, {}
     real = plots.success_scatter
 
-    def spy(trials):
+    def spy(trials, what, paper):
         scattered.update(trials)
-        return real(trials)
+        papers[what] = paper
+        return real(trials, what, paper)
 
     monkeypatch.setattr(report.plots, "success_scatter", spy)
     out = tmp_path / "report"
@@ -467,6 +468,9 @@ def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monk
     # the scatters show seed 0 of the target frame
     assert {"base, seed 0", "robust, seed 0"} <= set(scattered)
     assert list(scattered["base, seed 0"]["success"]) == list(CELL[0][0])
+    # beside each panel, the paper's count of that row and method
+    base, robust = PAPER_TABLE1[("mmpih", 0.192)]
+    assert papers["mmpih, chamfer ratio 0.192"] == {"base, seed 0": base, "robust, seed 0": robust}
     assert len(list((out / "figures" / "curves").glob("*.png"))) == 10
 
 
@@ -918,6 +922,14 @@ def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
     assert fig.get_supxlabel() == "change in successes vs sim (of 60 trials)"
     assert "one at a time" in fig.get_suptitle()
     assert ax.get_xlim()[0] < 0 < ax.get_xlim()[1]
+    plt.close(fig)
+    # the paper's real-world count beside the rows and methods that have one
+    fig = plots.gap_bars(gaps, rows=list(PAPER_TABLE1), real={("pih", 0.128): (2, 18)})
+    axes = np.asarray(fig.axes).reshape(2, 3)
+    assert axes[1, 0].get_title().endswith("\nthe paper's real world: 2/20")
+    assert axes[1, 1].get_title().endswith("\nthe paper's real world: 18/20")
+    assert "real world" not in axes[0, 0].get_title() + axes[1, 2].get_title()
+    plt.close(fig)
 
 
 def write_transfer(folder, df, trials_outcome=proxy_outcome):
@@ -997,3 +1009,71 @@ def test_the_worst_ranges_keep_ties():
     assert report._gap_worst(gaps) == [
         "- pih 0.128 robust (sim 17/20, 1 seed): k_c −20 %: −3; latency 20 ms: −3; mass −20 %: −3"
     ]
+
+
+def test_crossing_is_the_least_separation_of_the_controls_along_the_grasp_axis():
+    # pads on the x axis 40 mm apart; u1 starts 10 mm left of u2 and ends 5 mm right of it
+    n = 4
+    pivots = np.zeros((n, 2, 2))
+    pivots[:, 0, 0], pivots[:, 1, 0] = -0.02, 0.02
+    u = np.zeros((n, 2, 2))
+    u[:, 0, 0] = [-0.005, -0.002, 0.001, 0.0025]
+    u[:, 1, 0] = [0.005, 0.002, -0.001, -0.0025]
+    u[:, :, 1] = 0.3  # a shift along the other axis changes nothing
+    # (u1 - u2)·(c1 - c2)/|c1 - c2| = -(u1x - u2x): +10, +4, -2, -5 mm
+    assert plots.crossing_mm(u, pivots) == pytest.approx(-5.0)
+    assert plots.crossing_mm(u[:2], pivots[:2]) == pytest.approx(4.0)
+    fig = plots.trajectories(
+        {"a": {"u": u, "z": np.zeros((n, 3)), "pivots": pivots}}, paper="the paper: x"
+    )
+    ax = fig.axes[0]
+    assert ax.get_title().startswith("a: controls cross") and "−5 mm" in ax.get_title()
+    assert "the paper: x" in fig._suptitle.get_text()
+    plt.close(fig)
+
+
+def test_squeeze_forces_name_each_pad_with_its_mean_force():
+    t = np.linspace(0, 1, 5)
+    force = np.stack([np.full(5, 2.0), np.arange(5.0)], axis=1)  # means 2 and 2
+    force[:, 1] *= 3  # means 2 and 6
+    fig = plots.squeeze_forces({"DMP": (t, force)}, paper="paper says")
+    labels = [line.get_label() for line in fig.axes[0].get_lines()]
+    assert labels == ["DMP, pad 1 (mean 2 N)", "DMP, pad 2 (mean 6 N)"]
+    assert fig.axes[0].get_title().endswith("paper says")
+    plt.close(fig)
+
+
+def test_learning_curves_give_each_term_one_colour_whichever_terms_are_drawn():
+    one = pd.DataFrame({"update": [1, 2], "mean_total": [2.0, 1.0], "mean_squeeze": [1.0, 1.0]})
+    two = one.assign(mean_terminal=[0.5, 0.5])
+    colours = []
+    for curve in (one, two):
+        fig = plots.learning_curve(curve, "x")
+        lines = {line.get_label(): line.get_color() for line in fig.axes[0].get_lines()}
+        colours.append(lines["squeeze"])
+        assert fig.axes[0].get_title() == "Learning curve: x"
+        plt.close(fig)
+    assert colours[0] == colours[1]
+
+
+def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
+    df = pd.DataFrame(
+        {
+            "chamfer_ratio": [0.385, 0.128],
+            "successes": [3, 1],
+            "trials": [4, 4],
+            "sigma_theta_scale": [1.0, 1.0],
+            "lever_mm": [55.0, 55.0],
+            "frame": ["target", "target"],
+        }
+    )
+    from mcexp.analysis.sensitivity import paper_base
+
+    fig = plots.sensitivity_heatmap(df, paper=paper_base("pih"))
+    titles = [ax.get_title() for ax in fig.axes[:2]]
+    base = {r: k[0] for (t, r), k in PAPER_TABLE1.items() if t == "pih"}
+    assert titles == [
+        f"chamfer ratio 0.385\npaper's base DMP (σ ×1, target): {base[0.385]}/20",
+        f"chamfer ratio 0.128\npaper's base DMP (σ ×1, target): {base[0.128]}/20",
+    ]
+    plt.close(fig)

@@ -20,6 +20,7 @@ from mcexp.core import costs
 from mcexp.core.costs import COMPONENTS
 
 __all__ = [
+    "crossing_mm",
     "friction_region",
     "gap_bars",
     "gap_label",
@@ -75,7 +76,7 @@ def learning_curve(curve: pd.DataFrame, title: str = "", flat: bool = False):
                 curve[col],
                 lw=2 if name == "total" else 1.2,
                 label="total (mean policy)" if name == "total" else name,
-                color="k" if name == "total" else None,
+                color="k" if name == "total" else f"C{COMPONENTS.index(name) - 1}",
             )
     if "best_total" in curve:
         ax.plot(
@@ -88,12 +89,13 @@ def learning_curve(curve: pd.DataFrame, title: str = "", flat: bool = False):
         )
     ax.set_yscale("symlog", linthresh=1e-2)
     ax.set_xlabel("update")
-    ax.set_ylabel(r"cost, $\alpha_i \times$ term")
+    ax.set_ylabel(r"cost, $\alpha_i \times$ term (dimensionless)")
+    title = f"Learning curve: {title}" if title else "Learning curve"
     if flat:
-        ax.set_title(f"FLAT (improved by < 5 %): {title}", fontsize=9, color="#b2182b")
+        ax.set_title(f"FLAT (improved by < 5 %). {title}", fontsize=9, color="#b2182b")
     else:
         ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8, ncol=3)
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.18))
     return fig
 
 
@@ -202,26 +204,56 @@ def friction_region(
 
 
 def squeeze_forces(
-    series: dict[str, tuple[np.ndarray, np.ndarray]], title: str = "Pad squeeze force over time"
+    series: dict[str, tuple[np.ndarray, np.ndarray]],
+    title: str = "Pad squeeze (normal) force over the nominal rollout",
+    paper: str = "",
 ):
-    """Pad normal (squeeze) force over time, one line per policy: ``label → (t, F (n, 2))``."""
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.set_title(title, fontsize=9)
+    """Pad normal (squeeze) force over time, one line per policy and pad (its mean over the
+    rollout in the legend): ``label → (t, F (n, 2))``; ``paper``: what the paper reports,
+    under the title."""
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.set_title(f"{title}\n{paper}" if paper else title, fontsize=9)
     for label, (t, force) in series.items():
-        (line,) = ax.plot(t, force[:, 0], label=f"{label}, pad 1")
-        ax.plot(t, force[:, 1], ls="--", color=line.get_color(), label=f"{label}, pad 2")
+        (line,) = ax.plot(t, force[:, 0], label=f"{label}, pad 1 (mean {force[:, 0].mean():.3g} N)")
+        ax.plot(
+            t,
+            force[:, 1],
+            ls="--",
+            color=line.get_color(),
+            label=f"{label}, pad 2 (mean {force[:, 1].mean():.3g} N)",
+        )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("squeeze (normal) force (N)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     return fig
 
 
-def trajectories(series: dict[str, dict[str, np.ndarray]], *, every: int = 25):
-    """Control paths ``u_1, u_2`` and the object's path, one panel per policy.
+def crossing_mm(u: np.ndarray, pivots: np.ndarray) -> float:
+    """The least signed separation of the controls along the grasp axis over a rollout,
+    ``min_t (u_1 - u_2)·(c_1 - c_2) / |c_1 - c_2|`` in mm, with the pad pivots as the contacts
+    ``c_i``: negative where the controls cross (the unstable mode of Eq. c_st:dual).
+    ``u``, ``pivots``: (n, 2, 2) in m."""
+    axis = pivots[:, 0] - pivots[:, 1]
+    gap = np.einsum("nk,nk->n", u[:, 0] - u[:, 1], axis) / np.linalg.norm(axis, axis=1)
+    return float(1e3 * gap.min())
+
+
+def trajectories(
+    series: dict[str, dict[str, np.ndarray]],
+    *,
+    every: int = 25,
+    title: str = "Nominal rollout: control set-points, pad pivots and the object's path",
+    paper: str = "",
+):
+    """Control paths ``u_1, u_2`` and the object's path, one panel per policy; each panel
+    says whether its controls cross (:func:`crossing_mm`); ``paper``: what the paper
+    reports, under the title.
 
     ``series``: label → ``{"u": (n, 2, 2), "z": (n, 3), "pivots": (n, 2, 2)}`` (m, rad).
     """
-    fig, axes = plt.subplots(1, len(series), figsize=(3.6 * len(series), 3.6), sharey=True)
+    fig, axes = plt.subplots(
+        1, len(series), figsize=(3.6 * len(series), 3.9), sharey=True, layout="constrained"
+    )
     axes = np.atleast_1d(axes)
     for ax, (label, data) in zip(axes, series.items(), strict=True):
         u, z, piv = data["u"] * 1e3, data["z"] * 1e3, data["pivots"] * 1e3
@@ -233,18 +265,39 @@ def trajectories(series: dict[str, dict[str, np.ndarray]], *, every: int = 25):
         ax.plot(z[:, 0], z[:, 1], "k-", lw=1.5, label=r"object $(z_x, z_y)$")
         for k in range(0, len(z), every):
             ax.plot([piv[k, 0, 0], piv[k, 1, 0]], [piv[k, 0, 1], piv[k, 1, 1]], color="0.6", lw=0.6)
-        ax.set_title(label, fontsize=9)
+        gap = crossing_mm(data["u"], data["pivots"])
+        state = "controls cross" if gap < 0 else "controls do not cross"
+        ax.set_title(
+            f"{label}: {state}\n"
+            + r"least $(u_1 - u_2)\cdot\hat{c}$ = "
+            + _signed(f"{gap:+.3g} mm"),
+            fontsize=9,
+        )
         ax.set_xlabel("x (mm)")
         ax.set_aspect("equal", adjustable="datalim")
     axes[0].set_ylabel("y (mm)")
     axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle(f"{title}\n{paper}" if paper else title, fontsize=9)
     return fig
 
 
-def success_scatter(trials: dict[str, pd.DataFrame]):
+def _with_paper(label: str, ok: int, n: int, paper: dict[str, int] | None) -> str:
+    """A panel's title: the policy, its successes, and the paper's count where it has one."""
+    text = f"{label}: {ok}/{n}"
+    if paper and label in paper:
+        text += f" (paper {paper[label]}/20)"
+    return text
+
+
+def success_scatter(
+    trials: dict[str, pd.DataFrame], what: str = "", paper: dict[str, int] | None = None
+):
     """Each test trial as a point in (δx, δθ), filled where it succeeded (the paper's
-    Fig. SandF); one panel per policy."""
-    fig, axes = plt.subplots(1, len(trials), figsize=(3.4 * len(trials), 3.2), sharey=True)
+    Fig. SandF); one panel per policy; ``what``: the task and row, in the title; ``paper``:
+    label → the paper's successes of 20 for that policy's row, beside ours."""
+    fig, axes = plt.subplots(
+        1, len(trials), figsize=(3.4 * len(trials), 3.2), sharey=True, layout="constrained"
+    )
     axes = np.atleast_1d(axes)
     for ax, (label, df) in zip(axes, trials.items(), strict=True):
         ok = df["success"].astype(bool)
@@ -256,18 +309,22 @@ def success_scatter(trials: dict[str, pd.DataFrame]):
             c="#d95f02",
             label="failure",
         )
-        ax.set_title(f"{label}: {int(ok.sum())}/{len(df)}", fontsize=9)
+        ax.set_title(_with_paper(label, int(ok.sum()), len(df), paper), fontsize=9)
         ax.set_xlabel(r"bore entrance's offset $\delta x$ (mm)")
     axes[0].set_ylabel(r"hole's rotation $\delta\theta$ (deg)")
     axes[0].legend(fontsize=8)
-    fig.suptitle("Test trials: the hole's pose error, success or failure", fontsize=9)
+    title = "Held-out test trials: the hole's pose error, success or failure"
+    fig.suptitle(f"{title}\n{what}" if what else title, fontsize=9)
     return fig
 
 
 def success_map(grids: dict[str, pd.DataFrame], title: str = ""):
     """Success over a regular grid of hole offsets, one panel per policy (the feasible
-    region); ``grids``: label → DataFrame with dx_mm, dtheta_deg, success."""
-    fig, axes = plt.subplots(1, len(grids), figsize=(3.4 * len(grids), 3.2), sharey=True)
+    region); ``grids``: label → DataFrame with dx_mm, dtheta_deg, success; ``title``: the
+    task and row, after what the figure shows."""
+    fig, axes = plt.subplots(
+        1, len(grids), figsize=(3.4 * len(grids), 3.2), sharey=True, layout="constrained"
+    )
     axes = np.atleast_1d(axes)
     for ax, (label, df) in zip(axes, grids.items(), strict=True):
         table = df.pivot_table(
@@ -286,7 +343,8 @@ def success_map(grids: dict[str, pd.DataFrame], title: str = ""):
         ax.set_xlabel(r"bore entrance's offset $\delta x$ (mm)")
         ax.grid(False)
     axes[0].set_ylabel(r"hole's rotation $\delta\theta$ (deg)")
-    fig.suptitle(title, fontsize=9)
+    what = "Success over a regular grid of the hole's pose error (green: success, red: failure)"
+    fig.suptitle(f"{what}\n{title}" if title else what, fontsize=9)
     return fig
 
 
@@ -402,9 +460,11 @@ def sensitivity_heatmap(
     title: str = "",
     xlabel: str | None = None,
     ylabel: str | None = None,
+    paper: dict[float, str] | None = None,
 ):
     """Success rate of the sensitivity probe over two grid axes, one panel per chamfer ratio
-    (largest first), the rate written in each cell.
+    (largest first), the rate written in each cell; ``paper``: chamfer ratio → the paper's
+    number for that panel, under its title.
 
     ``df``: rows of ``probe.csv`` of one task (columns ``chamfer_ratio``, ``successes``,
     ``trials``, ``x``, ``y``; cells that share ``x`` and ``y`` are pooled).
@@ -444,7 +504,8 @@ def sensitivity_heatmap(
         ax.grid(False)
         ax.set_xticks(range(len(xs)), _heat_ticks(df, x, xs), fontsize=8)
         ax.set_yticks(range(len(ys)), _heat_ticks(df, y, ys), fontsize=8)
-        ax.set_title(f"chamfer ratio {ratio:g}", fontsize=9)
+        note = (paper or {}).get(round(float(ratio), 3))
+        ax.set_title(f"chamfer ratio {ratio:g}" + (f"\n{note}" if note else ""), fontsize=9)
     fig.supxlabel(xlabel or _HEAT_LABELS.get(x, x), fontsize=9)
     fig.supylabel(ylabel or _HEAT_LABELS.get(y, y), fontsize=9)
     fig.colorbar(image, ax=list(axes), label="success rate", shrink=0.9)
@@ -555,7 +616,9 @@ def _gap_grid(pooled: pd.DataFrame, rows) -> tuple[list, list]:
     return first + rest, methods
 
 
-def gap_bars(gaps: pd.DataFrame, path: str | Path | None = None, *, rows=None, title=None):
+def gap_bars(
+    gaps: pd.DataFrame, path: str | Path | None = None, *, rows=None, title=None, real=None
+):
     """Which gap hurts which policy: one panel per policy (a Table I row × method; rows down,
     methods across), one horizontal bar per proxy range and level (that range alone at its
     extreme, everything else the model), the change in successes against the same trials in
@@ -563,7 +626,9 @@ def gap_bars(gaps: pd.DataFrame, path: str | Path | None = None, *, rows=None, t
 
     ``gaps``: rows of ``gaps.csv`` (those of other studies, e.g. the friction cross-test, and
     other frames are left out); ``rows``: the order of (task, chamfer ratio) rows (e.g. the
-    paper's); ``path``: also write the figure there (PNG by its suffix) and close it.
+    paper's); ``real``: (task, chamfer ratio) → the paper's real-world (base, robust)
+    successes of 20, in the titles of those panels; ``path``: also write the figure there
+    (PNG by its suffix) and close it.
     """
     pooled = pool_gaps(gaps)
     grid, methods = _gap_grid(pooled, rows)
@@ -607,10 +672,11 @@ def gap_bars(gaps: pd.DataFrame, path: str | Path | None = None, *, rows=None, t
         ax.axvline(0, color="k", lw=0.8)
         sim, n = int(g["sim_success"].iloc[0]), int(g["trials"].iloc[0])
         seeds = int(g["seeds"].max())
-        ax.set_title(
-            f"{task} {ratio:g} {method}: sim {sim}/{n} ({seeds} seed{'s' * (seeds != 1)})",
-            fontsize=8,
-        )
+        text = f"{task} {ratio:g} {method}: sim {sim}/{n} ({seeds} seed{'s' * (seeds != 1)})"
+        paper = (real or {}).get((task, round(float(ratio), 3)))
+        if paper is not None and method in ("base", "robust"):
+            text += f"\nthe paper's real world: {paper[('base', 'robust').index(method)]}/20"
+        ax.set_title(text, fontsize=8)
         ax.tick_params(axis="x", labelsize=7)
         ax.grid(axis="y", visible=False)
     axes[0, 0].set_xlim(-1.25 * reach, 1.25 * reach)

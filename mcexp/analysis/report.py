@@ -34,7 +34,7 @@ from omegaconf import OmegaConf
 from scipy.stats import binomtest
 
 from mcexp.analysis import plots
-from mcexp.core.paper import TABLE1, TABLE1_REAL
+from mcexp.core.paper import FRICTION_CLAIM, STABILITY_CLAIM, TABLE1, TABLE1_REAL
 from mcexp.experiment import checkpoint
 from mcexp.experiment.jobfolder import check_out, find_jobs, read_nominal, read_trials, write_csv
 from mcexp.experiment.train import FLAT, improvement
@@ -1050,6 +1050,19 @@ def _first_seed(g: pd.DataFrame) -> dict[str, pd.Series]:
     return out
 
 
+def _job_title(row: pd.Series) -> str:
+    """A job as a figure names it: its task, chamfer ratio, method, seed and study, then
+    the sweep folder and job name it was read from."""
+    what = f"{row['task']} {row['chamfer_ratio']:g} {row['method']}, seed {row['seed']}"
+    if row["study"] == "friction":
+        what += f" (friction study: trained at μ = {row['mu']:g}, tested at {row['eval_mu']:g})"
+    elif row["study"] == "stability":
+        what += f" (stability study: α4 = {row['alpha4']:g})"
+    elif row["study"] != "table1":
+        what += f" ({row['study']} study)"
+    return f"{what}\n{row['sweep']}/{row['job']}"
+
+
 def _stem(name: str, limit: int = 200) -> str:
     """``name`` as a file stem short enough for any file system (a long Hydra job name keeps
     its start and gets a digest of the whole)."""
@@ -1067,9 +1080,7 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
         curve = pd.read_csv(Path(row["path"]) / "curve.csv")
         stem = figs / "curves" / _stem(f"{row['sweep']}__{row['job']}")
         made += plots.save(
-            plots.learning_curve(
-                curve, f"{row['sweep']}/{row['job']}", flat=bool(row["flat_curve"])
-            ),
+            plots.learning_curve(curve, _job_title(row), flat=bool(row["flat_curve"])),
             stem,
         )
     pih = TASKS["pih"]
@@ -1081,16 +1092,30 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
     )
     own = df[(df["study"] == "friction") & (df["eval_mu"] == df["mu"])]
     if not own.empty:
-        made += _policy_figures(own, lambda r: f"DMP_{r['mu']:g}", figs / "friction")
+        made += _policy_figures(
+            own, lambda r: f"DMP_{r['mu']:g}", figs / "friction", {"squeeze": FRICTION_CLAIM}
+        )
     thin = df[df["study"] == "stability"]
     if not thin.empty:
         made += _policy_figures(
-            thin, lambda r: "DMP_st" if r["alpha4"] > 0 else "DMP_unst", figs / "stability"
+            thin,
+            lambda r: "DMP_st" if r["alpha4"] > 0 else "DMP_unst",
+            figs / "stability",
+            {"trajectories": STABILITY_CLAIM},
         )
     for (task, ratio), g in table1_jobs(df, "target").groupby(["task", "chamfer_ratio"]):
         jobs = _first_seed(g)
         trials = {f"{m}, seed {job['seed']}": read_trials(job["path"]) for m, job in jobs.items()}
-        made += plots.save(plots.success_scatter(trials), figs / f"trials_{task}_{ratio:g}")
+        paper = _paper(task, ratio)
+        counts = {
+            f"{m}, seed {job['seed']}": paper[METHODS.index(m)]
+            for m, job in jobs.items()
+            if paper is not None
+        }
+        made += plots.save(
+            plots.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),
+            figs / f"trials_{task}_{ratio:g}",
+        )
         if maps is not None:
             grids = {}
             for m, job in jobs.items():
@@ -1109,9 +1134,10 @@ PATH_KEYS = {"u": "controls", "z": "z", "pivots": "pivots"}
 """What :func:`mcexp.analysis.plots.trajectories` draws, from a job's nominal rollout."""
 
 
-def _policy_figures(jobs: pd.DataFrame, label, stem: Path) -> list[Path]:
+def _policy_figures(jobs: pd.DataFrame, label, stem: Path, claims: dict[str, str]) -> list[Path]:
     """Squeeze force and trajectories of each job's policy at the estimated pose, read from
-    its ``nominal.npz``."""
+    its ``nominal.npz``; ``claims``: the paper's finding under the title of the ``squeeze``
+    or ``trajectories`` figure."""
     forces, paths = {}, {}
     for _, row in jobs.iterrows():
         nominal = read_nominal(row["path"])
@@ -1122,8 +1148,12 @@ def _policy_figures(jobs: pd.DataFrame, label, stem: Path) -> list[Path]:
         forces[label(row)] = (nominal["time"], nominal["normal_force"])
         paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(
-        plots.squeeze_forces(forces), stem.with_name(stem.name + "_squeeze")
-    ) + plots.save(plots.trajectories(paths), stem.with_name(stem.name + "_trajectories"))
+        plots.squeeze_forces(forces, paper=claims.get("squeeze", "")),
+        stem.with_name(stem.name + "_squeeze"),
+    ) + plots.save(
+        plots.trajectories(paths, paper=claims.get("trajectories", "")),
+        stem.with_name(stem.name + "_trajectories"),
+    )
 
 
 HEADLINE = "Table I (simulation, pose error on the target pose z_tgt, the paper's model)"
@@ -1269,7 +1299,9 @@ def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
     for label in (c for c in view.columns if c not in GAP_KEYS):
         view[label] = [_change(v) for v in view[label]]
     _write(out / "gaps.md", _markdown(view))
-    figures = plots.save(plots.gap_bars(mine, rows=list(PAPER_TABLE1)), out / "gaps")
+    figures = plots.save(
+        plots.gap_bars(mine, rows=list(PAPER_TABLE1), real=PAPER_REAL), out / "gaps"
+    )
     lines += [GAPS_NOTE, "", "The two ranges that hurt each policy most (ties listed too):", ""]
     return figures, [*lines, *_gap_worst(mine), ""]
 

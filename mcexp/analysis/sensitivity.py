@@ -37,6 +37,7 @@ import yaml
 
 from mcexp.analysis.probe import ROWS, straight_trials
 from mcexp.analysis.report import as_bool, mcnemar, paired_discordant
+from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import (
     CAMERA_SIGMA_THETA_DEG,
     CAMERA_SIGMA_XY,
@@ -311,6 +312,16 @@ def trained_table(paths) -> pd.DataFrame:
 # ---------------------------------------------------------------------------- figures, I/O
 
 
+def paper_base(task: str) -> dict[float, str]:
+    """The paper's base DMP per chamfer ratio of ``task`` (Table I), as a heat map's panel
+    note: its cell is σ × 1 on the target frame."""
+    return {
+        ratio: f"paper's base DMP (σ ×1, target): {k[0]}/20"
+        for (t, ratio), k in TABLE1.items()
+        if t == task
+    }
+
+
 def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
     """The probe's heat maps per task under ``folder``: rate over frame × σθ (σx scale 1),
     and over σx × σθ on the target frame; one panel per chamfer ratio."""
@@ -327,6 +338,7 @@ def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
                 f"{task}: straight insertion's success rate by where the pose error acts "
                 f"and σθ (σx × {base_xy['sigma_xy_scale'].iloc[0]:g})"
             ),
+            paper=paper_base(task),
         )
         written += plots.save(fig, folder / f"probe_{task}_frame_theta")
         target = sub[sub["frame"] == "target"]
@@ -336,6 +348,7 @@ def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
                 x="sigma_theta_scale",
                 y="sigma_xy_scale",
                 title=f"{task}: straight insertion's success rate by σx and σθ (target frame)",
+                paper=paper_base(task),
             )
             written += plots.save(fig, folder / f"probe_{task}_xy_theta")
     return written

@@ -7,7 +7,7 @@ the sensitivity study and the report all come from here or are tested against it
 
 from __future__ import annotations
 
-__all__ = ["TABLE1", "TABLE1_REAL", "TABLE1_ROWS"]
+__all__ = ["FRICTION_CLAIM", "STABILITY_CLAIM", "TABLE1", "TABLE1_REAL", "TABLE1_ROWS"]
 
 TABLE1: dict[tuple[str, float], tuple[int, int]] = {
     ("pih", 0.385): (12, 17),
@@ -27,3 +27,14 @@ TABLE1_REAL: dict[tuple[str, float], tuple[int, int]] = {
 
 TABLE1_ROWS: tuple[tuple[str, float], ...] = tuple(TABLE1)
 """The (task, chamfer ratio) rows in the paper's order."""
+
+FRICTION_CLAIM = (
+    "the paper (Fig. compare friction, right): DMP_0.05 squeezes harder than DMP_0.6;"
+    " cross-tested, only DMP_0.6 at low friction fails"
+)
+"""What the paper reports of the friction study (Sections V-A and V-B); it gives no forces."""
+
+STABILITY_CLAIM = (
+    "the paper (Fig. unstable): DMP_unst's controls cross and the peg rotates; DMP_st's do not"
+)
+"""What the paper reports of the stability study (Section V-C)."""

@@ -32,7 +32,8 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from mcexp.experiment.jobfolder import METRICS, write_csv
+from mcexp.experiment.checkpoint import CheckpointError
+from mcexp.experiment.jobfolder import read_metrics, write_csv
 
 __all__ = ["PROGRESS", "SUMMARY", "SweepReport", "job_name", "summary_table"]
 
@@ -66,8 +67,8 @@ def summary_table(jobs: list[dict]) -> pd.DataFrame:
     for job in jobs:
         row = {"job": job["job"], "status": job["status"], "folder": Path(job["folder"]).name}
         try:
-            m = json.loads((Path(job["folder"]) / METRICS).read_text())
-        except (OSError, ValueError):
+            m = read_metrics(job["folder"])
+        except CheckpointError:
             rows.append(row)
             continue
         row.update(
@@ -173,7 +174,7 @@ class SweepReport(Callback):
             + table.to_string(index=False, float_format=lambda v: f"{v:.4g}")
             + "\n\nthe report: "
             + shlex.join(
-                ["python", "-m", "mcexp.analysis.report", str(folder), "--out", f"{folder}/report"]
+                ["python", "-m", "mcexp.report", str(folder), "--out", f"{folder}/report"]
             ),
             flush=True,
         )
@@ -195,7 +196,7 @@ class SweepReport(Callback):
         wall = time.time() - self._job_started
         status = "failed"
         try:
-            m = json.loads((folder / METRICS).read_text())
+            m = read_metrics(folder)
             fresh = m.get("finished_at", 0) >= self._job_started
             status = "done" if fresh else "skipped (complete)"
             log.info(
@@ -207,7 +208,7 @@ class SweepReport(Callback):
                 m["updates"],
                 wall,
             )
-        except (OSError, ValueError, KeyError):
+        except (CheckpointError, KeyError):
             log.error("end: failed after %.0f s (%s)", wall, getattr(job_return, "status", "?"))
         if hc.mode.name != "MULTIRUN":
             return
