@@ -1073,7 +1073,7 @@ def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
     titles = [ax.get_title() for ax in fig.axes[:2]]
     base = {r: k[0] for (t, r), k in PAPER_TABLE1.items() if t == "pih"}
     assert titles == [
-        f"chamfer ratio 0.385\npaper's base DMP (σ ×1, target): {base[0.385]}/20",
-        f"chamfer ratio 0.128\npaper's base DMP (σ ×1, target): {base[0.128]}/20",
+        f"chamfer ratio 0.385\npaper's base DMP: {base[0.385]}/20\n(σ ×1, target frame)",
+        f"chamfer ratio 0.128\npaper's base DMP: {base[0.128]}/20\n(σ ×1, target frame)",
     ]
     plt.close(fig)

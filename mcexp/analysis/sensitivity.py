@@ -316,7 +316,7 @@ def paper_base(task: str) -> dict[float, str]:
     """The paper's base DMP per chamfer ratio of ``task`` (Table I), as a heat map's panel
     note: its cell is σ × 1 on the target frame."""
     return {
-        ratio: f"paper's base DMP (σ ×1, target): {k[0]}/20"
+        ratio: f"paper's base DMP: {k[0]}/20\n(σ ×1, target frame)"
         for (t, ratio), k in TABLE1.items()
         if t == task
     }
