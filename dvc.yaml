@@ -15,7 +15,7 @@ stages:
       - conf/task/pih.yaml:
       - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
-      - conf/budget/default.yaml:
+      - conf/budget/fast.yaml:
       - conf/policy/dmp.yaml:
       - conf/cost/paper.yaml:
       - conf/uncertainty/camera.yaml:
@@ -35,7 +35,7 @@ stages:
       - conf/task/mmpih.yaml:
       - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
-      - conf/budget/default.yaml:
+      - conf/budget/fast.yaml:
       - conf/policy/dmp.yaml:
       - conf/cost/paper.yaml:
     outs:

@@ -5,7 +5,7 @@ defaults:
   - physics: calibrated
   - method: robust
   - optimizer: pibb
-  - budget: default
+  - budget: fast
   - policy: dmp
   - cost: paper
   - uncertainty: camera

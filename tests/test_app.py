@@ -110,7 +110,7 @@ def test_public_keys_exist_with_their_defaults():
         "task": CONF_DIR / "task" / "pih.yaml",
         "method": CONF_DIR / "method" / "robust.yaml",
         "optimizer": CONF_DIR / "optimizer" / "pibb.yaml",
-        "budget": CONF_DIR / "budget" / "default.yaml",
+        "budget": CONF_DIR / "budget" / "fast.yaml",
         "eval": CONF_DIR / "eval" / "default.yaml",
         "": CONF_DIR / "config.yaml",
     }

@@ -68,7 +68,7 @@ def test_stop_update_follows_the_training_loop():
     # flat from update 20: patience 5 sees no change first after update 25 (and sigma is free)
     assert stop_update(curve, Rule("a", tol=1e-3, patience=5, shrunk=1.0)) == 25
     # sigma must also reach 25 % of its start: update k has 0.95^(k - 1), <= 0.25 from k = 29
-    assert stop_update(curve, Rule("b", tol=1e-3, patience=5)) == 29
+    assert stop_update(curve, Rule("b", tol=1e-3, patience=5, shrunk=0.25)) == 29
     assert stop_update(curve, Rule("c", updates=12)) == 12
     assert stop_update(curve[:22], Rule("d", tol=1e-3, patience=5, shrunk=1.0)) is None
 
@@ -158,14 +158,14 @@ def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
     }
 
 
-def test_the_budget_files_are_the_studys_default_and_fast_rules():
+def test_the_budget_files_are_the_studys_full_and_fast_rules():
     import yaml
 
     from mcexp.experiment.app import CONF_DIR as conf
     from mcexp.experiment.convergence import RULES
 
     rules = {r.name: r for r in RULES}
-    for name in ("default", "fast"):
+    for name in ("full", "fast"):
         values = yaml.safe_load((conf / "budget" / f"{name}.yaml").read_text())
         rule = rules[name]
         assert values == {
@@ -175,8 +175,13 @@ def test_the_budget_files_are_the_studys_default_and_fast_rules():
             "shrunk": rule.shrunk,
         }
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose("config", overrides=["+task=pih", "budget=fast"])
-    assert cfg.budget.shrunk == 1.0 and cfg.budget.patience == 5
+        fast = compose("config", overrides=["+task=pih"])  # the default budget
+        full = compose("config", overrides=["+task=pih", "budget=full"])
+        stability = compose("config", overrides=["+experiment=stability"])
+    assert fast.budget.shrunk == 1.0 and fast.budget.patience == 5
+    assert full.budget.shrunk == 0.25 and full.budget.patience == 10
+    # the stability study's long search keeps the full budget's patience
+    assert stability.budget.patience == 10 and stability.budget.updates == 100
 
 
 def test_a_fast_budget_stops_a_training_as_its_rule_says(tmp_path):

@@ -1,7 +1,8 @@
-# A faster budget for exploring (budget=fast): stop once the incumbent improved by less than
-# 1 % over 5 updates, whatever the exploration, having improved by at least 5 % on its start.
-# The convergence study: on the Table I rows it keeps every held-out success of the default
-# budget with about a third of the rollouts, but returns costlier policies (README).
+# The default budget: stop once the incumbent improved by less than 1 % over 5 updates,
+# whatever the exploration, having improved by at least 5 % on its start; at most `updates`.
+# The convergence study (python -m mcexp.experiment.convergence): on the Table I rows it keeps
+# every held-out success of budget=full, paired trial by trial, with about 40 % of the robust
+# rollouts, but returns policies of higher cost J (README, "Rollouts to convergence").
 updates: 60
 tol: 0.01
 patience: 5

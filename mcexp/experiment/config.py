@@ -114,12 +114,13 @@ OPTIMIZERS = {PIBBConfig._target_: "pibb", CMAESConfig._target_: "cmaes"}
 
 @dataclass
 class BudgetConfig:
-    """How long a training runs (``conf/budget/``): at most ``updates``, or until converged."""
+    """How long a training runs (``conf/budget/``): at most ``updates``, or until converged;
+    the defaults are ``budget=fast``'s, the default group."""
 
     updates: int = 60  # the most updates
-    tol: float = 1e-3  # convergence: the best cost improved by less than tol (relative) ...
-    patience: int = 10  # ... over this many updates (and by FLAT on its start)
-    shrunk: float = 0.25  # ... with the exploration at most this fraction of its start (1: any)
+    tol: float = 0.01  # convergence: the best cost improved by less than tol (relative) ...
+    patience: int = 5  # ... over this many updates (and by FLAT on its start)
+    shrunk: float = 1.0  # ... with the exploration at most this fraction of its start (1: any)
 
 
 @dataclass

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +51,17 @@ from mcexp.experiment.train import converged
 from mcexp.experiment.transfer import job_cfg, proxy_ranges
 from mcexp.sim.rollout import Simulator
 
-__all__ = ["RULES", "WITHIN", "Rule", "job_curve", "main", "settle_update", "stop_update", "study"]
+__all__ = [
+    "FULL",
+    "RULES",
+    "WITHIN",
+    "Rule",
+    "job_curve",
+    "main",
+    "settle_update",
+    "stop_update",
+    "study",
+]
 
 WITHIN = 0.05
 """A curve has converged once it stays within this fraction of its final value."""
@@ -69,17 +79,21 @@ class Rule:
     shrunk: float = BudgetConfig.shrunk
 
 
+FULL = Rule("full", tol=1e-3, patience=10, shrunk=0.25)
+"""``conf/budget/full.yaml``: the default before this study."""
+
 RULES = (
-    Rule("default"),  # conf/budget/default.yaml
-    Rule("patience5", patience=5),
-    Rule("tol1%_patience5", tol=0.01, patience=5),
-    Rule("fast", tol=0.01, patience=5, shrunk=1.0),  # conf/budget/fast.yaml
-    Rule("tol2%_patience5_any_sigma", tol=0.02, patience=5, shrunk=1.0),
-    Rule("budget40", updates=40),
-    Rule("budget30", updates=30),
-    Rule("budget20", updates=20),
+    FULL,
+    replace(FULL, name="patience5", patience=5),
+    replace(FULL, name="tol1%_patience5", tol=0.01, patience=5),
+    Rule("fast"),  # conf/budget/fast.yaml, the default
+    Rule("tol2%_patience5_any_sigma", tol=0.02),
+    replace(FULL, name="budget40", updates=40),
+    replace(FULL, name="budget30", updates=30),
+    replace(FULL, name="budget20", updates=20),
 )
-"""The rules compared: the default, then ones that stop sooner."""
+"""The rules compared: the full budget, then ones that stop sooner (``fast``: the default).
+On jobs trained with a shorter budget the longer rules are not ``exact``."""
 
 
 def stop_update(curve: list[dict], rule: Rule) -> int | None:
