@@ -95,3 +95,20 @@ def test_bench_quick_reports_its_figures():
     assert result["threads"] == os.cpu_count() and result["quick"] is True
     assert result["proxy_over_sim"] == pytest.approx(result["proxy_eval_s"] / result["sim_eval_s"])
     assert f"d/e = {result['proxy_over_sim']:.3f}" in proc.stdout
+    # with one round, the paired ratios are the ratios of the best times
+    assert result["repeat"] == 1
+    assert result["b_over_a_paired"] == pytest.approx(result["b_over_a"])
+    assert result["b_over_c_paired"] == pytest.approx(result["b_over_c"])
+    assert result["update_ratio_paired"] == pytest.approx(result["update_ratio"])
+    assert f"median of 1: b/a = {result['b_over_a_paired']:.3f}" in proc.stdout
+
+
+def test_a_paired_ratio_is_the_median_of_each_rounds_ratio():
+    from mcexp.experiment.bench import paired_ratio
+
+    # the best times pair round 1's 2.0 with round 3's 3.5 (2 / 3.5 = 0.57); the rounds'
+    # own ratios are 0.5, 0.5 (round 2 slow for both, a load) and 0.86
+    times = np.array([[2.0, 4.0], [5.0, 10.0], [3.0, 3.5]])
+    assert times[:, 0].min() / times[:, 1].min() == pytest.approx(2 / 3.5)
+    assert paired_ratio(times, 0, 1) == pytest.approx(0.5)
+    assert paired_ratio(times, 1, 0) == pytest.approx(2.0)

@@ -21,8 +21,10 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
   stopping rule spends on the Table I rows and the Table I time it implies on this machine:
   those rollouts at the measured update's seconds per rollout.
 
-The last line is one JSON object.  Each figure is the best of ``--repeat`` runs, the usual
-way to time on a shared machine.
+The last line is one JSON object.  Each time is the best of ``--repeat`` interleaved runs,
+the usual way to time on a shared machine; each ratio is given from those best times and as
+the median of the ratios within a round (:func:`paired_ratio`), which a load that lasts
+longer than a round cannot tilt.
 """
 
 from __future__ import annotations
@@ -53,16 +55,29 @@ from mcexp.sim.success import SuccessCriteria
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 
-def _best(*fns, repeat: int) -> list[float]:
-    """Best time of each function over ``repeat`` rounds, the functions interleaved per round
-    so that a load that comes and goes on a shared machine hits them alike."""
-    best = [float("inf")] * len(fns)
-    for _ in range(repeat):
+def _rounds(*fns, repeat: int) -> np.ndarray:
+    """Times ``(repeat, len(fns))`` of each function in each of ``repeat`` rounds, the
+    functions interleaved per round so that a load that comes and goes on a shared machine
+    hits them alike."""
+    times = np.empty((repeat, len(fns)))
+    for k in range(repeat):
         for i, fn in enumerate(fns):
             start = time.perf_counter()
             fn()
-            best[i] = min(best[i], time.perf_counter() - start)
-    return best
+            times[k, i] = time.perf_counter() - start
+    return times
+
+
+def _best(*fns, repeat: int) -> list[float]:
+    """Best time of each function over ``repeat`` interleaved rounds (:func:`_rounds`)."""
+    return [float(t) for t in _rounds(*fns, repeat=repeat).min(axis=0)]
+
+
+def paired_ratio(times: np.ndarray, num: int, den: int) -> float:
+    """The median over rounds of ``times[:, num] / times[:, den]``: a speed ratio of two
+    functions timed back to back in each round, which a load lasting longer than a round
+    shifts alike (the ratio of best times mixes different rounds)."""
+    return float(np.median(times[:, num] / times[:, den]))
 
 
 def _sequential(sim: Simulator, controls: np.ndarray, poses: np.ndarray) -> None:
@@ -182,12 +197,16 @@ def run(
             )
 
         n_seq = 4 if quick else 10
-        raw_s, project_s, seq_s = _best(
+        times = _rounds(
             raw,
             lambda: obj.evaluate(theta),
             lambda: _sequential(sim, controls[:n_seq], batch_poses[:n_seq]),
             repeat=repeat,
         )
+        raw_s, project_s, seq_s = times.min(axis=0)
+        # per round, in steps/s: b/a = t_a / t_b; b/c = (t_c / n_seq) / (t_b / batch)
+        paired_b_a = paired_ratio(times, 0, 1)
+        paired_b_c = paired_ratio(times, 2, 1) * controls.shape[0] / n_seq
         pool.close()
 
         growth = {}
@@ -203,7 +222,9 @@ def run(
         with Simulator(old, nthread=nthread) as old_sim:
             old_dmp = DMP(4, 10, duration, policy_dt)
             update_old, _ = _one_update(old_sim, old_dmp, poses[:20], goal)
-            update_s, update_old_s = _best(update, update_old, repeat=max(1, repeat - 1))
+            update_times = _rounds(update, update_old, repeat=max(1, repeat - 1))
+            update_s, update_old_s = update_times.min(axis=0)
+            paired_update = paired_ratio(update_times, 0, 1)
         samples = upd.evaluate(
             rng.normal(size=(r_main, 4, 10)) * exploration(dmp, 0.005).reshape(4, 10)
         )
@@ -219,7 +240,10 @@ def run(
     print(f"(a) raw mujoco.rollout, {controls.shape[0]} rollouts: {raw_rate:12,.0f} steps/s")
     print(f"(b) project batch evaluation:       {project_rate:12,.0f} steps/s")
     print(f"(c) sequential mj_step in Python:   {seq_rate:12,.0f} steps/s")
-    print(f"b/a = {project_rate / raw_rate:.3f}   b/c = {project_rate / seq_rate:.2f}")
+    print(
+        f"b/a = {project_rate / raw_rate:.3f}   b/c = {project_rate / seq_rate:.2f}   (best times;"
+        f" paired per round, median of {repeat}: b/a = {paired_b_a:.3f}, b/c = {paired_b_c:.2f})"
+    )
     print(
         "growth of (b) with R x S: "
         + ", ".join(
@@ -229,6 +253,7 @@ def run(
     print(
         f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s at {params.timestep * 1e3:g} ms, "
         f"{update_old_s:.2f} s at {BASELINE_STEP * 1e3:g} ms; ratio {update_s / update_old_s:.3f}"
+        f" (paired per round: {paired_update:.3f})"
     )
     print(f"steps simulated after their rollout was decided: {after:.1%}")
     print(
@@ -251,6 +276,7 @@ def run(
         "update_s": update_s,
         "update_baseline_s": update_old_s,
         "update_ratio": update_s / update_old_s,
+        "update_ratio_paired": paired_update,
         "timestep": params.timestep,
         "baseline_timestep": BASELINE_STEP,
         "decided_after": after,
@@ -259,6 +285,9 @@ def run(
         "threads": nthread,
         "b_over_a": project_rate / raw_rate,
         "b_over_c": project_rate / seq_rate,
+        "b_over_a_paired": paired_b_a,
+        "b_over_c_paired": paired_b_c,
+        "repeat": repeat,
         "growth_steps_per_s": {str(k): v for k, v in growth.items()},
         "proxy_eval_s": proxy_s,
         "sim_eval_s": sim_s,
