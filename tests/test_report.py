@@ -1077,3 +1077,15 @@ def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
         f"chamfer ratio 0.128\npaper's base DMP: {base[0.128]}/20\n(σ ×1, target frame)",
     ]
     plt.close(fig)
+
+
+def test_the_papers_count_is_looked_up_by_row_and_method():
+    from mcexp.core.paper import TABLE1_REAL, successes
+
+    base, robust = PAPER_TABLE1[("pih", 0.128)]
+    # a ratio read back from a CSV is matched to the row it rounds to
+    assert successes("pih", 0.12800000001, "base") == base
+    assert successes("pih", 0.128, "robust") == robust
+    assert successes("pih", 0.128, "robust", TABLE1_REAL) == TABLE1_REAL[("pih", 0.128)][1]
+    assert successes("pih", 0.256, "base", TABLE1_REAL) is None  # no real-world row
+    assert successes("pih", 0.128, "robust_dr") is None  # not a method of the paper

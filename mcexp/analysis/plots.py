@@ -18,6 +18,7 @@ from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from mcexp.core import costs
 from mcexp.core.costs import COMPONENTS
+from mcexp.core.paper import successes
 
 __all__ = [
     "crossing_mm",
@@ -673,9 +674,9 @@ def gap_bars(
         sim, n = int(g["sim_success"].iloc[0]), int(g["trials"].iloc[0])
         seeds = int(g["seeds"].max())
         text = f"{task} {ratio:g} {method}: sim {sim}/{n} ({seeds} seed{'s' * (seeds != 1)})"
-        paper = (real or {}).get((task, round(float(ratio), 3)))
-        if paper is not None and method in ("base", "robust"):
-            text += f"\nthe paper's real world: {paper[('base', 'robust').index(method)]}/20"
+        paper = successes(task, ratio, method, real) if real else None
+        if paper is not None:
+            text += f"\nthe paper's real world: {paper}/20"
         ax.set_title(text, fontsize=8)
         ax.tick_params(axis="x", labelsize=7)
         ax.grid(axis="y", visible=False)

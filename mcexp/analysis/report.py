@@ -34,7 +34,8 @@ from omegaconf import OmegaConf
 from scipy.stats import binomtest
 
 from mcexp.analysis import plots
-from mcexp.core.paper import FRICTION_CLAIM, STABILITY_CLAIM, TABLE1, TABLE1_REAL
+from mcexp.core.paper import FRICTION_CLAIM, STABILITY_CLAIM, TABLE1, TABLE1_REAL, successes
+from mcexp.core.paper import METHODS as PAPER_METHODS
 from mcexp.experiment import checkpoint
 from mcexp.experiment.jobfolder import check_out, find_jobs, read_nominal, read_trials, write_csv
 from mcexp.experiment.train import FLAT, improvement
@@ -64,7 +65,7 @@ PAPER_REAL = TABLE1_REAL
 """The paper's Table I, real-world rows (:data:`mcexp.core.paper.TABLE1_REAL`); the other
 rows have no real-world number."""
 
-METHODS = ("base", "robust")
+METHODS = PAPER_METHODS
 PROXY_METHODS = ("base", "robust", "robust_dr")
 """The methods of Table I in the proxy world: robust_dr is robust trained with the proxy's
 physics randomised over its scenarios."""
@@ -224,10 +225,6 @@ def _one_per_seed(m: pd.DataFrame) -> pd.DataFrame:
     return m.sort_values("seed")
 
 
-def _paper(task: str, ratio: float):
-    return PAPER_TABLE1.get((task, round(float(ratio), 3)))
-
-
 def table1(df: pd.DataFrame, frame: str = "target") -> pd.DataFrame:
     """Table I over training seeds from the ``frame`` jobs, in the paper's row order.
 
@@ -275,10 +272,10 @@ def table1(df: pd.DataFrame, frame: str = "target") -> pd.DataFrame:
                 }
             )
         row.update(_paired(jobs["base"], jobs["robust"]))
-        paper = _paper(task, ratio)
-        for i, method in enumerate(METHODS):
-            row[f"paper_{method}"] = f"{paper[i]}/20" if paper else ""
-            row[f"paper_{method}_k"] = paper[i] if paper else math.nan
+        for method in METHODS:
+            k = successes(task, ratio, method)
+            row[f"paper_{method}"] = f"{k}/20" if k is not None else ""
+            row[f"paper_{method}_k"] = k if k is not None else math.nan
         out.append(row)
     return _paper_order(pd.DataFrame(out))
 
@@ -448,10 +445,10 @@ def proxy_table(df: pd.DataFrame, trials_proxy: pd.DataFrame) -> pd.DataFrame:
         row.update(
             _proxy_pairs(proxy["robust"], proxy["robust_dr"], ("robust", "robust_dr"), "dr_")
         )
-        real = PAPER_REAL.get((task, round(float(ratio), 3)))
-        for i, method in enumerate(METHODS):
-            row[f"paper_real_{method}"] = f"{real[i]}/20" if real else DASH
-            row[f"paper_real_{method}_k"] = real[i] if real else math.nan
+        for method in METHODS:
+            k = successes(task, ratio, method, PAPER_REAL)
+            row[f"paper_real_{method}"] = f"{k}/20" if k is not None else DASH
+            row[f"paper_real_{method}_k"] = k if k is not None else math.nan
         out.append(row)
     if missing:
         warnings.warn(
@@ -1106,11 +1103,10 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
     for (task, ratio), g in table1_jobs(df, "target").groupby(["task", "chamfer_ratio"]):
         jobs = _first_seed(g)
         trials = {f"{m}, seed {job['seed']}": read_trials(job["path"]) for m, job in jobs.items()}
-        paper = _paper(task, ratio)
         counts = {
-            f"{m}, seed {job['seed']}": paper[METHODS.index(m)]
+            f"{m}, seed {job['seed']}": successes(task, ratio, m)
             for m, job in jobs.items()
-            if paper is not None
+            if successes(task, ratio, m) is not None
         }
         made += plots.save(
             plots.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),

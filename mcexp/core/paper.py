@@ -7,7 +7,15 @@ the sensitivity study and the report all come from here or are tested against it
 
 from __future__ import annotations
 
-__all__ = ["FRICTION_CLAIM", "STABILITY_CLAIM", "TABLE1", "TABLE1_REAL", "TABLE1_ROWS"]
+__all__ = [
+    "FRICTION_CLAIM",
+    "METHODS",
+    "STABILITY_CLAIM",
+    "TABLE1",
+    "TABLE1_REAL",
+    "TABLE1_ROWS",
+    "successes",
+]
 
 TABLE1: dict[tuple[str, float], tuple[int, int]] = {
     ("pih", 0.385): (12, 17),
@@ -27,6 +35,19 @@ TABLE1_REAL: dict[tuple[str, float], tuple[int, int]] = {
 
 TABLE1_ROWS: tuple[tuple[str, float], ...] = tuple(TABLE1)
 """The (task, chamfer ratio) rows in the paper's order."""
+
+METHODS = ("base", "robust")
+"""The methods of a Table I row, in the order of its counts."""
+
+
+def successes(task: str, ratio: float, method: str, table=TABLE1) -> int | None:
+    """The paper's successes of 20 for ``method`` on the (task, chamfer ratio) row of
+    ``table`` (``TABLE1`` or ``TABLE1_REAL``); None where the paper has no such number."""
+    counts = table.get((task, round(float(ratio), 3)))
+    if counts is None or method not in METHODS:
+        return None
+    return counts[METHODS.index(method)]
+
 
 FRICTION_CLAIM = (
     "the paper (Fig. compare friction, right): DMP_0.05 squeezes harder than DMP_0.6;"
