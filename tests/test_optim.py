@@ -11,6 +11,7 @@ from mcexp.experiment import checkpoint
 FACTORIES = {
     "pibb": lambda mean, sigma: PIBB(mean, sigma, covariance_decay=0.97),
     "pibb-adapt": lambda mean, sigma: PIBB(mean, sigma, adapt_covariance=True, sigma_floor=1e-4),
+    "pibb-reuse": lambda mean, sigma: PIBB(mean, sigma, covariance_decay=0.97, reuse=5),
     "cmaes": lambda mean, sigma: CMAES(mean, sigma),
 }
 
@@ -38,7 +39,8 @@ def test_reaches_the_minimum_of_a_quadratic_in_300_updates(name):
 
 
 @pytest.mark.parametrize(
-    ("name", "fraction"), [("pibb", 0.75), ("pibb-adapt", 0.4), ("cmaes", 0.05)]
+    ("name", "fraction"),
+    [("pibb", 0.75), ("pibb-adapt", 0.4), ("pibb-reuse", 0.75), ("cmaes", 0.05)],
 )
 def test_progresses_on_rosenbrock_10d_in_300_updates(name, fraction):
     """From the origin (f = 9) each optimiser cuts f(mean) to the stated fraction.
@@ -83,6 +85,50 @@ def test_pibb_update_rules(rng):
         adapt.covariance, (vecs * np.maximum(vals, 0.05**2)) @ vecs.T, atol=1e-12
     )
     assert np.linalg.eigvalsh(adapt.covariance).min() >= 0.05**2 * (1 - 1e-9)
+
+
+def test_pibb_reuse_keeps_the_best_samples_with_their_costs(rng):
+    """With reuse = K the first update draws R samples, later ones R − K; the K cheapest
+    candidates (new or kept) carry over with their costs, and the mean is the soft-max average
+    over new, kept and the elite, the elite counted once."""
+    opt = PIBB(np.zeros(3), 0.2, popsize=6, eliteness=4.0, reuse=2, elitist=True)
+    first = opt.ask(rng)
+    assert first.shape == (6, 3)
+    costs = np.array([5.0, 1.0, 4.0, 0.5, 3.0, 2.0])
+    opt.tell(first, costs, elite=(first[3], 0.5))  # the elite is one of the samples
+    np.testing.assert_allclose(opt.mean, pibb_weights(costs, 4.0) @ first)  # counted once
+    np.testing.assert_array_equal(opt.kept, first[[3, 1]])
+    np.testing.assert_array_equal(opt.kept_costs, [0.5, 1.0])
+
+    second = opt.ask(rng)
+    assert second.shape == (4, 3) and opt.n_new == 4
+    new_costs = np.array([0.7, 6.0, 0.2, 3.0])
+    elite = (np.full(3, 9.0), 0.1)  # an elite that is not among the candidates
+    opt.tell(second, new_costs, elite=elite)
+    cand = np.concatenate([second, first[[3, 1]], elite[0][None]])
+    w = pibb_weights(np.array([0.7, 6.0, 0.2, 3.0, 0.5, 1.0, 0.1]), 4.0)
+    np.testing.assert_allclose(opt.mean, w @ cand)
+    np.testing.assert_array_equal(opt.kept, [second[2], first[3]])  # 0.2 and 0.5
+    with pytest.raises(ValueError, match=r"samples must have shape \(4, 3\)"):
+        opt.tell(opt.ask(rng)[:3], np.zeros(3))
+    for bad in (5, -1, 1.5):
+        with pytest.raises(ValueError, match=r"reuse must be an integer in \[0, popsize - 2\]"):
+            PIBB(np.zeros(3), 0.2, popsize=6, reuse=bad)
+
+
+def test_pibb_without_reuse_is_unchanged_by_the_option(rng):
+    """reuse = 0 draws R samples every update and follows the plain rule (mean = soft-max
+    average of the samples and the elite)."""
+    opt = PIBB(np.zeros(2), 0.3, popsize=5, elitist=True, covariance_decay=0.9)
+    for _ in range(3):
+        s = opt.ask(rng)
+        assert s.shape == (5, 2)
+        c = sphere(s)
+        elite = (np.array([1.5, 1.4]), 0.01)
+        opt.tell(s, c, elite=elite)
+        w = pibb_weights(np.append(c, 0.01), 10.0)
+        np.testing.assert_allclose(opt.mean, w @ np.concatenate([s, elite[0][None]]))
+    assert opt.kept.shape == (0, 2)
 
 
 def test_pibb_samples_follow_the_distribution(rng):

@@ -124,3 +124,22 @@ def test_a_real_training_never_ends_above_its_start():
         again = obj.evaluate(state.best_theta.reshape(1, *dmp.shape)).weighted[0]
     assert again == pytest.approx(state.best_cost, rel=1e-12)
     assert state.best_cost <= state.curve[0]["mean_total"]
+
+
+def test_reused_samples_keep_exact_costs_and_each_update_counts_its_rollouts():
+    """PI-BB with reuse in a real training: the first update simulates R samples and the mean
+    on every scenario, later ones R − K; a kept sample's cost is what simulating it again
+    gives (deterministic physics, the same scenarios in every update)."""
+    from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
+
+    scene = build_scene("pih")
+    dmp = DMP(4, 3, 0.6, 0.01)
+    poses = sample_hole_poses(np.random.default_rng(0), PoseUncertainty(), scene.params, 3)
+    with Simulator(scene, nthread=1) as sim:
+        obj = Objective(sim, dmp, poses, scene.insertion_goal().ravel())
+        opt = PIBB(np.zeros(dmp.n_weights), exploration(dmp, 0.005), popsize=4, reuse=2)
+        state = train(obj, TrainState(opt, np.random.default_rng(2)), updates=3, progress=False)
+        again = obj.evaluate(opt.kept.reshape(-1, *dmp.shape)).weighted
+    assert [row["simulated"] for row in state.curve] == [(4 + 1) * 3, (2 + 1) * 3, (2 + 1) * 3]
+    np.testing.assert_allclose(again, opt.kept_costs, rtol=1e-12)
+    assert opt.kept_costs.tolist() == sorted(opt.kept_costs)

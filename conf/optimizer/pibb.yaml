@@ -13,3 +13,4 @@ eliteness: 10.0
 covariance_decay: 0.95
 adapt_covariance: false
 elitist: true
+reuse: 0  # K: the previous update's best samples that join the next one's (R - K new)

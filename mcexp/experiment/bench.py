@@ -19,7 +19,9 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
   on fresh trials so neither reuses models or settled starts, and d/e;
 - with ``--convergence`` (a :mod:`mcexp.experiment.convergence` table), the rollouts each
   stopping rule spends on the Table I rows and the Table I time it implies on this machine:
-  those rollouts at the measured update's seconds per rollout.
+  those rollouts at the measured update's seconds per rollout, and Table I's time now (the
+  default budget at the default step) over its time before (``full`` at 2 ms), both at this
+  run's rates (:func:`table1_against_before`).
 
 The last line is one JSON object.  Each time is the best of ``--repeat`` interleaved runs,
 the usual way to time on a shared machine; each ratio is given from those best times and as
@@ -154,6 +156,17 @@ def table1_estimate(convergence: pd.DataFrame, s_per_rollout: float) -> pd.DataF
     return out.reset_index()
 
 
+def table1_against_before(
+    table: pd.DataFrame, s_per_rollout: float, s_per_rollout_before: float
+) -> float:
+    """Table I's time at today's defaults over its time at the settings before the speed work,
+    both from one run's measured rates: the default rule's (``fast``) rollouts at today's step
+    against ``full``'s rollouts at the 2 ms step (:data:`BASELINE_STEP`).  It does not depend
+    on how fast the machine happens to be, so it compares across machines and runs."""
+    rollouts = table.set_index("rule")["rollouts"]
+    return float(rollouts["fast"] * s_per_rollout / (rollouts["full"] * s_per_rollout_before))
+
+
 def run(
     *,
     quick: bool = False,
@@ -261,13 +274,19 @@ def run(
         f"{sim_s:.3f} s; d/e = {proxy_s / sim_s:.3f}"
     )
     s_per_rollout = update_s / (16 * 20)
-    estimate = None
+    s_per_rollout_before = update_old_s / (16 * 20)
+    estimate = against_before = None
     if convergence is not None:
         table = table1_estimate(pd.read_csv(convergence), s_per_rollout)
         estimate = table.to_dict("records")
+        against_before = table1_against_before(table, s_per_rollout, s_per_rollout_before)
         print(
             f"Table I at {s_per_rollout * 1e3:.1f} ms a rollout ({nthread} threads), per rule:\n"
             + table.to_string(index=False, float_format=lambda v: f"{v:.1f}")
+        )
+        print(
+            f"Table I now (budget fast, {params.timestep * 1e3:g} ms) against before (budget "
+            f"full, {BASELINE_STEP * 1e3:g} ms), at this run's rates: {against_before:.3f}"
         )
     result = {
         "raw_steps_per_s": raw_rate,
@@ -282,6 +301,7 @@ def run(
         "decided_after": after,
         "s_per_rollout": s_per_rollout,
         "table1": estimate,
+        "table1_against_before": against_before,
         "threads": nthread,
         "b_over_a": project_rate / raw_rate,
         "b_over_c": project_rate / seq_rate,

@@ -96,6 +96,7 @@ class PIBBConfig:
     covariance_decay: float = 0.95
     adapt_covariance: bool = False
     elitist: bool = True  # the best policy so far joins each update's average
+    reuse: int = 0  # the previous update's best samples that join the next one's (K < R - 1)
 
 
 @dataclass
@@ -294,6 +295,13 @@ def validate(cfg: DictConfig) -> SceneParams:
     _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
     _need(o.popsize >= 2, "optimizer.popsize", o.popsize, "an integer >= 2 (R)")
     _need(o.sigma > 0, "optimizer.sigma", o.sigma, "> 0")
+    if "reuse" in o:
+        _need(
+            0 <= o.reuse <= o.popsize - 2,
+            "optimizer.reuse",
+            o.reuse,
+            f"an integer in [0, {o.popsize - 2}] (popsize - 2: two new samples an update)",
+        )
     _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
     _need(b.tol >= 0, "budget.tol", b.tol, ">= 0")
     _need(b.patience >= 1, "budget.patience", b.patience, "an integer >= 1")

@@ -118,8 +118,11 @@ def job_curve(job: Path) -> pd.DataFrame:
     """The job's learning curve with the rollouts spent after each update."""
     metrics, cfg = read_metrics(job), OmegaConf.load(job / "config.yaml")
     curve = pd.read_csv(job / "curve.csv")
-    per_update = (int(cfg.optimizer.popsize) + 1) * int(metrics["scenarios"])
-    curve.insert(1, "rollouts", curve["update"] * per_update)
+    if "simulated" in curve:  # each update's own count (fewer where PI-BB reuses samples)
+        rollouts = curve["simulated"].cumsum()
+    else:  # older jobs: R samples and the mean on every scenario, every update
+        rollouts = curve["update"] * (int(cfg.optimizer.popsize) + 1) * int(metrics["scenarios"])
+    curve.insert(1, "rollouts", rollouts)
     return curve
 
 

@@ -343,7 +343,8 @@ def write_results(
     final = objective.evaluate(theta[None])
     s = setup.poses.shape[0]
     tested = len(rows) + (len(proxy_rows) if proxy_rows is not None else 0)
-    simulated = state.updates_done * (o.popsize + 1) * s + s + tested
+    per_update = (o.popsize + 1) * s  # a checkpoint from before rows counted their own
+    simulated = sum(row.get("simulated", per_update) for row in state.curve) + s + tested
     reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
     name = optimizer_name(cfg)
     metrics = {

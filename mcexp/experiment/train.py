@@ -1,8 +1,9 @@
 """Robust DMP–BBO training (Section II-D, Fig. onelevel of the paper).
 
 Scenario hole poses are drawn once per job (:mod:`mcexp.core.uncertainty`); each update asks the
-optimiser for ``R`` weight vectors, simulates all ``R × S`` rollouts (plus the current mean's
-``S``) in one batch, forms ``J_r = Σ_s p_s J_r,s`` (Eq. eq:cost) and tells the optimiser.
+optimiser for ``R`` weight vectors (fewer after the first where PI-BB reuses its best), simulates
+them and the current mean on all ``S`` scenarios in one batch, forms ``J_r = Σ_s p_s J_r,s``
+(Eq. eq:cost) and tells the optimiser.
 
 The training keeps an *incumbent*: the best policy evaluated so far, mean or sample (the paper
 selects the best rollout ``r*`` to update ``Θ*``).  The simulation is deterministic and the
@@ -105,14 +106,13 @@ def train(
     every 10 updates).
     """
     opt, shape = state.optimizer, objective.dmp.shape
-    r = opt.popsize
     bar = progress if progress is not None else sys.stderr.isatty()
     with tqdm(
         total=updates, initial=state.updates_done, disable=not bar, desc="updates", unit="upd"
     ) as pbar:
         while state.updates_done < updates and not converged(state.curve, tol, patience, shrunk):
-            samples = opt.ask(state.rng)
-            mean = opt.mean
+            samples = opt.ask(state.rng)  # R, or fewer where the optimiser reuses some
+            r, mean = len(samples), opt.mean
             batch = np.concatenate([samples, mean[None]])
             ev = objective.evaluate(batch.reshape(r + 1, *shape))
             state.offer(batch, ev.weighted)
@@ -136,9 +136,10 @@ def train(
 
 
 def _curve_row(state: TrainState, ev, weights: np.ndarray, r: int, opt) -> dict:
-    """One learning-curve row: the mean policy's cost by component (p_s-weighted), the best
-    and median sample, the incumbent's cost, diverged rollouts, exploration."""
-    row = {"update": state.updates_done + 1}
+    """One learning-curve row: the rollouts this update simulated (its ``r`` new samples and
+    the mean, on every scenario), the mean policy's cost by component (p_s-weighted), the best
+    and median new sample, the incumbent's cost, diverged rollouts, exploration."""
+    row = {"update": state.updates_done + 1, "simulated": (r + 1) * len(weights)}
     for name in COMPONENTS:
         values = ev.total[r] if name == "total" else ev.components[name][r]
         row[f"mean_{name}"] = float(values @ weights)

@@ -8,7 +8,11 @@ matrix adaptation), with its eigenvalues kept above ``sigma_floor²`` so that ex
 collapses.  With ``elitist``, the best policy evaluated so far (``elite`` in :meth:`PIBB.tell`)
 takes part in the weighted average as one more candidate, so the mean is never pulled away from
 a better policy by a batch of worse samples (the paper selects the best rollout ``r*`` to update
-``Θ*``, Section II-D).
+``Θ*``, Section II-D).  With ``reuse = K``, the ``K`` best samples of the previous update keep
+their place (and their costs) in this update's weighted average and only ``R − K`` new ones are
+drawn, as PI² reuses its best roll-outs (Theodorou, Buchli, Schaal 2010): the costs must then be
+deterministic and the scenarios the same in every update, as a training's are, so that a kept
+cost is the one a fresh evaluation would give.
 
 References: F. Stulp, O. Sigaud, "Path integral policy improvement with covariance matrix
 adaptation", ICML 2012; F. Stulp, O. Sigaud, "Robot skill learning: from reinforcement learning
@@ -51,6 +55,9 @@ class PIBB:
         sigma_floor: lower bound on the exploration standard deviation (on ``Σ``'s
             eigenvalues), scalar.
         elitist: include the ``elite`` passed to :meth:`tell` among the candidates.
+        reuse: ``K``, the best samples of the previous update (new or kept) that take part in
+            the next update with their costs; :meth:`ask` then draws ``R − K`` new ones
+            (all ``R`` in the first update).
     """
 
     name = "pibb"
@@ -67,8 +74,14 @@ class PIBB:
         adaptation_rate: float = 0.1,
         sigma_floor: float = 0.0,
         elitist: bool = False,
+        reuse: int = 0,
     ):
         self._mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
+        if not (isinstance(reuse, int | np.integer) and 0 <= reuse <= self.popsize - 2):
+            raise ValueError(
+                f"reuse must be an integer in [0, popsize - 2] = [0, {self.popsize - 2}] "
+                f"(at least 2 new samples per update), got {reuse!r}"
+            )
         if not eliteness > 0:
             raise ValueError(f"eliteness must be > 0, got {eliteness!r}")
         if not 0 < covariance_decay <= 1:
@@ -83,8 +96,11 @@ class PIBB:
         self.adaptation_rate = float(adaptation_rate)
         self.sigma_floor = float(sigma_floor)
         self.elitist = bool(elitist)
+        self.reuse = int(reuse)
         self.covariance = np.diag(sigma**2)
         self.updates = 0
+        self.kept = np.empty((0, self._mean.size))
+        self.kept_costs = np.empty(0)
 
     @property
     def mean(self) -> np.ndarray:
@@ -96,27 +112,39 @@ class PIBB:
         """Current per-dimension exploration standard deviation ``(D,)``."""
         return np.sqrt(np.diag(self.covariance))
 
+    @property
+    def n_new(self) -> int:
+        """How many samples the next :meth:`ask` draws: ``R`` minus those kept."""
+        return self.popsize - len(self.kept_costs)
+
     def ask(self, rng: np.random.Generator) -> np.ndarray:
-        """``R`` samples from ``N(mean, Σ)``, shape ``(R, D)``."""
+        """:attr:`n_new` new samples from ``N(mean, Σ)``, shape ``(n_new, D)``."""
         vals, vecs = np.linalg.eigh(self.covariance)
         root = vecs * np.sqrt(np.maximum(vals, 0.0))
-        eps = rng.standard_normal((self.popsize, self._mean.size))
+        eps = rng.standard_normal((self.n_new, self._mean.size))
         return self._mean + eps @ root.T
 
     def tell(self, samples, costs, elite: tuple[np.ndarray, float] | None = None) -> None:
-        """Update mean and covariance from ``samples (R, D)`` and their ``costs (R,)``.
+        """Update mean and covariance from the new ``samples (n_new, D)`` and their
+        ``costs (n_new,)``, with the samples kept from the previous update (``reuse``).
 
         ``elite``: ``(x (D,), J)``, the best policy evaluated so far; with ``elitist`` it joins
-        the candidates of the weighted average (otherwise it is ignored).
+        the candidates of the weighted average once (not when it is already one of them;
+        otherwise it is ignored).
         """
-        samples, costs = checked_batch(samples, costs, self.popsize, self._mean.size)
+        samples, costs = checked_batch(samples, costs, self.n_new, self._mean.size)
+        samples = np.concatenate([samples, self.kept])
+        costs = np.concatenate([costs, self.kept_costs])
+        best = np.argsort(costs, kind="stable")[: self.reuse]
+        self.kept, self.kept_costs = samples[best].copy(), costs[best].copy()
         if self.elitist and elite is not None:
             x, j = elite
             x = np.asarray(x, dtype=float).reshape(1, -1)
             if x.shape[1] != self._mean.size or not np.isfinite(j):
                 raise ValueError(f"elite must be ({self._mean.size},) with a finite cost")
-            samples = np.concatenate([samples, x])
-            costs = np.append(costs, float(j))
+            if not (samples == x).all(axis=1).any():
+                samples = np.concatenate([samples, x])
+                costs = np.append(costs, float(j))
         w = pibb_weights(costs, self.eliteness)
         if self.adapt_covariance:
             diff = samples - self._mean
@@ -145,9 +173,13 @@ class PIBB:
             "adaptation_rate": self.adaptation_rate,
             "sigma_floor": self.sigma_floor,
             "elitist": self.elitist,
+            "reuse": self.reuse,
             "updates": self.updates,
         }
-        return meta, {"mean": self._mean.copy(), "covariance": self.covariance.copy()}
+        arrays = {"mean": self._mean.copy(), "covariance": self.covariance.copy()}
+        if self.reuse:
+            arrays |= {"kept": self.kept.copy(), "kept_costs": self.kept_costs.copy()}
+        return meta, arrays
 
     @classmethod
     def from_state(cls, meta: dict, arrays: dict) -> PIBB:
@@ -164,8 +196,12 @@ class PIBB:
             )
         }
         opts["elitist"] = bool(meta.get("elitist", False))
+        opts["reuse"] = int(meta.get("reuse", 0))
         cov = np.asarray(arrays["covariance"], dtype=float)
         opt = cls(arrays["mean"], np.sqrt(np.diag(cov)), **opts)
         opt.covariance = cov.copy()
         opt.updates = int(meta["updates"])
+        if opts["reuse"]:
+            opt.kept = np.asarray(arrays["kept"], dtype=float).reshape(-1, opt._mean.size)
+            opt.kept_costs = np.asarray(arrays["kept_costs"], dtype=float).ravel()
         return opt
