@@ -1,5 +1,7 @@
 """The convergence study: a shorter training is a longer one's prefix, and the rules' stops."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,11 +16,11 @@ from mcexp.experiment.jobfolder import load_policy, read_trials
 SHORT = [t for t in TINY if not t.startswith("budget.updates")]
 
 
-def _job(root, updates):
+def _job(root, updates, *more):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        overrides = ["+task=pih", *SHORT, f"budget.updates={updates}", "world=proxy"]
+        overrides = ["+task=pih", *SHORT, f"budget.updates={updates}", "world=proxy", *more]
         cfg = compose("config", overrides=overrides)
-    out = root / f"u{updates}" / "job"
+    out = root / f"u{updates}{''.join(more)}" / "job"
     run_job(cfg, out)
     return out
 
@@ -57,6 +59,22 @@ def test_the_study_tests_a_budget_rule_as_the_shorter_job_did(jobs):
     table = summary(per_job).set_index("rule")
     assert table.loc["two", "rollout_fraction"] == pytest.approx(0.5)
     assert table.loc["four", "gained"] == table.loc["four", "lost"] == 0
+
+
+def test_rollouts_follow_each_updates_own_count_with_sample_reuse(tmp_path):
+    """With PI-BB reusing 1 of its 3 samples, the first update simulates (3 + 1) x S rollouts
+    and the later ones (2 + 1) x S; the study, the curve and metrics.json count the same."""
+    job = _job(tmp_path, 3, "optimizer.reuse=1")
+    curve = pd.read_csv(job / "curve.csv")
+    assert list(curve["simulated"]) == [8, 6, 6]  # S = 2 scenarios
+    per_job, curves = study([job.parent], (Rule("two", updates=2), Rule("three", updates=3)))
+    rows = per_job.set_index("rule")
+    assert rows.loc["two", "rollouts"] == 14 and rows.loc["three", "rollouts"] == 20
+    assert list(curves["rollouts"]) == [8, 14, 20]
+    assert (rows["job_rollouts"] == 20).all()
+    metrics = json.loads((job / "metrics.json").read_text())
+    tested = len(read_trials(job)) + len(read_trials(job, "proxy"))
+    assert metrics["rollouts_simulated"] == 20 + 2 + tested  # + the final policy on S
 
 
 def test_stop_update_follows_the_training_loop():

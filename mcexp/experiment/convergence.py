@@ -7,9 +7,9 @@ updates of a longer one, and returns the incumbent after update ``k``, which eve
 many rollouts it would have spent and how its policy does on the job's own held-out trials,
 without training again.  Per job this reports:
 
-- the learning curve over *rollouts* (``(popsize + 1) · S`` per update: the samples and the
-  mean), and the rollouts until the mean policy's cost, and the incumbent's, stay within
-  :data:`WITHIN` of their final values;
+- the learning curve over *rollouts* (each update's own count: its new samples and the mean
+  on every scenario, ``(popsize + 1) · S`` without sample reuse), and the rollouts until the
+  mean policy's cost, and the incumbent's, stay within :data:`WITHIN` of their final values;
 - per rule of :data:`RULES` (at most ``updates``; stop once the incumbent improved by less
   than ``tol`` over ``patience`` updates, the exploration shrunk to ``shrunk`` of its start
   and the curve not flat, :func:`mcexp.experiment.train.converged`): the update it stops at,
@@ -173,7 +173,8 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
         if not np.array_equal(tester.incumbents[-1], tester.theta.ravel()):
             raise ValueError(f"{job}: the last incumbent is not the job's policy")
         recorded = read_trials(job)["success"].to_numpy(dtype=bool)
-        per_update = int(curve["rollouts"].iloc[0])
+        spent = curve["rollouts"].to_numpy()  # after each update
+        mean_settles, best_settles = (settle_update(curve[c]) for c in ("mean_total", "best_total"))
         records = curve.to_dict("records")
         with Simulator(tester.scene, nthread=threads) as sim:
             full = tester.success(sim, len(curve))
@@ -189,9 +190,11 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                 "chamfer_ratio": metrics["chamfer_ratio"],
                 "seed": metrics["seed"],
                 "job_updates": len(curve),
-                "mean_settles_at": settle_update(curve["mean_total"]),
-                "best_settles_at": settle_update(curve["best_total"]),
-                "per_update": per_update,
+                "mean_settles_at": mean_settles,
+                "best_settles_at": best_settles,
+                "mean_settles_rollouts": int(spent[mean_settles - 1]),
+                "best_settles_rollouts": int(spent[best_settles - 1]),
+                "job_rollouts": int(spent[-1]),
             }
             for rule in rules:
                 k = stop_update(records, rule)
@@ -204,7 +207,7 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                         **base,
                         "rule": rule.name,
                         "updates": k,
-                        "rollouts": k * per_update,
+                        "rollouts": int(spent[k - 1]) if k else 0,
                         "exact": bool(exact),
                         "best_cost": float(curve["best_total"].iloc[k - 1]),
                         "job_best_cost": float(curve["best_total"].iloc[-1]),
@@ -228,7 +231,6 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
     is than the job's (median and max of ``J_k / J_final − 1``), and whether every row is
     exact."""
     g = per_job.assign(
-        job_rollouts=per_job["job_updates"] * per_job["per_update"],
         cost_increase=per_job["best_cost"] / per_job["job_best_cost"] - 1,
     ).groupby(["rule", "method"], sort=False)
     out = g.agg(
@@ -280,9 +282,9 @@ def main(argv: list[str] | None = None) -> None:
     for (method, optimizer), g in settle.groupby(["method", "optimizer"]):
         print(
             f"{method}, {optimizer} ({len(g)} jobs): within {WITHIN:.0%} of the final cost after "
-            f"{(g['mean_settles_at'] * g['per_update']).mean():,.0f} rollouts (mean policy), "
-            f"{(g['best_settles_at'] * g['per_update']).mean():,.0f} (incumbent), of "
-            f"{(g['job_updates'] * g['per_update']).mean():,.0f} run (means over jobs)"
+            f"{g['mean_settles_rollouts'].mean():,.0f} rollouts (mean policy), "
+            f"{g['best_settles_rollouts'].mean():,.0f} (incumbent), of "
+            f"{g['job_rollouts'].mean():,.0f} run (means over jobs)"
         )
     if args.out:
         out = Path(args.out)
