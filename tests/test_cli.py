@@ -100,6 +100,7 @@ def test_the_app_refuses_an_unwritable_output_folder(key, blocked):
         ("mcexp.report", "mcexp.analysis.report"),
         ("mcexp.maps", "mcexp.analysis.maps"),
         ("mcexp.probe", "mcexp.analysis.probe"),
+        ("mcexp.compare", "mcexp.analysis.compare"),
     ],
 )
 def test_the_short_module_names_run_the_same_command(short, long):
