@@ -147,6 +147,9 @@ def test_table1_against_before_is_the_ratio_of_the_two_settings_times():
     table = pd.DataFrame({"rule": ["full", "fast", "other"], "rollouts": [1000, 400, 50]})
     # 400 rollouts at 2 ms each against 1000 at 5 ms each
     assert table1_against_before(table, 0.002, 0.005) == pytest.approx(800 / 5000)
+    legacy = table.replace({"rule": {"full": "default"}})
+    assert table1_against_before(legacy, 0.002, 0.005) == pytest.approx(800 / 5000)
+    assert np.isnan(table1_against_before(table[table["rule"] != "fast"], 0.002, 0.005))
 
 
 def test_rollout_curves_plot_each_robust_job_with_its_settling_point():

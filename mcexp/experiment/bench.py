@@ -162,9 +162,13 @@ def table1_against_before(
     """Table I's time at today's defaults over its time at the settings before the speed work,
     both from one run's measured rates: the default rule's (``fast``) rollouts at today's step
     against ``full``'s rollouts at the 2 ms step (:data:`BASELINE_STEP`).  It does not depend
-    on how fast the machine happens to be, so it compares across machines and runs."""
+    on how fast the machine happens to be, so it compares across machines and runs.  A table
+    from before the ``full`` rule was named so calls it ``default``; NaN if a rule is missing."""
     rollouts = table.set_index("rule")["rollouts"]
-    return float(rollouts["fast"] * s_per_rollout / (rollouts["full"] * s_per_rollout_before))
+    full = "full" if "full" in rollouts else "default"  # tables made before the rename
+    if "fast" not in rollouts or full not in rollouts:
+        return float("nan")
+    return float(rollouts["fast"] * s_per_rollout / (rollouts[full] * s_per_rollout_before))
 
 
 def run(
