@@ -238,13 +238,16 @@ LONG = [
 
 
 @pytest.mark.slow
-def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
+@pytest.mark.parametrize("reuse", [0, 2])
+def test_a_killed_job_resumes_to_the_same_numbers(tmp_path, reuse):
+    """Also with PI-BB reusing samples, whose kept samples and costs the checkpoint holds."""
+    args = [*LONG, f"optimizer.reuse={reuse}"]
     ref = tmp_path / "ref"
-    mcexp([*LONG, f"hydra.run.dir={ref}"], tmp_path)
+    mcexp([*args, f"hydra.run.dir={ref}"], tmp_path)
     run = tmp_path / "run"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mcexp", *LONG, f"hydra.run.dir={run}"],
+        [sys.executable, "-m", "mcexp", *args, f"hydra.run.dir={run}"],
         cwd=tmp_path,
         env=env,
         stdout=subprocess.DEVNULL,
@@ -264,7 +267,7 @@ def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
     proc.wait()
     assert 5 <= done < 25, f"could not catch the job mid-way (at update {done})"
     assert not (run / "metrics.json").exists()
-    again = mcexp([*LONG, f"hydra.run.dir={run}"], tmp_path)
+    again = mcexp([*args, f"hydra.run.dir={run}"], tmp_path)
     assert "resuming after update" in again.stdout + again.stderr
     assert job_metrics_one(run) == job_metrics_one(ref)
 
