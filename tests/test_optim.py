@@ -129,6 +129,15 @@ def test_pibb_without_reuse_is_unchanged_by_the_option(rng):
         w = pibb_weights(np.append(c, 0.01), 10.0)
         np.testing.assert_allclose(opt.mean, w @ np.concatenate([s, elite[0][None]]))
     assert opt.kept.shape == (0, 2)
+    # an elite drawn in this very update joins once more, as every training so far had it
+    s = opt.ask(rng)
+    mean = opt.mean
+    opt.tell(s, sphere(s), elite=(s[0], float(sphere(s[0]))))
+    cov = 0.9 * np.diag(np.full(2, 0.3**2)) * 0.9**3
+    np.testing.assert_allclose(opt.covariance, cov)
+    w = pibb_weights(np.append(sphere(s), sphere(s[0])), 10.0)
+    np.testing.assert_allclose(opt.mean, w @ np.concatenate([s, s[:1]]))
+    assert not np.allclose(opt.mean, mean)
 
 
 def test_pibb_samples_follow_the_distribution(rng):

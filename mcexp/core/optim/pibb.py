@@ -129,8 +129,8 @@ class PIBB:
         ``costs (n_new,)``, with the samples kept from the previous update (``reuse``).
 
         ``elite``: ``(x (D,), J)``, the best policy evaluated so far; with ``elitist`` it joins
-        the candidates of the weighted average once (not when it is already one of them;
-        otherwise it is ignored).
+        the candidates of the weighted average (with ``reuse``, only if it is not one of them
+        already); otherwise it is ignored.
         """
         samples, costs = checked_batch(samples, costs, self.n_new, self._mean.size)
         samples = np.concatenate([samples, self.kept])
@@ -142,7 +142,10 @@ class PIBB:
             x = np.asarray(x, dtype=float).reshape(1, -1)
             if x.shape[1] != self._mean.size or not np.isfinite(j):
                 raise ValueError(f"elite must be ({self._mean.size},) with a finite cost")
-            if not (samples == x).all(axis=1).any():
+            # Without reuse the elite always joins (an incumbent drawn in this very update then
+            # counts twice, as every result so far was trained); with reuse it joins only when
+            # it is not already a candidate, since the kept samples usually hold it.
+            if not (self.reuse and (samples == x).all(axis=1).any()):
                 samples = np.concatenate([samples, x])
                 costs = np.append(costs, float(j))
         w = pibb_weights(costs, self.eliteness)
