@@ -8,6 +8,7 @@ import pytest
 from physics_helpers import hold, move, straight_insertion
 
 from mcexp.core import model as quasistatic
+from mcexp.sim.params import UNCALIBRATED
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import judge
@@ -115,11 +116,23 @@ def test_straight_insertion_at_the_estimate_succeeds_and_beyond_the_chamfer_fail
     assert outcome.reason[1] in ("misaligned", "jammed", "dropped")  # it hit the wall
 
 
-def test_a_lateral_error_jams_a_straight_insertion_at_a_small_chamfer():
-    """The phenomenon Table I rests on: μ = 0.6, the hole 3 mm off at a 10 mm chamfer: a stiff
-    straight insertion jams (the grasp turns the peg away instead of sliding it along the
-    chamfer)."""
-    scene = build_scene("pih", chamfer_ratio=0.128, mu=0.6, mu_hole=0.6)
+def test_a_straight_insertion_is_captured_by_the_chamfer_and_no_further():
+    """The phenomenon Table I rests on in the calibrated scene (a 500 mm peg): a straight
+    insertion is slid in by the chamfer while the hole's offset lies within it, and fails
+    once the offset is beyond it: 3 mm and 8 mm in at a 10 mm chamfer, 14 mm not."""
+    scene = build_scene("pih", chamfer_ratio=0.128)
+    offsets = [[0.003, 0, 0], [0.008, 0, 0], [0.014, 0, 0]]
+    with Simulator(scene) as sim:
+        traj = sim.rollout(straight_insertion(sim)[None].repeat(3, axis=0), offsets)
+    outcome = judge(traj, scene.params)
+    assert list(outcome.success) == [True, True, False]
+
+
+def test_a_short_peg_turns_away_from_a_small_lateral_error():
+    """The scene before the calibration (a 50 mm peg, ``UNCALIBRATED``): μ = 0.6, the hole
+    3 mm off at a 10 mm chamfer: the straight insertion jams (the grasp turns the peg away
+    instead of sliding it along the chamfer)."""
+    scene = build_scene("pih", chamfer_ratio=0.128, mu=0.6, **{**UNCALIBRATED, "mu_hole": 0.6})
     with Simulator(scene) as sim:
         traj = sim.rollout(straight_insertion(sim)[None], [0.003, 0, 0])
     assert judge(traj, scene.params).reason[0] == "jammed"

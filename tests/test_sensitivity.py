@@ -79,12 +79,12 @@ def test_levers_of_the_frames():
     )
     lever = dict(zip(df["frame"], df["lever_mm"], strict=True))
     assert lever["target"] == pytest.approx((p.tip_drop - p.insertion_depth) * 1000)
-    assert lever["target"] == pytest.approx(55.0)
+    assert lever["target"] == pytest.approx(505.0)  # the calibrated 500 mm peg
     assert lever["fixture"] == pytest.approx(-75.0)
     assert lever["entrance"] == 0.0
     std = dict(zip(df["frame"], df["entrance_std_mm"], strict=True))
     assert std["entrance"] == pytest.approx(0.34)  # no lever: σx alone
-    assert std["fixture"] > std["target"] > std["entrance"]
+    assert std["target"] > std["fixture"] > std["entrance"]  # 505 mm above, 75 mm below
 
 
 def _job(folder, method, successes, *, frame="target", sigma_theta=3.63, shuffle=None):

@@ -12,6 +12,7 @@ from mcexp.core.uncertainty import (
     frame_from_entrance,
     sample_hole_poses,
 )
+from mcexp.sim.params import UNCALIBRATED
 from mcexp.sim.scene import TASKS, build_scene
 
 PIH = TASKS["pih"]
@@ -76,13 +77,17 @@ def test_the_entrance_spreads_sideways_as_the_lever_says(frame, depth, lever):
     assert np.std(poses[:, 2]) == pytest.approx(s_th, rel=0.01)
 
 
-def test_the_papers_lever_moves_the_pih_entrance_about_3_5_mm():
-    """55 mm between the grasp centre and the bore entrance, σθ = 3.63°: 55 · 0.0633 mm."""
+def test_the_calibrated_lever_moves_the_pih_entrance_about_32_mm():
+    """505 mm between the grasp centre and the bore entrance (the calibrated 500 mm peg below
+    a 50 mm grasp, 20 mm of insertion), σθ = 3.63°: 505 · 0.0633 mm; the 50 mm peg from
+    before the calibration gave 55 mm and 3.5 mm."""
     h = PIH.tip_drop - PIH.insertion_depth
-    assert h == pytest.approx(0.055)
+    assert h == pytest.approx(0.025 + 0.5 - 0.02)
     std = entrance_lateral_std(PoseUncertainty(), PIH)
     assert std == pytest.approx(math.hypot(0.34e-3, h * math.radians(3.63)), rel=0.01)
-    assert 3.3e-3 < std < 3.7e-3
+    assert 31e-3 < std < 33e-3
+    short = PIH.with_(**UNCALIBRATED)
+    assert 3.3e-3 < entrance_lateral_std(PoseUncertainty(), short) < 3.7e-3
 
 
 def test_scaled_scales_each_sigma():

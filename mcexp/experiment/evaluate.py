@@ -12,7 +12,7 @@ import numpy as np
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 from mcexp.experiment.objective import Objective
 from mcexp.sim.rollout import Trajectories
-from mcexp.sim.success import SuccessCriteria, grasp_mode, judge
+from mcexp.sim.success import SuccessCriteria, entry_tilt, grasp_mode, judge
 
 __all__ = ["evaluate_policy", "evaluate_trials", "trial_poses"]
 
@@ -50,6 +50,7 @@ def evaluate_trials(
     crossed = np.mean(~(grasp_mode(traj) > 0), axis=-1)
     rotation = np.rad2deg(np.nanmax(np.abs(traj.z[..., 2] - traj.z[:, :1, 2]), axis=-1))
     squeeze = np.nanmean(traj.normal_force, axis=(-1, -2))
+    entry = np.rad2deg(entry_tilt(traj, objective.sim.scene.params))
     estimate = objective.sim.scene.nominal_pose()
     rows = []
     for i, pose in enumerate(objective.poses):
@@ -68,6 +69,7 @@ def evaluate_trials(
                 "crossed_fraction": float(crossed[i]),
                 "max_rotation_deg": float(rotation[i]),
                 "mean_squeeze_N": float(squeeze[i]),
+                "entry_tilt_deg": float(entry[i]),
             }
         )
     return rows, traj

@@ -164,6 +164,12 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = 
         )
     test = Objective(sim, dmp, poses, goal, params=cost, physics=physics)
     rows, traj = evaluate_trials(test, theta, criteria(cfg))
+    if not proxy:
+        # The untrained straight insertion (Θ = 0) on the same trials: how much of a
+        # policy's count its training decides.
+        straight = evaluate_trials(test, np.zeros_like(theta), criteria(cfg))[0]
+        for row, s in zip(rows, straight, strict=True):
+            row["straight_success"] = s["success"]
     if physics is not None:
         columns = physics.as_columns()
         for i, row in enumerate(rows):
@@ -364,6 +370,10 @@ def write_results(
         "reasons": {str(k): int(v) for k, v in reasons.items()},
         "world": str(cfg.world.name),
         "success_proxy": None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
+        "success_straight": int(sum(r["straight_success"] for r in rows)),
+        "median_entry_tilt_deg": float(np.nanmedian(np.abs([r["entry_tilt_deg"] for r in rows])))
+        if np.any(np.isfinite([r["entry_tilt_deg"] for r in rows]))
+        else None,
         "final_cost": {
             k: float(v[0] @ objective.weights)
             for k, v in {**final.components, "total": final.total}.items()

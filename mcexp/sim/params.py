@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MIN_TIMECONST_STEPS", "TASKS", "SceneParamError", "SceneParams"]
+__all__ = ["MIN_TIMECONST_STEPS", "TASKS", "UNCALIBRATED", "SceneParamError", "SceneParams"]
 
 MIN_TIMECONST_STEPS = 1.6
 """The contact time constant must span at least this many timesteps.  MuJoCo's own guard
@@ -40,9 +40,12 @@ class SceneParams:
     for the same engagement).  ``grasp_width`` is the width of the squeezed part (``None``: the
     peg width for one peg, the span of all pegs for several).  ``squeeze`` is how far each
     control starts inside the grasp face (the start's squeeze depth).  ``start_gap`` is the
-    height of the peg tips above the hole's top surface at the start.  By default the pih peg
-    is 100 mm tall, squeezed over its upper half (the grasp centre is 75 mm above the tip);
-    ``mu_hole = 0.5`` is plastic on plastic.  ``contact_timeconst`` is
+    height of the peg tips above the hole's top surface at the start.  The peg's length is the
+    calibration study's (:mod:`mcexp.analysis.calibration`, ``conf/calibration.yaml``): a
+    500 mm peg below a 50 mm grasp (the grasp centre 525 mm above the tips), fitted to the
+    paper's five base counts; ``mu_hole = 0.5`` (plastic on plastic) and the 1 mm clearance
+    are the values from before the study, which the fit leaves open.  :data:`UNCALIBRATED`
+    holds the values before the study.  ``contact_timeconst`` is
     the time constant of the pad and hole contacts (MuJoCo ``solref``): stiff enough that the
     pads sink well under a millimetre into the grasp faces, and at least
     :data:`MIN_TIMECONST_STEPS` steps.  The 2.5 ms ``timestep`` is the timestep study's
@@ -53,7 +56,7 @@ class SceneParams:
 
     n_pegs: int = 1
     peg_width: float = 0.078
-    peg_length: float = 0.05
+    peg_length: float = 0.5
     peg_spacing: float = 0.12
     thickness: float = 0.04
     grasp_width: float | None = None
@@ -169,6 +172,11 @@ class SceneParams:
         """A copy with some fields changed (and validated)."""
         return dataclasses.replace(self, **changes)
 
+
+UNCALIBRATED: dict[str, float] = {"peg_length": 0.05, "mu_hole": 0.5, "clearance": 0.001}
+"""The fitted quantities' values before the calibration study (``physics=uncalibrated``): a
+50 mm peg below the grasp (the grasp centre 75 mm above the tips); the hole friction and the
+clearance, which the fit leaves open, keep these values."""
 
 TASKS: dict[str, SceneParams] = {
     "pih": SceneParams(),

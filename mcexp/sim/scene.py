@@ -103,9 +103,11 @@ def _build_mjcf(p: SceneParams) -> mjcf.RootElement:
         contype=0,
         conaffinity=0,
     )
-    # Side camera on −y, framing the fixture and the start pose with a margin.
+    # Side camera on −y, framing the fixture and the start pose with a margin: far enough for
+    # the wider of the scene's span and its height (floor to the pads' top at the start).
     span = max(p.n_pegs * p.peg_spacing + 2 * p.wall_width, 0.25)
-    distance = 1.1 * span / (2 * math.tan(math.radians(15)))
+    tall = p.insertion_depth + p.chamfer + p.start_gap + p.tip_drop + 0.5 * p.pad_height
+    distance = 1.1 * max(span, tall) / (2 * math.tan(math.radians(15)))
     height = 0.5 * (p.tip_drop + p.chamfer + p.start_gap + p.pad_height)
     world.add("camera", name="side", pos=[0, -distance, height], xyaxes=[1, 0, 0, 0, 0, 1], fovy=30)
     _add_object(world, p)

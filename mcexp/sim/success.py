@@ -45,7 +45,7 @@ from mcexp.sim.params import SceneParams
 if TYPE_CHECKING:  # judging reads recorded arrays; it needs no MuJoCo
     from mcexp.sim.rollout import Trajectories
 
-__all__ = ["REASONS", "Outcome", "SuccessCriteria", "grasp_mode", "judge"]
+__all__ = ["REASONS", "Outcome", "SuccessCriteria", "entry_tilt", "grasp_mode", "judge"]
 
 REASONS = ("success", "diverged", "unstable", "dropped", "jammed", "misaligned")
 
@@ -97,6 +97,34 @@ def grasp_mode(traj: Trajectories) -> np.ndarray:
 
 def _wrap(angle):
     return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def entry_tilt(traj: Trajectories, params: SceneParams) -> np.ndarray:
+    """The object's tilt from its hole (rad, ``(B,)``) at the first step where a peg's lowest
+    corner comes down to the fixture's top surface (the chamfer's top, ``chamfer`` above the
+    bore entrance in the fixture frame); NaN where no corner ever gets that low.
+
+    It tells a policy's strategy: a straight insertion meets the fixture square (its tilt is
+    the hole's own error), a corner-first one tilted by tens of degrees.
+    """
+    half = 0.5 * params.peg_width
+    corners = np.stack(
+        [
+            np.concatenate([params.peg_offsets - half, params.peg_offsets + half]),
+            np.full(2 * params.n_pegs, -params.tip_drop),
+        ],
+        -1,
+    )
+    z, hole = traj.z, traj.fixture
+    world = quasistatic.contact_points(z, corners)  # (B, n, C, 2)
+    rot = quasistatic.rotation(hole[:, 2])  # (B, 2, 2)
+    local = np.einsum("bji,bncj->bnci", rot, world - hole[:, None, None, :2])
+    with np.errstate(invalid="ignore"):
+        low = np.nanmin(local[..., 1], axis=-1) <= params.chamfer  # (B, n)
+    reached = low.any(axis=-1)
+    first = np.argmax(low, axis=-1)
+    tilt = _wrap(z[np.arange(len(z)), first, 2] - hole[:, 2])
+    return np.where(reached, tilt, np.nan)
 
 
 def judge(
