@@ -100,6 +100,48 @@ stages:
       - conf/world/proxy.yaml:
     outs:
       - results/mmpih_dr
+  # Table I in the scene from before the calibration study (physics=uncalibrated: a 50 mm peg),
+  # one training seed: what the calibration changed, on the same code.
+  pih_uncalibrated:
+    cmd: >-
+      python -m mcexp +task=pih -m physics=uncalibrated seed=0
+      hydra.sweep.dir=results/pih_uncalibrated
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_uncalibrated
+  mmpih_uncalibrated:
+    cmd: >-
+      python -m mcexp +task=mmpih -m physics=uncalibrated seed=0
+      hydra.sweep.dir=results/mmpih_uncalibrated
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_uncalibrated
+  # The calibration study: the declared grid (conf/calibration.yaml) of the straight insertion
+  # on its own pose trials, fitted to the paper's five base counts; then the trained base DMPs
+  # of Table I on the same calibration poses (never their test trials).
+  calibration:
+    cmd: >-
+      python -m mcexp.analysis.calibration --out results/calibration
+      --trained results/pih results/mmpih
+    deps:
+      - mcexp
+      - conf/calibration.yaml
+      - results/pih
+      - results/mmpih
+    outs:
+      - results/calibration
   # The training study (not part of the book's pipeline: `make study`, about 20 min): the
   # exploration scale, the elitist update and CMA-ES on the largest and smallest pih chamfer.
   training:
@@ -242,7 +284,9 @@ stages:
     cmd: >-
       python -m mcexp.analysis.report results/pih results/mmpih results/pih_dr results/mmpih_dr
       results/pih_entrance results/mmpih_entrance results/friction results/stability
-      results/sensitivity --maps results/maps --transfer results/transfer --out results/report
+      results/sensitivity --maps results/maps --transfer results/transfer
+      --calibration results/calibration --uncalibrated results/pih_uncalibrated
+      results/mmpih_uncalibrated --out results/report
     deps:
       - mcexp
       - results/pih
@@ -256,6 +300,9 @@ stages:
       - results/stability
       - results/sensitivity
       - results/maps
+      - results/calibration
+      - results/pih_uncalibrated
+      - results/mmpih_uncalibrated
     outs:
       - results/report
   book:

@@ -1307,9 +1307,14 @@ def report(
     out: str | Path = "results/report",
     maps: str | Path | None = None,
     transfer: str | Path | None = None,
+    calibration: str | Path | None = None,
+    uncalibrated=None,
 ) -> dict:
     """Write every table and figure for the job folders under ``paths`` into ``out``;
-    ``transfer``: a folder written by ``python -m mcexp.experiment.transfer`` (the proxy world)."""
+    ``transfer``: a folder written by ``python -m mcexp.experiment.transfer`` (the proxy world);
+    ``calibration``: a folder written by ``python -m mcexp.analysis.calibration``;
+    ``uncalibrated``: sweeps of the scene before the calibration (``physics=uncalibrated``),
+    for the policies' strategy before and after."""
     out = Path(out)
     df = collect(paths)
     if df.empty:
@@ -1332,6 +1337,7 @@ def report(
         written["table1_rows"] = len(t1)
     else:
         lines += [f"## {HEADLINE}", "", "No Table I jobs with frame target among the inputs.", ""]
+    pt = None
     if proxy is not None:
         trials, gaps, summary = proxy
         pt, section = _proxy_outputs(df, trials, summary.get("world", {}), out)
@@ -1350,6 +1356,7 @@ def report(
             out / "figures" / "table1_seeds_entrance",
         )
         written["table1_entrance_rows"] = len(entrance)
+    lines += _calibration_outputs(df, t1, pt, calibration, uncalibrated, out, written)
     lines += _flat_jobs(df)
     for name, table in (("friction", friction_table(df)), ("stability", stability_table(df))):
         if not table.empty:
@@ -1366,6 +1373,27 @@ def report(
     _write(out / "report.md", "\n".join(lines) + "\n")
     written["figures"] = len(figures)
     return written
+
+
+def _calibration_outputs(df, t1, pt, calibration, uncalibrated, out: Path, written) -> list[str]:
+    """The calibration and the predictions (:mod:`mcexp.analysis.predictions`): files under
+    ``out/predictions`` and report.md lines."""
+    from mcexp.analysis import predictions
+
+    best = None
+    if calibration is not None:
+        path = Path(calibration) / "best.json"
+        if not path.exists():
+            raise ValueError(
+                f"no best.json in {calibration}: run python -m mcexp.analysis.calibration"
+            )
+        best = json.loads(path.read_text())
+    before = collect(uncalibrated) if uncalibrated else None
+    lines, tables = predictions.section(df, t1, pt, best, before)
+    for name, table in tables.items():
+        write_csv(out / "predictions" / f"{name}.csv", table)
+    written["predictions"] = len(tables)
+    return lines
 
 
 def _friction_proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, out: Path) -> list[str]:
@@ -1400,10 +1428,25 @@ def main(argv: list[str] | None = None) -> None:
         metavar="DIR",
         help="folder written by python -m mcexp.experiment.transfer (trials_proxy.csv, gaps.csv)",
     )
+    parser.add_argument(
+        "--calibration",
+        default=None,
+        metavar="DIR",
+        help="folder written by python -m mcexp.analysis.calibration (best.json)",
+    )
+    parser.add_argument(
+        "--uncalibrated",
+        nargs="+",
+        default=None,
+        metavar="SWEEP",
+        help="sweeps of the scene before the calibration (physics=uncalibrated)",
+    )
     args = parser.parse_args(argv)
     check_out("mcexp.analysis.report", args.out)
     try:
-        written = report(args.paths, args.out, args.maps, args.transfer)
+        written = report(
+            args.paths, args.out, args.maps, args.transfer, args.calibration, args.uncalibrated
+        )
     except ValueError as err:
         parser.exit(2, f"mcexp.analysis.report: error: {err}\n")
     print(", ".join(f"{k}: {v}" for k, v in written.items()) + f" -> {args.out}")

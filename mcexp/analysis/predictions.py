@@ -1,0 +1,446 @@
+"""Every claim besides the calibrated base rows, judged as a prediction with a test each.
+
+The calibration study (:mod:`mcexp.analysis.calibration`) fits the scene's unstated quantities
+to the paper's five simulated base counts and nothing else.  What the report then says of the
+robust rows, of the paper's four observations, of the friction study and of the policies'
+strategy is a prediction of that one calibration.  This module holds those judgements; the
+report (:mod:`mcexp.analysis.report`) writes them.
+
+- :func:`straight_table`: the untrained straight insertion (Θ = 0) on each Table I row's own
+  held-out trials (``trials.csv``'s ``straight_success``), beside the trained base DMP, with the
+  paired exact McNemar test: how much of base's count its training decides.
+- :func:`trend_test`: the Cochran–Armitage test for a trend in proportions (base falls as the
+  chamfer shrinks).
+- :func:`observations`: the paper's four observations (Section V-D) against Table I (and the
+  proxy world's table where given), each with its measured numbers, its test and a verdict.
+- :func:`friction_tests`: the friction study's mean squeeze per policy (paired Wilcoxon
+  signed-rank test over the trials) and the 2 × 2 cross-test's exact paired tests.
+- :func:`strategy_table`: what the robust policies do: their largest rotation and how tilted
+  they meet the fixture (corner-first or square), beside base's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from scipy.stats import fisher_exact, norm, wilcoxon
+
+from mcexp.analysis.report import (
+    ALPHA,
+    as_bool,
+    mcnemar,
+    paired_discordant,
+    table1_jobs,
+)
+from mcexp.core.paper import TABLE1
+from mcexp.experiment.jobfolder import read_trials
+
+__all__ = [
+    "CORNER_FIRST_DEG",
+    "base_fit",
+    "friction_tests",
+    "observations",
+    "section",
+    "straight_table",
+    "strategy_table",
+    "trend_test",
+]
+
+CORNER_FIRST_DEG = 10.0
+"""A policy meets the fixture corner-first when its median tilt from the hole, as a corner
+first reaches the fixture's top, exceeds this (a straight insertion meets it with the hole's
+own error, 3.63° at one σ)."""
+
+
+def trend_test(successes, trials, scores) -> tuple[float, float]:
+    """Cochran–Armitage test for a linear trend of the success rate in ``scores``.
+
+    ``successes``, ``trials`` and ``scores`` per group; returns ``(z, p)`` with ``p`` the
+    one-sided p-value for a rate that *rises* with the score (``z > 0``).  ``z = T / √Var(T)``,
+    ``T = Σ tᵢ (kᵢ − nᵢ p̄)``, ``Var(T) = p̄ (1 − p̄) [Σ nᵢ tᵢ² − (Σ nᵢ tᵢ)² / N]``;
+    ``(nan, nan)`` where every trial has the same outcome.
+    """
+    k = np.asarray(successes, dtype=float)
+    n = np.asarray(trials, dtype=float)
+    t = np.asarray(scores, dtype=float)
+    total = n.sum()
+    p = k.sum() / total
+    var = p * (1 - p) * (np.sum(n * t * t) - np.sum(n * t) ** 2 / total)
+    if not var > 0:
+        return math.nan, math.nan
+    z = float(np.sum(t * (k - n * p)) / math.sqrt(var))
+    return z, float(norm.sf(z))
+
+
+# ------------------------------------------------------------------ the straight insertion
+
+
+def _pooled_straight(jobs: pd.DataFrame) -> tuple[int, int, int, int, int]:
+    """Over the jobs (base jobs of one row), pooled: straight successes, base successes,
+    trials, b (base in, straight not) and c (straight in, base not)."""
+    ks = kb = n = b = c = 0
+    for path in jobs["path"]:
+        trials = read_trials(path)
+        if "straight_success" not in trials:
+            raise ValueError(f"{path}: trials.csv has no straight_success (a job from before it)")
+        s, m = as_bool(trials["straight_success"]), as_bool(trials["success"])
+        ks, kb, n = ks + int(s.sum()), kb + int(m.sum()), n + len(trials)
+        b, c = b + int((m & ~s).sum()), c + int((s & ~m).sum())
+    return ks, kb, n, b, c
+
+
+def straight_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per Table I row (target frame): the straight insertion's successes on the base jobs'
+    held-out trials (the same trials robust faced), base's, the trials base's training won
+    (``b``) and lost (``c``) against it, the exact McNemar p, and the paper's base count.
+    Rows whose base jobs predate ``straight_success`` are left out."""
+    sel = table1_jobs(df, "target")
+    out = []
+    if sel.empty:
+        return pd.DataFrame()
+    for (task, ratio), g in sel[sel["method"] == "base"].groupby(
+        ["task", "chamfer_ratio"], sort=False
+    ):
+        try:
+            ks, kb, n, b, c = _pooled_straight(g)
+        except ValueError:
+            continue
+        paper = TABLE1.get((task, round(float(ratio), 3)), (None, None))[0]
+        out.append(
+            {
+                "task": task,
+                "chamfer_ratio": float(ratio),
+                "straight": ks,
+                "base": kb,
+                "trials": n,
+                "b": b,
+                "c": c,
+                "p": mcnemar(b, c),
+                "decided_by_training": (kb - ks) / n if n else math.nan,
+                "paper_base": paper,
+            }
+        )
+    return pd.DataFrame(out)
+
+
+# --------------------------------------------------------------------------- observations
+
+
+def _verdict(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("holds" if ok else "does NOT hold")
+
+
+def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[dict]:
+    """The paper's four observations (Section V-D) judged on Table I ``t1``
+    (:func:`~mcexp.analysis.report.table1`) and, for the third, the proxy world's table
+    (:func:`~mcexp.analysis.report.proxy_table`).  Each: ``claim``, ``measured``, ``test``,
+    ``p``, ``verdict``."""
+    out = []
+    rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}
+    # 1. base falls as the chamfer shrinks (pih rows, a trend test)
+    pih = t1[t1["task"] == "pih"].sort_values("chamfer_ratio")
+    if len(pih) >= 2:
+        z, p = trend_test(pih["base_k"], pih["base_n"], pih["chamfer_ratio"])
+        ok = bool(z > 0 and p < ALPHA) if not math.isnan(z) else False
+        out.append(
+            {
+                "claim": "base falls as the chamfer shrinks (pih)",
+                "measured": ", ".join(
+                    f"{r:g}: {k}/{n}"
+                    for r, k, n in zip(
+                        pih["chamfer_ratio"][::-1],
+                        pih["base_k"][::-1],
+                        pih["base_n"][::-1],
+                        strict=True,
+                    )
+                ),
+                "test": f"Cochran–Armitage trend over the chamfer ratio, one-sided, z = {z:.2f}",
+                "p": p,
+                "verdict": _verdict(ok),
+            }
+        )
+    # 2. mmpih at least as hard as pih at 0.128 (base)
+    a, b = rows.get(("pih", 0.128)), rows.get(("mmpih", 0.128))
+    if a is not None and b is not None:
+        table = [[b.base_k, b.base_n - b.base_k], [a.base_k, a.base_n - a.base_k]]
+        p = float(fisher_exact(table, alternative="greater")[1])
+        out.append(
+            {
+                "claim": "multiple peg-in-hole at least as hard as peg-in-hole at 0.128 (base)",
+                "measured": f"mmpih {b.base_k}/{b.base_n}, pih {a.base_k}/{a.base_n}",
+                "test": "Fisher's exact, one-sided: is mmpih's base rate higher than pih's?",
+                "p": p,
+                "verdict": _verdict(not p < ALPHA),
+            }
+        )
+    # 3. base drops from sim to the proxy world while robust holds
+    if proxy is not None and not proxy.empty and "base_sim_k" in proxy:
+        kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
+        kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
+        n = int(proxy["base_sim_n"].sum())
+        base_drop = kbp < kb
+        robust_holds = (kr - krp) <= max(1, round(0.05 * n))
+        out.append(
+            {
+                "claim": "base drops from sim to the real world (proxy) while robust holds",
+                "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
+                "test": "counts pooled over rows and seeds; robust holds within 5 % of trials",
+                "p": math.nan,
+                "verdict": _verdict(bool(base_drop and robust_holds)),
+            }
+        )
+    # 4. robust ≥ base on every row
+    if len(t1):
+        ge = [
+            (f"{r.task} {r.chamfer_ratio:g}", int(r.robust_k), int(r.base_k), float(r.mcnemar_p))
+            for r in t1.itertuples()
+        ]
+        worse = [g for g in ge if g[1] < g[2] and g[3] < ALPHA]
+        out.append(
+            {
+                "claim": "robust at least as good as base on every row",
+                "measured": "; ".join(f"{row} {r} vs {b}" for row, r, b, _ in ge),
+                "test": "per row, exact McNemar on the paired trials (robust significantly "
+                "worse counts against)",
+                "p": min((g[3] for g in ge), default=math.nan),
+                "verdict": _verdict(all(r >= b for _, r, b, _ in ge) and not worse),
+            }
+        )
+    return out
+
+
+# -------------------------------------------------------------------------------- friction
+
+
+def friction_tests(df: pd.DataFrame) -> dict:
+    """The friction study's tests on the paired trials (every friction job of one seed faces
+    the same holes): per world μ, each policy's successes and mean squeeze (N); DMP_0.05's
+    squeeze against DMP_0.6's (paired Wilcoxon signed-rank over the trials, one-sided: does
+    DMP_0.05 squeeze harder?), and the cross-test DMP_0.6 against DMP_0.05 at μ = 0.05
+    (exact McNemar).  Empty without both policies."""
+    sel = df[df["study"] == "friction"] if "study" in df else df.iloc[:0]
+    if sel.empty:
+        return {}
+    cells = {}
+    for r in sel.itertuples():
+        cells[(round(float(r.mu), 3), round(float(r.eval_mu), 3))] = read_trials(r.path)
+    low, high = 0.05, 0.6
+    out = {"cells": []}
+    for (mu, world), trials in sorted(cells.items()):
+        out["cells"].append(
+            {
+                "policy": f"DMP_{mu:g}",
+                "world_mu": world,
+                "successes": int(as_bool(trials["success"]).sum()),
+                "trials": len(trials),
+                "mean_squeeze_N": float(trials["mean_squeeze_N"].mean()),
+            }
+        )
+    for world in (low, high):
+        a, b = cells.get((low, world)), cells.get((high, world))
+        if a is None or b is None:
+            continue
+        pairs = a[["trial", "mean_squeeze_N"]].merge(
+            b[["trial", "mean_squeeze_N"]], on="trial", suffixes=("_low", "_high")
+        )
+        diff = pairs["mean_squeeze_N_low"] - pairs["mean_squeeze_N_high"]
+        p = float(wilcoxon(diff, alternative="greater").pvalue) if np.any(diff != 0) else 1.0
+        out[f"squeeze_world_{world:g}"] = {
+            "DMP_0.05": float(pairs["mean_squeeze_N_low"].mean()),
+            "DMP_0.6": float(pairs["mean_squeeze_N_high"].mean()),
+            "p": p,
+            "holds": bool(diff.mean() > 0 and p < ALPHA),
+        }
+    a, b = cells.get((low, low)), cells.get((high, low))
+    if a is not None and b is not None:
+        # b: DMP_0.05 succeeds where DMP_0.6 fails; c: the reverse
+        gained, lost, pairs = paired_discordant(b, a, ("DMP_0.6", "DMP_0.05"))
+        k_low, k_high = int(as_bool(a["success"]).sum()), int(as_bool(b["success"]).sum())
+        out["cross_low"] = {
+            "DMP_0.05": k_low,
+            "DMP_0.6": k_high,
+            "trials": pairs,
+            "b": gained,
+            "c": lost,
+            "p": mcnemar(gained, lost),
+            "holds": bool(k_high < k_low and mcnemar(gained, lost) < ALPHA),
+        }
+    return out
+
+
+# -------------------------------------------------------------------------------- strategy
+
+
+def strategy_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per Table I row and method (target frame): the largest rotation of the object over the
+    trials (°, median over seeds), the median tilt from the hole as a corner first reaches the
+    fixture (°, over all trials), and ``corner_first`` (that tilt > :data:`CORNER_FIRST_DEG`)."""
+    sel = table1_jobs(df, "target")
+    out = []
+    for (task, ratio, method), g in sel.groupby(["task", "chamfer_ratio", "method"], sort=False):
+        tilts = []
+        for path in g["path"]:
+            trials = read_trials(path)
+            if "entry_tilt_deg" in trials:
+                tilts += list(np.abs(trials["entry_tilt_deg"].dropna()))
+        tilt = float(np.median(tilts)) if tilts else math.nan
+        out.append(
+            {
+                "task": task,
+                "chamfer_ratio": float(ratio),
+                "method": method,
+                "max_rotation_deg": float(np.median(g["max_rotation_deg"])),
+                "entry_tilt_deg": tilt,
+                "corner_first": bool(tilt > CORNER_FIRST_DEG) if tilts else pd.NA,
+            }
+        )
+    return pd.DataFrame(out)
+
+
+# ------------------------------------------------------------------------- report section
+
+
+def base_fit(t1: pd.DataFrame) -> dict:
+    """Table I's base rows on their held-out trials against the paper's base counts: per row
+    the pooled successes and Fisher's exact p, and the binomial deviance of the paper's five
+    counts under the pooled rates (the calibration's targets, judged on trials it never saw)."""
+    from mcexp.analysis.calibration import CHI2_5DF_95, deviance, fisher_p
+
+    rows = []
+    for r in t1.itertuples():
+        paper = TABLE1.get((r.task, round(float(r.chamfer_ratio), 3)), (None, None))[0]
+        if paper is None or not r.base_n:
+            continue
+        rows.append(
+            {
+                "row": f"{r.task} {r.chamfer_ratio:g}",
+                "base": int(r.base_k),
+                "trials": int(r.base_n),
+                "paper": paper,
+                "fisher_p": fisher_p(int(r.base_k), int(r.base_n), paper),
+            }
+        )
+    complete = len(rows) == len(TABLE1)
+    dev = deviance([r["base"] for r in rows], [r["trials"] for r in rows]) if complete else math.nan
+    return {
+        "rows": rows,
+        "deviance": dev,
+        "met": bool(complete and dev <= CHI2_5DF_95 and all(r["fisher_p"] >= 0.05 for r in rows)),
+    }
+
+
+def _fmt_p(p: float) -> str:
+    return "n/a" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.2g}"
+
+
+def section(
+    df: pd.DataFrame,
+    t1: pd.DataFrame,
+    proxy: pd.DataFrame | None = None,
+    calibration: dict | None = None,
+    before: pd.DataFrame | None = None,
+) -> tuple[list[str], dict[str, pd.DataFrame]]:
+    """The report's lines on the calibration and the predictions, and the tables to write
+    (name → table): the base fit, the straight insertion, the observations, the friction
+    tests and the strategy before (``before``: jobs of the uncalibrated scene) and after."""
+    lines, tables = ["## Calibration and predictions", ""], {}
+    if calibration:
+        values = ", ".join(f"{k} = {v:g}" for k, v in calibration["values"].items())
+        lines += [
+            f"The calibration (`results/calibration`, {calibration['cells']} grid cells, "
+            f"{calibration['trials']} pose trials of its own seed per row) chose {values}: "
+            f"deviance {calibration['deviance']:.2f} of the paper's five base counts under the "
+            "straight insertion (χ² 95 %, 5 df: 11.07). Pinned by the data: "
+            + "; ".join(
+                f"{k} {'open' if v is None else f'{v[0]:g}–{v[1]:g}'}"
+                for k, v in calibration.get("pinned", {}).items()
+            )
+            + ".",
+            "",
+        ]
+        trained = calibration.get("trained_base")
+        if trained and not math.isnan(trained.get("deviance", math.nan)):
+            lines += [
+                "The trained base DMPs on the calibration's poses: deviance "
+                f"{trained['deviance']:.2f} ("
+                + "; ".join(
+                    f"{r['task']} {r['chamfer_ratio']:g} {r['successes']}/{r['trials']}"
+                    for r in trained["rows"]
+                )
+                + ").",
+                "",
+            ]
+    if len(t1):
+        fit = base_fit(t1)
+        tables["base_fit"] = pd.DataFrame(fit["rows"])
+        lines += [
+            f"- {'met' if fit['met'] else 'NOT met'}: Table I's base rows (held-out trials) "
+            f"consistent with the paper, every Fisher p >= 0.05 and deviance "
+            f"{fit['deviance']:.2f} <= 11.07 ("
+            + "; ".join(
+                f"{r['row']} {r['base']}/{r['trials']} vs {r['paper']}/20, p = {r['fisher_p']:.2g}"
+                for r in fit["rows"]
+            )
+            + ")",
+            "",
+        ]
+    straight = straight_table(df)
+    if not straight.empty:
+        tables["straight"] = straight
+        lines += ["### Base beside the untrained straight insertion", ""]
+        lines += [
+            f"- {r.task} {r.chamfer_ratio:g}: straight {r.straight}/{r.trials}, base "
+            f"{r.base}/{r.trials} (training won {r.b}, lost {r.c}, p = {_fmt_p(r.p)}; "
+            f"{100 * r.decided_by_training:+.0f} points of the rate decided by training)"
+            for r in straight.itertuples()
+        ]
+        lines.append("")
+    obs = observations(t1, proxy) if len(t1) else []
+    if obs:
+        tables["observations"] = pd.DataFrame(obs)
+        lines += ["### The paper's observations, as predictions", ""]
+        lines += [
+            f"- {o['verdict']}: {o['claim']}: {o['measured']} ({o['test']}, p = {_fmt_p(o['p'])})"
+            for o in obs
+        ]
+        lines.append("")
+    friction = friction_tests(df)
+    if friction:
+        tables["friction_tests"] = pd.DataFrame(friction["cells"])
+        lines += ["### Friction study, tested", ""]
+        for world in (0.05, 0.6):
+            sq = friction.get(f"squeeze_world_{world:g}")
+            if sq:
+                lines.append(
+                    f"- {'holds' if sq['holds'] else 'does NOT hold'}: DMP_0.05 squeezes harder "
+                    f"than DMP_0.6 (world μ = {world:g}): {sq['DMP_0.05']:.1f} N against "
+                    f"{sq['DMP_0.6']:.1f} N, paired Wilcoxon p = {_fmt_p(sq['p'])}"
+                )
+        cross = friction.get("cross_low")
+        if cross:
+            lines.append(
+                f"- {'holds' if cross['holds'] else 'does NOT hold'}: DMP_0.6 fails on the "
+                f"low-friction surface where DMP_0.05 succeeds: at μ = 0.05 DMP_0.6 "
+                f"{cross['DMP_0.6']}/{cross['trials']} against DMP_0.05 "
+                f"{cross['DMP_0.05']}/{cross['trials']} (b:c {cross['b']}:{cross['c']}, exact "
+                f"McNemar p = {_fmt_p(cross['p'])})"
+            )
+        lines.append("")
+    after = strategy_table(df)
+    if not after.empty:
+        frames = [after.assign(scene="calibrated")]
+        if before is not None and not before.empty:
+            frames.append(strategy_table(before).assign(scene="uncalibrated"))
+        strategy = pd.concat(frames, ignore_index=True)
+        tables["strategy"] = strategy
+        lines += ["### What the policies do (largest rotation, tilt on meeting the fixture)", ""]
+        lines += [
+            f"- {r.scene}, {r.task} {r.chamfer_ratio:g} {r.method}: rotates up to "
+            f"{r.max_rotation_deg:.0f}°, meets the fixture tilted {r.entry_tilt_deg:.1f}° "
+            f"({'corner first' if r.corner_first is True else 'square'})"
+            for r in strategy.itertuples()
+        ]
+        lines.append("")
+    return lines, tables

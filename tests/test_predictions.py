@@ -1,0 +1,151 @@
+"""The predictions' tests against independent calculations, on hand-made job folders."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import norm
+
+from mcexp.analysis import predictions as pred
+from mcexp.analysis.probe import straight_trials
+from mcexp.sim.rollout import Simulator
+from mcexp.sim.scene import build_scene
+
+
+def test_trend_z_squared_is_n_times_the_squared_correlation_of_outcome_and_score():
+    k, n, t = [6, 9, 12], [20, 20, 20], [0.128, 0.256, 0.385]
+    z, p = pred.trend_test(k, n, t)
+    pairs = zip(k, n, strict=True)
+    outcome = np.concatenate([np.r_[np.ones(ki), np.zeros(ni - ki)] for ki, ni in pairs])
+    score = np.repeat(t, n)
+    r = np.corrcoef(outcome, score)[0, 1]
+    assert z * z == pytest.approx(len(outcome) * r * r, rel=1e-12)
+    assert z > 0 and p == pytest.approx(norm.sf(z))
+    assert pred.trend_test([12, 9, 6], n, t)[0] == pytest.approx(-z)
+    assert all(math.isnan(v) for v in pred.trend_test([20, 20], [20, 20], [1, 2]))
+
+
+def _t1(rows):
+    cols = ["task", "chamfer_ratio", "base_k", "base_n", "robust_k", "robust_n", "mcnemar_p"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def test_observations_judge_the_papers_four_claims():
+    t1 = _t1(
+        [
+            ("pih", 0.385, 40, 60, 55, 60, 1e-4),
+            ("pih", 0.256, 27, 60, 55, 60, 1e-5),
+            ("pih", 0.128, 15, 60, 50, 60, 1e-6),
+            ("mmpih", 0.192, 25, 60, 56, 60, 1e-6),
+            ("mmpih", 0.128, 14, 60, 48, 60, 1e-6),
+        ]
+    )
+    proxy = pd.DataFrame(
+        {
+            "base_sim_k": [40, 27],
+            "base_proxy_k": [30, 20],
+            "robust_sim_k": [55, 55],
+            "robust_proxy_k": [55, 54],
+            "base_sim_n": [60, 60],
+        }
+    )
+    obs = {o["claim"]: o for o in pred.observations(t1, proxy)}
+    assert len(obs) == 4 and all(o["verdict"] == "holds" for o in obs.values())
+    # mmpih far easier than pih at 0.128 breaks the second claim
+    easy = t1.copy()
+    easy.loc[4, "base_k"] = 58
+    second = next(o for o in pred.observations(easy) if "multiple" in o["claim"])
+    assert second["verdict"] == "does NOT hold" and second["p"] < 1e-6
+    # robust worse than base on a row breaks the fourth
+    worse = t1.copy()
+    worse.loc[0, "robust_k"] = 0
+    fourth = next(o for o in pred.observations(worse) if "robust" in o["claim"])
+    assert fourth["verdict"] == "does NOT hold"
+
+
+def _job(folder, name, study="friction", **metrics):
+    path = folder / name
+    path.mkdir(parents=True)
+    trials = metrics.pop("trials")
+    trials.to_csv(path / "trials.csv", index=False)
+    return {"path": str(path), "study": study, **metrics}
+
+
+def test_friction_tests_pair_the_trials(tmp_path):
+    trial = np.arange(10)
+    ok = np.array([True] * 10)
+    jobs = [
+        _job(
+            tmp_path,
+            "a",
+            mu=0.05,
+            eval_mu=0.05,
+            trials=pd.DataFrame({"trial": trial, "success": ok, "mean_squeeze_N": 30 + trial}),
+        ),
+        _job(
+            tmp_path,
+            "b",
+            mu=0.6,
+            eval_mu=0.05,
+            trials=pd.DataFrame(
+                {"trial": trial, "success": trial < 2, "mean_squeeze_N": 10 + 0 * trial}
+            ),
+        ),
+        _job(
+            tmp_path,
+            "c",
+            mu=0.05,
+            eval_mu=0.6,
+            trials=pd.DataFrame({"trial": trial, "success": ok, "mean_squeeze_N": 30 + trial}),
+        ),
+        _job(
+            tmp_path,
+            "d",
+            mu=0.6,
+            eval_mu=0.6,
+            trials=pd.DataFrame({"trial": trial, "success": ok, "mean_squeeze_N": 12 + 0 * trial}),
+        ),
+    ]
+    out = pred.friction_tests(pd.DataFrame(jobs))
+    low = out["squeeze_world_0.05"]
+    assert low["DMP_0.05"] == pytest.approx(34.5) and low["DMP_0.6"] == pytest.approx(10)
+    assert low["holds"] and low["p"] == pytest.approx(1 / 2**10)  # every pair the same sign
+    cross = out["cross_low"]
+    assert (cross["DMP_0.6"], cross["DMP_0.05"], cross["b"], cross["c"]) == (2, 10, 8, 0)
+    assert cross["p"] == pytest.approx(2 / 2**8) and cross["holds"]
+
+
+def test_straight_table_counts_what_training_won_and_lost(tmp_path):
+    trials = pd.DataFrame(
+        {"trial": range(4), "success": [1, 1, 0, 0], "straight_success": [1, 0, 1, 0]}
+    )
+    jobs = [
+        _job(
+            tmp_path,
+            f"s{s}",
+            study="table1",
+            task="pih",
+            chamfer_ratio=0.128,
+            method="base",
+            seed=s,
+            frame="target",
+            trials=trials,
+        )
+        for s in range(2)
+    ]
+    table = pred.straight_table(pd.DataFrame(jobs))
+    row = table.iloc[0]
+    assert (row["straight"], row["base"], row["trials"], row["b"], row["c"]) == (4, 4, 8, 2, 2)
+    assert row["decided_by_training"] == 0 and row["paper_base"] == 6
+
+
+def test_a_straight_insertion_meets_the_fixture_with_the_holes_own_tilt():
+    """Entry tilt (mcexp.sim.success.entry_tilt): the object comes down square, so its tilt
+    from a hole turned by 2° is −2° when a corner first reaches the fixture's top."""
+    scene = build_scene("pih", chamfer_ratio=0.385)
+    poses = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, math.radians(2.0)]])
+    with Simulator(scene) as sim:
+        rows = straight_trials(sim, poses)
+    assert abs(rows[0]["entry_tilt_deg"]) < 0.3
+    assert rows[1]["entry_tilt_deg"] == pytest.approx(-2.0, abs=0.3)
