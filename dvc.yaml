@@ -328,5 +328,8 @@ stages:
       - results/friction
       - results/stability
       - results/sensitivity
+      - results/calibration
+      - results/pih_uncalibrated
+      - results/mmpih_uncalibrated
     outs:
       - book/_build/html

@@ -9,6 +9,7 @@ parts:
       - file: notebooks/04_physics
   - caption: The experiments
     chapters:
+      - file: notebooks/11_calibration
       - file: notebooks/05_table1
       - file: notebooks/06_friction
       - file: notebooks/07_stability

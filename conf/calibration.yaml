@@ -15,10 +15,12 @@ fixed: {}
 # (Eq. Hessian, 2 k_c = k_t). It does not move the fit: at a 300 mm peg the straight
 # insertion's counts are the same at 1000 and 5000 N/m (53, 42, 22, 35, 22 of 60), and at
 # 500 mm the deviance is 2.0 at 5000 (with 0.5 kg) against 3.4 at 1000. It would break the
-# pads' quasi-static contact: 25 mm of squeeze (the cost's l0) then presses 125 N, the soft
-# pad contacts slide about 1.3 mm along the grasp faces, and the model's tangential pad force
-# k_c (u - c(z)) is 3.6 times the measured one (tests/test_physics.py fails), where the friction
-# cone cost needs it. K0 stays the cost's reference stiffness, k_c stays 1000 N/m.
+# pads' quasi-static contact: 25 mm of squeeze (the cost's l0) then presses 122 N, the pads'
+# pivots sit 1.0 mm from the model's contact points c(z) (0.19 mm at 1000 N/m), and the model's
+# tangential pad force k_c (u - c(z)) is 2.8 times the measured one (6.7 N against 2.45 N with
+# the 500 mm peg at rest; 0.69 against 0.74 N at 1000 N/m; tests/test_physics.py's spring
+# check fails), where the friction cone cost needs it. K0 stays the cost's reference
+# stiffness, k_c stays 1000 N/m.
 
 # Fitted: at most three quantities, one value each for every row.
 quantities:

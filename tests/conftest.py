@@ -27,6 +27,8 @@ EXPERIMENTS = (
     "mmpih_entrance",
     "friction",
     "stability",
+    "pih_uncalibrated",
+    "mmpih_uncalibrated",
 )
 TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
 
@@ -98,9 +100,18 @@ def tiny_results(tmp_path_factory):
         root,
     )
     run(
+        "mcexp.analysis.calibration",
+        ["--quick", "--trials", "2", "--out", f"{root}/results/calibration", "--trained"]
+        + [f"{root}/results/pih", f"{root}/results/mmpih"],
+        root,
+    )
+    table1 = [s for s in EXPERIMENTS if not s.endswith("_uncalibrated")]
+    run(
         "mcexp.analysis.report",
-        [f"{root}/results/{s}" for s in EXPERIMENTS]
+        [f"{root}/results/{s}" for s in table1]
         + ["--maps", f"{root}/results/maps", "--transfer", f"{root}/results/transfer"]
+        + ["--calibration", f"{root}/results/calibration", "--uncalibrated"]
+        + [f"{root}/results/pih_uncalibrated", f"{root}/results/mmpih_uncalibrated"]
         + ["--out", f"{root}/results/report"],
         root,
     )

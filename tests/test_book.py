@@ -18,6 +18,7 @@ CHAPTERS = [
     "notebooks/02_cost",
     "notebooks/03_dmp_bbo",
     "notebooks/04_physics",
+    "notebooks/11_calibration",
     "notebooks/05_table1",
     "notebooks/06_friction",
     "notebooks/07_stability",
@@ -77,6 +78,9 @@ def test_every_chapter_is_built_without_warnings(built):
     # no page prints this machine's folders
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name
+    calibration = (html / "notebooks" / "11_calibration.html").read_text()
+    assert "results: results/calibration" in calibration and "is absent" not in calibration
+    assert "Chosen: peg_length" in calibration and "observations, as predictions" in calibration
     gap = (html / "notebooks" / "10_reality_gap.html").read_text()
     assert gap.count("<video") == 1 and ", proxy <b>" in gap and "is absent" not in gap
 

@@ -11,6 +11,7 @@ import yaml
 from scipy.stats import binom
 
 from mcexp.analysis import calibration as cal
+from mcexp.analysis.predictions import deviance, fisher_p
 from mcexp.analysis.probe import ROWS, straight_insertion
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty
@@ -27,13 +28,13 @@ def test_deviance_is_twice_the_log_likelihood_ratio_to_the_saturated_fit():
     rates = np.array(ours) / n
     saturated = binom.logpmf(PAPER, 20, np.array(PAPER) / 20).sum()
     model = binom.logpmf(PAPER, 20, rates).sum()
-    assert cal.deviance(ours, n) == pytest.approx(2 * (saturated - model), rel=1e-12)
+    assert deviance(ours, n) == pytest.approx(2 * (saturated - model), rel=1e-12)
 
 
 def test_deviance_vanishes_at_the_papers_own_rates_and_stays_finite_at_a_certain_rate():
-    assert cal.deviance(PAPER, 20) == pytest.approx(0.0, abs=1e-12)
+    assert deviance(PAPER, 20) == pytest.approx(0.0, abs=1e-12)
     # 60/60 is held at 1 - 1/120, not 1: the paper's 12/20 is then unlikely, not impossible
-    d = cal.deviance([60, 0, 30, 30, 30], 60)
+    d = deviance([60, 0, 30, 30, 30], 60)
     p = np.array([1 - 1 / 120, 1 / 120, 0.5, 0.5, 0.5])
     ref = 2 * (
         binom.logpmf(PAPER, 20, np.array(PAPER) / 20).sum() - binom.logpmf(PAPER, 20, p).sum()
@@ -43,8 +44,8 @@ def test_deviance_vanishes_at_the_papers_own_rates_and_stays_finite_at_a_certain
 
 def test_fisher_p_of_all_against_none_is_the_hypergeometric_closed_form():
     # 20/20 against 0/20: the observed table and its mirror are the only ones this extreme
-    assert cal.fisher_p(20, 20, 0) == pytest.approx(2 / math.comb(40, 20), rel=1e-9)
-    assert cal.fisher_p(12, 20, 12) == pytest.approx(1.0)
+    assert fisher_p(20, 20, 0) == pytest.approx(2 / math.comb(40, 20), rel=1e-9)
+    assert fisher_p(12, 20, 12) == pytest.approx(1.0)
 
 
 def test_the_declared_grid_fits_at_most_three_scene_quantities_inside_their_ranges():
@@ -103,7 +104,7 @@ def test_a_grid_cell_counts_what_the_probe_counts_on_the_same_poses():
         )
         assert df[cal.row_label(task, ratio)].iloc[0] == sum(r["success"] for r in rows)
     counts = [int(df[cal.row_label(t, r)].iloc[0]) for t, r in ROWS]
-    assert df["deviance"].iloc[0] == pytest.approx(cal.deviance(counts, 3))
+    assert df["deviance"].iloc[0] == pytest.approx(deviance(counts, 3))
 
 
 def _grid_of(values: dict[str, tuple]) -> cal.Grid:

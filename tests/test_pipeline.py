@@ -27,6 +27,8 @@ SWEEPS = {
     "mmpih_entrance": 4,
     "friction": 4,
     "stability": 2,
+    "pih_uncalibrated": 6,
+    "mmpih_uncalibrated": 4,
 }
 
 
@@ -208,6 +210,8 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read.add("results/maps")
         if "notebook_results()" in text:
             read.add("results/sensitivity")
+        if "calibration_results()" in text:
+            read.add("results/calibration")
         if "fidelity()" in text:
             read.add("results/fidelity")
         if "convergence()" in text:

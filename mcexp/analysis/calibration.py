@@ -43,6 +43,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from mcexp.analysis.predictions import CHI2_1DF_95, CHI2_5DF_95, deviance, fisher_p
 from mcexp.analysis.probe import ROWS, straight_trials
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty
@@ -55,17 +56,13 @@ from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import SceneParams, build_scene
 
 __all__ = [
-    "CHI2_1DF_95",
-    "CHI2_5DF_95",
     "GRID_FILE",
-    "PAPER_TRIALS",
     "Grid",
     "Quantity",
     "best_cell",
     "calibration_poses",
-    "deviance",
-    "fisher_p",
     "load_grid",
+    "notebook_results",
     "pinned",
     "profiles",
     "row_label",
@@ -76,13 +73,6 @@ __all__ = [
 
 GRID_FILE = Path(__file__).resolve().parents[2] / "conf" / "calibration.yaml"
 """The declared grid (quantities, values, ranges, reasons, fixed values, seed, trials)."""
-PAPER_TRIALS = 20
-"""The paper's trials per Table I cell."""
-CHI2_5DF_95 = 11.0705
-"""χ² 95 % point, 5 degrees of freedom: the deviance of the five base rows that is still
-consistent with the paper."""
-CHI2_1DF_95 = 3.8415
-"""χ² 95 % point, 1 degree of freedom: a profile within this of its minimum is not excluded."""
 
 
 @dataclass(frozen=True)
@@ -155,36 +145,6 @@ def load_grid(path: str | Path = GRID_FILE, overrides: list[str] | None = None) 
 
 
 # ------------------------------------------------------------------------------- statistics
-
-
-def deviance(successes, trials, paper=None, paper_trials: int = PAPER_TRIALS) -> float:
-    """Binomial deviance of the paper's counts ``paper`` (default: Table I's five base counts)
-    of ``paper_trials`` each under the rates ``successes / trials`` of the same rows.
-
-    ``2 Σ [k log(k / n p) + (n − k) log((n − k) / n (1 − p))]`` over the rows, with ``p``
-    held inside ``[1/(2 trials), 1 − 1/(2 trials)]``: a rate measured as 0 or 1 on ``trials``
-    poses is not known to be exactly 0 or 1.
-    """
-    ks = np.asarray([TABLE1[row][0] for row in ROWS] if paper is None else paper, dtype=float)
-    s = np.asarray(successes, dtype=float)
-    t = np.broadcast_to(np.asarray(trials, dtype=float), s.shape)
-    p = np.clip(s / t, 0.5 / t, 1 - 0.5 / t)
-    n = float(paper_trials)
-    total = 0.0
-    for k, pk in zip(ks, p, strict=True):
-        if k > 0:
-            total += k * math.log(k / (n * pk))
-        if n - k > 0:
-            total += (n - k) * math.log((n - k) / (n * (1 - pk)))
-    return 2.0 * total
-
-
-def fisher_p(successes: int, trials: int, paper: int, paper_trials: int = PAPER_TRIALS) -> float:
-    """Fisher's exact two-sided p of our ``successes / trials`` against the paper's count."""
-    from scipy.stats import fisher_exact
-
-    table = [[successes, trials - successes], [paper, paper_trials - paper]]
-    return float(fisher_exact(table)[1])
 
 
 def row_label(task: str, ratio: float) -> str:
@@ -382,6 +342,40 @@ def figures(df: pd.DataFrame, prof: pd.DataFrame, grid: Grid, folder: str | Path
         surface = df.groupby([a.name, b.name], as_index=False)["deviance"].min()
         written += plots.save(plots.calibration_surface(surface, a, b), folder / "surface")
     return written
+
+
+def notebook_results() -> Path:
+    """For the book: the calibration folder from ``$MCEXP_RESULTS``/``results``, or where it
+    is absent a ``--quick`` stand-in run into the notebooks' cache (saying so)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    from mcexp.analysis.notebook import project_root, results_dir, shown
+
+    folder = results_dir() / "calibration"
+    if (folder / "best.json").exists():
+        print(f"results: {shown(folder)}")
+        return folder
+    cache = (
+        Path(
+            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
+        )
+        / "calibration"
+    )
+    if not (cache / "best.json").exists():
+        subprocess.run(
+            [sys.executable, "-m", "mcexp.analysis.calibration", "--quick", "--out", str(cache)],
+            check=True,
+            capture_output=True,
+            cwd=project_root(),
+        )
+    print(
+        f"{shown(folder)} is absent: ran the quick grid instead (two values per quantity, "
+        f"6 trials) into {shown(cache)}; run `dvc repro calibration` for the full grid"
+    )
+    return cache
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -38,8 +38,14 @@ from mcexp.core.paper import TABLE1
 from mcexp.experiment.jobfolder import read_trials
 
 __all__ = [
+    "CHI2_1DF_95",
+    "CHI2_5DF_95",
     "CORNER_FIRST_DEG",
+    "PAPER_TRIALS",
     "base_fit",
+    "cost_table",
+    "deviance",
+    "fisher_p",
     "friction_tests",
     "observations",
     "section",
@@ -47,6 +53,15 @@ __all__ = [
     "strategy_table",
     "trend_test",
 ]
+
+PAPER_TRIALS = 20
+"""The paper's trials per Table I cell."""
+CHI2_5DF_95 = 11.0705
+"""χ² 95 % point, 5 degrees of freedom: the deviance of the five base rows that is still
+consistent with the paper."""
+CHI2_1DF_95 = 3.8415
+"""χ² 95 % point, 1 degree of freedom: a profile within this of its minimum is not excluded."""
+
 
 CORNER_FIRST_DEG = 10.0
 """A policy meets the fixture corner-first when its median tilt from the hole, as a corner
@@ -72,6 +87,39 @@ def trend_test(successes, trials, scores) -> tuple[float, float]:
         return math.nan, math.nan
     z = float(np.sum(t * (k - n * p)) / math.sqrt(var))
     return z, float(norm.sf(z))
+
+
+# ----------------------------------------------------------- agreement with the paper's counts
+
+
+def deviance(successes, trials, paper=None, paper_trials: int = PAPER_TRIALS) -> float:
+    """Binomial deviance of the paper's counts ``paper`` (default: Table I's five base counts)
+    of ``paper_trials`` each under the rates ``successes / trials`` of the same rows.
+
+    ``2 Σ [k log(k / n p) + (n − k) log((n − k) / n (1 − p))]`` over the rows, with ``p``
+    held inside ``[1/(2 trials), 1 − 1/(2 trials)]``: a rate measured as 0 or 1 on ``trials``
+    poses is not known to be exactly 0 or 1.
+    """
+    ks = np.asarray([k[0] for k in TABLE1.values()] if paper is None else paper, dtype=float)
+    s = np.asarray(successes, dtype=float)
+    t = np.broadcast_to(np.asarray(trials, dtype=float), s.shape)
+    p = np.clip(s / t, 0.5 / t, 1 - 0.5 / t)
+    n = float(paper_trials)
+    total = 0.0
+    for k, pk in zip(ks, p, strict=True):
+        if k > 0:
+            total += k * math.log(k / (n * pk))
+        if n - k > 0:
+            total += (n - k) * math.log((n - k) / (n * (1 - pk)))
+    return 2.0 * total
+
+
+def fisher_p(successes: int, trials: int, paper: int, paper_trials: int = PAPER_TRIALS) -> float:
+    """Fisher's exact two-sided p of our ``successes / trials`` against the paper's count."""
+    from scipy.stats import fisher_exact
+
+    table = [[successes, trials - successes], [paper, paper_trials - paper]]
+    return float(fisher_exact(table)[1])
 
 
 # ------------------------------------------------------------------ the straight insertion
@@ -299,6 +347,43 @@ def strategy_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+# ------------------------------------------------------------------------------ the cost
+
+
+def cost_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per Table I row (target frame): what the paper's cost J (Eq. J_i) says of insertion
+    against not inserting.  The base jobs' held-out trials give the cost of a trial that
+    succeeds and of one that fails (medians); ``paper_robust_J`` is what a policy with the
+    paper's robust count would cost on average at those prices; ``robust_J`` and
+    ``straight_J`` are the robust jobs' returned cost and their start's (the straight
+    insertion) on their S training scenarios (medians over seeds)."""
+    sel = table1_jobs(df, "target")
+    out = []
+    for (task, ratio), g in sel.groupby(["task", "chamfer_ratio"], sort=False):
+        base, robust = g[g["method"] == "base"], g[g["method"] == "robust"]
+        if base.empty:
+            continue
+        trials = pd.concat([read_trials(p) for p in base["path"]], ignore_index=True)
+        ok = as_bool(trials["success"])
+        c_ok = float(trials.loc[ok, "cost"].median()) if ok.any() else math.nan
+        c_fail = float(trials.loc[~ok, "cost"].median()) if (~ok).any() else math.nan
+        k = TABLE1.get((task, round(float(ratio), 3)), (None, None))[1]
+        out.append(
+            {
+                "task": task,
+                "chamfer_ratio": float(ratio),
+                "success_J": c_ok,
+                "failure_J": c_fail,
+                "paper_robust_J": (k * c_ok + (20 - k) * c_fail) / 20
+                if k is not None
+                else math.nan,
+                "robust_J": float(robust["best_cost"].median()) if len(robust) else math.nan,
+                "straight_J": float(robust["start_cost"].median()) if len(robust) else math.nan,
+            }
+        )
+    return pd.DataFrame(out)
+
+
 # ------------------------------------------------------------------------- report section
 
 
@@ -306,8 +391,6 @@ def base_fit(t1: pd.DataFrame) -> dict:
     """Table I's base rows on their held-out trials against the paper's base counts: per row
     the pooled successes and Fisher's exact p, and the binomial deviance of the paper's five
     counts under the pooled rates (the calibration's targets, judged on trials it never saw)."""
-    from mcexp.analysis.calibration import CHI2_5DF_95, deviance, fisher_p
-
     rows = []
     for r in t1.itertuples():
         paper = TABLE1.get((r.task, round(float(r.chamfer_ratio), 3)), (None, None))[0]
@@ -427,6 +510,18 @@ def section(
                 f"{cross['DMP_0.05']}/{cross['trials']} (b:c {cross['b']}:{cross['c']}, exact "
                 f"McNemar p = {_fmt_p(cross['p'])})"
             )
+        lines.append("")
+    costs = cost_table(df)
+    if not costs.empty and costs["robust_J"].notna().any():
+        tables["cost"] = costs
+        lines += ["### What the cost prefers (J, Eq. J_i)", ""]
+        lines += [
+            f"- {r.task} {r.chamfer_ratio:g}: a trial that inserts costs {r.success_J:.0f}, one "
+            f"that fails {r.failure_J:.0f}; the paper's robust count would cost "
+            f"{r.paper_robust_J:.0f} on average; the robust trainings returned {r.robust_J:.0f} "
+            f"from the straight insertion's {r.straight_J:.0f}"
+            for r in costs.itertuples()
+        ]
         lines.append("")
     after = strategy_table(df)
     if not after.empty:

@@ -1156,8 +1156,9 @@ HEADLINE = "Table I (simulation, pose error on the target pose z_tgt, the paper'
 ENTRANCE = "Table I, pose error on the bore entrance (frame entrance)"
 ENTRANCE_NOTE = (
     "Under the entrance frame a rotation error tilts the bore about its own mouth and moves "
-    "it sideways by nothing; under the target frame the 55 mm lever between the object's "
-    "frame and the entrance turns σθ = 3.63° into about 3.5 mm of lateral error."
+    "it sideways by nothing; under the target frame the 505 mm lever between the object's "
+    "frame and the entrance (the calibrated 500 mm peg) turns σθ = 3.63° into about 32 mm "
+    "of lateral error."
 )
 SEEDS_NOTE = (
     "Each cell: every training seed's policy on its own 20 held-out test trials; per seed "

@@ -6,7 +6,8 @@ hole follows it rigidly.  Where that Gaussian sits decides how far a rotation er
 bore sideways, so the frame it acts in is a setting, ``frame``:
 
 - ``target`` (the paper): the Gaussian is on the object's pose at full insertion, the grasp
-  centre, ``h = tip_drop − insertion_depth`` above the bore entrance (55 mm in ``pih``).  An
+  centre, ``h = tip_drop − insertion_depth`` above the bore entrance (505 mm in the calibrated
+  ``pih``, 55 mm with the earlier 50 mm peg).  An
   error ``δθ`` then moves the entrance sideways by ``h sin δθ``.
 - ``entrance``: the Gaussian is on the bore entrance itself (``h = 0``): a rotation tilts the
   bore about its mouth and moves it by nothing.
