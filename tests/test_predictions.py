@@ -149,3 +149,27 @@ def test_a_straight_insertion_meets_the_fixture_with_the_holes_own_tilt():
         rows = straight_trials(sim, poses)
     assert abs(rows[0]["entry_tilt_deg"]) < 0.3
     assert rows[1]["entry_tilt_deg"] == pytest.approx(-2.0, abs=0.3)
+
+
+def test_stability_test_pairs_dmp_st_with_dmp_unst(tmp_path):
+    trial = np.arange(6)
+    jobs = [
+        _job(
+            tmp_path,
+            "st",
+            study="stability",
+            alpha4=1.0,
+            trials=pd.DataFrame({"trial": trial, "success": True, "crossed_fraction": 0.0}),
+        ),
+        _job(
+            tmp_path,
+            "unst",
+            study="stability",
+            alpha4=0.0,
+            trials=pd.DataFrame({"trial": trial, "success": trial < 1, "crossed_fraction": 0.4}),
+        ),
+    ]
+    out = pred.stability_test(pd.DataFrame(jobs))
+    assert (out["DMP_st"], out["DMP_unst"], out["b"], out["c"]) == (6, 1, 5, 0)
+    assert out["p"] == pytest.approx(2 / 2**5) and out["holds"]
+    assert out["crossed_unst"] == pytest.approx(0.4)

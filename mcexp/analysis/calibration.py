@@ -426,6 +426,7 @@ def main(argv: list[str] | None = None) -> None:
         for q in grid.quantities
     }
     best["fixed_reasons"] = {k: r for k, (_, r) in grid.fixed.items()}
+    best["order"] = [q.name for q in grid.quantities]
     if args.trained:
         jobs = trained_check(args.trained, grid)
         write_csv(out / "trained.csv", jobs)

@@ -49,6 +49,7 @@ __all__ = [
     "friction_tests",
     "observations",
     "section",
+    "stability_test",
     "straight_table",
     "strategy_table",
     "trend_test",
@@ -170,7 +171,24 @@ def straight_table(df: pd.DataFrame) -> pd.DataFrame:
                 "paper_base": paper,
             }
         )
-    return pd.DataFrame(out)
+    return _in_paper_order(pd.DataFrame(out))
+
+
+def _in_paper_order(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows in Table I's order (then any other), by ``task`` and ``chamfer_ratio``."""
+    if table.empty:
+        return table
+    order = {key: i for i, key in enumerate(TABLE1)}
+    rank = [
+        order.get((t, round(float(r), 3)), len(order))
+        for t, r in zip(table["task"], table["chamfer_ratio"], strict=True)
+    ]
+    return (
+        table.assign(_rank=rank)
+        .sort_values(["_rank", "task", "chamfer_ratio"])
+        .drop(columns="_rank")
+        .reset_index(drop=True)
+    )
 
 
 # --------------------------------------------------------------------------- observations
@@ -318,6 +336,34 @@ def friction_tests(df: pd.DataFrame) -> dict:
     return out
 
 
+# ------------------------------------------------------------------------------- stability
+
+
+def stability_test(df: pd.DataFrame) -> dict:
+    """The stability study (Section V-C) on its paired trials: DMP_st (with the stability
+    cost, α4 > 0) against DMP_unst (α4 = 0): each one's successes and the fraction of time its
+    controls crossed the contacts, the exact McNemar test of the pair, and whether the paper's
+    claim holds (DMP_unst's controls cross more, and DMP_st succeeds at least as often)."""
+    sel = df[df["study"] == "stability"] if "study" in df else df.iloc[:0]
+    st, unst = sel[sel["alpha4"] > 0], sel[sel["alpha4"] == 0]
+    if st.empty or unst.empty:
+        return {}
+    a, b = read_trials(st["path"].iloc[0]), read_trials(unst["path"].iloc[0])
+    gained, lost, pairs = paired_discordant(b, a, ("DMP_unst", "DMP_st"))
+    out = {
+        "DMP_st": int(as_bool(a["success"]).sum()),
+        "DMP_unst": int(as_bool(b["success"]).sum()),
+        "trials": pairs,
+        "b": gained,
+        "c": lost,
+        "p": mcnemar(gained, lost),
+        "crossed_st": float(a["crossed_fraction"].mean()),
+        "crossed_unst": float(b["crossed_fraction"].mean()),
+    }
+    out["holds"] = bool(out["crossed_unst"] > out["crossed_st"] and gained >= lost)
+    return out
+
+
 # -------------------------------------------------------------------------------- strategy
 
 
@@ -344,7 +390,7 @@ def strategy_table(df: pd.DataFrame) -> pd.DataFrame:
                 "corner_first": bool(tilt > CORNER_FIRST_DEG) if tilts else pd.NA,
             }
         )
-    return pd.DataFrame(out)
+    return _in_paper_order(pd.DataFrame(out))
 
 
 # ------------------------------------------------------------------------------ the cost
@@ -381,7 +427,7 @@ def cost_table(df: pd.DataFrame) -> pd.DataFrame:
                 "straight_J": float(robust["start_cost"].median()) if len(robust) else math.nan,
             }
         )
-    return pd.DataFrame(out)
+    return _in_paper_order(pd.DataFrame(out))
 
 
 # ------------------------------------------------------------------------- report section
@@ -430,9 +476,10 @@ def section(
     tests and the strategy before (``before``: jobs of the uncalibrated scene) and after."""
     lines, tables = ["## Calibration and predictions", ""], {}
     if calibration:
-        values = ", ".join(f"{k} = {v:g}" for k, v in calibration["values"].items())
+        order = calibration.get("order", list(calibration["values"]))
+        values = ", ".join(f"{k} = {calibration['values'][k]:g}" for k in order)
         lines += [
-            f"The calibration (`results/calibration`, {calibration['cells']} grid cells, "
+            f"The calibration study ({calibration['cells']} grid cells, "
             f"{calibration['trials']} pose trials of its own seed per row) chose {values}: "
             f"deviance {calibration['deviance']:.2f} of the paper's five base counts under the "
             "straight insertion (χ² 95 %, 5 df: 11.07). Pinned by the data: "
@@ -511,6 +558,19 @@ def section(
                 f"McNemar p = {_fmt_p(cross['p'])})"
             )
         lines.append("")
+    stab = stability_test(df)
+    if stab:
+        lines += [
+            "### Stability study, tested",
+            "",
+            f"- {'holds' if stab['holds'] else 'does NOT hold'}: without the stability cost the "
+            f"controls cross and fewer insertions succeed: DMP_unst crosses for "
+            f"{100 * stab['crossed_unst']:.1f} % of the time and succeeds {stab['DMP_unst']}/"
+            f"{stab['trials']}, DMP_st {100 * stab['crossed_st']:.1f} % and {stab['DMP_st']}/"
+            f"{stab['trials']} (b:c {stab['b']}:{stab['c']}, exact McNemar p = "
+            f"{_fmt_p(stab['p'])})",
+            "",
+        ]
     costs = cost_table(df)
     if not costs.empty and costs["robust_J"].notna().any():
         tables["cost"] = costs
