@@ -58,7 +58,7 @@ run: $(STAMP)
 # The whole paper: every experiment sweep, the sensitivity study, the success maps, the report
 # and the book (dvc.yaml); `study` adds the training study.
 repro: $(STAMP) $(MATHJAX)
-	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro book
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro report book
 
 study: $(STAMP)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training

@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +66,7 @@ __all__ = [
     "notebook_results",
     "pinned",
     "profiles",
+    "provenance",
     "row_label",
     "run_grid",
     "trained_check",
@@ -330,17 +332,40 @@ def trained_summary(jobs: pd.DataFrame) -> dict:
 # ------------------------------------------------------------------------------ figures, I/O
 
 
-def figures(df: pd.DataFrame, prof: pd.DataFrame, grid: Grid, folder: str | Path) -> list[Path]:
+def provenance(command: str) -> str:
+    """What made a figure: ``command``, the git commit and the machine (cores, architecture)."""
+    import os
+    import platform
+    import subprocess
+
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=GRID_FILE.parent,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    return f"{command} · commit {commit} · {os.cpu_count()}-core {platform.machine()} machine"
+
+
+def figures(
+    df: pd.DataFrame, prof: pd.DataFrame, grid: Grid, folder: str | Path, source: str = ""
+) -> list[Path]:
     """The profiles (one panel per quantity) and the deviance surface over the first two
-    quantities (least over the third), under ``folder``."""
+    quantities (least over the third), under ``folder``; ``source`` is stamped on each."""
     from mcexp.analysis import plots
 
     folder = Path(folder)
-    written = plots.save(plots.calibration_profiles(prof, grid), folder / "profiles")
+    fig = plots.stamp(plots.calibration_profiles(prof, grid), source)
+    written = plots.save(fig, folder / "profiles")
     if len(grid.quantities) >= 2:
         a, b = grid.quantities[0], grid.quantities[1]
         surface = df.groupby([a.name, b.name], as_index=False)["deviance"].min()
-        written += plots.save(plots.calibration_surface(surface, a, b), folder / "surface")
+        fig = plots.stamp(plots.calibration_surface(surface, a, b), source)
+        written += plots.save(fig, folder / "surface")
     return written
 
 
@@ -349,7 +374,6 @@ def notebook_results() -> Path:
     is absent a ``--quick`` stand-in run into the notebooks' cache (saying so)."""
     import os
     import subprocess
-    import sys
     import tempfile
 
     from mcexp.analysis.notebook import project_root, results_dir, shown
@@ -434,7 +458,10 @@ def main(argv: list[str] | None = None) -> None:
     best["wall_s"] = time.perf_counter() - started
     best["cells"] = len(df)
     checkpoint.save_json(out / "best.json", best)
-    figures(df, prof, grid, out / "figures")
+    command = "python -m mcexp.analysis.calibration " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
+    figures(df, prof, grid, out / "figures", provenance(command.strip()))
     values = ", ".join(f"{k}={v:g}" for k, v in best["values"].items())
     print(
         f"{len(df)} cells x {grid.trials} trials per row in {best['wall_s']:.1f} s; "

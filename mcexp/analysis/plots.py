@@ -33,6 +33,7 @@ __all__ = [
     "save",
     "sensitivity_heatmap",
     "squeeze_forces",
+    "stamp",
     "success_map",
     "success_scatter",
     "table1_seeds",
@@ -706,7 +707,9 @@ def calibration_profiles(prof: pd.DataFrame, grid):
     quantities; the χ² 95 % line for 5 df (consistent with the paper) and the profile's
     1-df interval (minimum + 3.84)."""
     qs = grid.quantities
-    fig, axes = plt.subplots(1, len(qs), figsize=(3.4 * len(qs) + 0.6, 3.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(qs), figsize=(3.4 * len(qs) + 0.6, 3.2), squeeze=False, sharey=True
+    )
     floor = float(prof["deviance"].min())
     for ax, q in zip(axes[0], qs, strict=True):
         sub = prof[prof["quantity"] == q.name].sort_values("value")
@@ -715,9 +718,11 @@ def calibration_profiles(prof: pd.DataFrame, grid):
         ax.axhline(11.07, color="#d95f02", ls="--", lw=1, label="χ² 95 %, 5 df")
         ax.axhline(floor + 3.84, color="0.4", ls=":", lw=1, label="profile 95 % (min + 3.84)")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         unit = "mm" if q.unit == "m" else q.unit
         ax.set_xlabel(f"{q.name} ({unit})" if unit else q.name)
-        ax.set_ylabel("deviance of the paper's base counts")
+    axes[0][0].set_ylabel("deviance of the paper's base counts")
     axes[0][0].legend(fontsize=8, loc="upper right")
     fig.suptitle(
         "Calibration: profile deviance of the paper's five base counts (straight insertion)",
@@ -762,4 +767,11 @@ def calibration_surface(surface: pd.DataFrame, a, b):
         "Deviance of the paper's base counts\n(outlined: ≤ 11.07, χ² 95 %, 5 df)", fontsize=9
     )
     fig.tight_layout()
+    return fig
+
+
+def stamp(fig, text: str):
+    """Write ``text`` (what made the figure: its command, commit and machine) small along the
+    figure's bottom edge; returns the figure."""
+    fig.text(0.01, -0.02, text, fontsize=6.5, color="0.35", ha="left", va="top")
     return fig
