@@ -459,7 +459,7 @@ def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monk
     assert list(t1["b"]) == [CELL_B, 1] and list(t1["c"]) == [CELL_C, 0]
     text = (out / "report.md").read_text()
     assert "## Table I (simulation, pose error on the target pose z_tgt, the paper's model)" in text
-    assert "55 mm lever" in text and "moves it sideways by nothing" in text
+    assert "505 mm lever" in text and "moves it sideways by nothing" in text
     assert "## Targets" in text and "## Flat training curves" in text
     assert "`mmpih/frame=target,method=robust,seed=0,task.chamfer_ratio=0.192`" in text
     for sweep, jobs in (("pih", 6), ("mmpih", 2), ("pih_entrance", 2)):

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from mcexp.analysis.report import collect, mcnemar, paired_discordant
+from mcexp.analysis.report import collect
+from mcexp.analysis.stats import mcnemar, paired_discordant
 from mcexp.experiment.jobfolder import check_out, read_trials, write_csv
 
 __all__ = ["KEY", "compare", "main", "pair", "summary"]

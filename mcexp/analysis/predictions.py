@@ -27,13 +27,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import fisher_exact, norm, wilcoxon
 
-from mcexp.analysis.report import (
-    ALPHA,
-    as_bool,
-    mcnemar,
-    paired_discordant,
-    table1_jobs,
-)
+from mcexp.analysis.stats import ALPHA, as_bool, mcnemar, paired_discordant
 from mcexp.core.paper import TABLE1
 from mcexp.experiment.jobfolder import read_trials
 
@@ -88,6 +82,16 @@ def trend_test(successes, trials, scores) -> tuple[float, float]:
         return math.nan, math.nan
     z = float(np.sum(t * (k - n * p)) / math.sqrt(var))
     return z, float(norm.sf(z))
+
+
+def table1_jobs(df: pd.DataFrame) -> pd.DataFrame:
+    """The Table I jobs (study ``table1``, tasks pih and mmpih) on the paper's target frame;
+    a table without ``study`` or ``frame`` counts as Table I on the target frame."""
+    if df.empty:
+        return df
+    study = df["study"] if "study" in df else pd.Series("table1", index=df.index)
+    frame = df["frame"] if "frame" in df else pd.Series("target", index=df.index)
+    return df[(study == "table1") & df["task"].isin(["pih", "mmpih"]) & (frame == "target")]
 
 
 # ----------------------------------------------------------- agreement with the paper's counts
@@ -145,7 +149,7 @@ def straight_table(df: pd.DataFrame) -> pd.DataFrame:
     held-out trials (the same trials robust faced), base's, the trials base's training won
     (``b``) and lost (``c``) against it, the exact McNemar p, and the paper's base count.
     Rows whose base jobs predate ``straight_success`` are left out."""
-    sel = table1_jobs(df, "target")
+    sel = table1_jobs(df)
     out = []
     if sel.empty:
         return pd.DataFrame()
@@ -301,12 +305,14 @@ def friction_tests(df: pd.DataFrame) -> dict:
                 "world_mu": world,
                 "successes": int(as_bool(trials["success"]).sum()),
                 "trials": len(trials),
-                "mean_squeeze_N": float(trials["mean_squeeze_N"].mean()),
+                "mean_squeeze_N": float(trials["mean_squeeze_N"].mean())
+                if "mean_squeeze_N" in trials
+                else math.nan,
             }
         )
     for world in (low, high):
         a, b = cells.get((low, world)), cells.get((high, world))
-        if a is None or b is None:
+        if a is None or b is None or "mean_squeeze_N" not in a or "mean_squeeze_N" not in b:
             continue
         pairs = a[["trial", "mean_squeeze_N"]].merge(
             b[["trial", "mean_squeeze_N"]], on="trial", suffixes=("_low", "_high")
@@ -371,8 +377,10 @@ def strategy_table(df: pd.DataFrame) -> pd.DataFrame:
     """Per Table I row and method (target frame): the largest rotation of the object over the
     trials (°, median over seeds), the median tilt from the hole as a corner first reaches the
     fixture (°, over all trials), and ``corner_first`` (that tilt > :data:`CORNER_FIRST_DEG`)."""
-    sel = table1_jobs(df, "target")
+    sel = table1_jobs(df)
     out = []
+    if sel.empty or "max_rotation_deg" not in sel:
+        return pd.DataFrame()
     for (task, ratio, method), g in sel.groupby(["task", "chamfer_ratio", "method"], sort=False):
         tilts = []
         for path in g["path"]:
@@ -403,13 +411,17 @@ def cost_table(df: pd.DataFrame) -> pd.DataFrame:
     paper's robust count would cost on average at those prices; ``robust_J`` and
     ``straight_J`` are the robust jobs' returned cost and their start's (the straight
     insertion) on their S training scenarios (medians over seeds)."""
-    sel = table1_jobs(df, "target")
+    sel = table1_jobs(df)
     out = []
+    if sel.empty:
+        return pd.DataFrame()
     for (task, ratio), g in sel.groupby(["task", "chamfer_ratio"], sort=False):
         base, robust = g[g["method"] == "base"], g[g["method"] == "robust"]
         if base.empty:
             continue
         trials = pd.concat([read_trials(p) for p in base["path"]], ignore_index=True)
+        if "cost" not in trials or not {"best_cost", "start_cost"} <= set(robust):
+            continue
         ok = as_bool(trials["success"])
         c_ok = float(trials.loc[ok, "cost"].median()) if ok.any() else math.nan
         c_fail = float(trials.loc[~ok, "cost"].median()) if (~ok).any() else math.nan

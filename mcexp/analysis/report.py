@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
-from scipy.stats import binomtest
 
 from mcexp.analysis import plots
+from mcexp.analysis.stats import ALPHA, as_bool, mcnemar, paired_discordant, wilson
 from mcexp.core.paper import FRICTION_CLAIM, STABILITY_CLAIM, TABLE1, TABLE1_REAL, successes
 from mcexp.core.paper import METHODS as PAPER_METHODS
 from mcexp.experiment import checkpoint
@@ -70,76 +70,11 @@ PROXY_METHODS = ("base", "robust", "robust_dr")
 """The methods of Table I in the proxy world: robust_dr is robust trained with the proxy's
 physics randomised over its scenarios."""
 METHOD_NAMES = {"base": "Base DMP", "robust": "Robust DMP", "robust_dr": "Robust DMP + DR"}
-PHYSICS = (
-    "pad1_mu_factor",
-    "pad2_mu_factor",
-    "hole_mu_factor",
-    "kc1_factor",
-    "kc2_factor",
-    "damping1_factor",
-    "damping2_factor",
-    "mass_factor",
-    "grasp_offset_mm",
-    "latency_steps",
-)
-"""The drawn physics columns of a proxy trial (``trials_proxy.csv``)."""
 DASH = "–"
 LEGACY_FRAME = "entrance"
 """The frame of job folders written before ``metrics.json`` recorded one."""
 TARGET_MEDIAN = 16
 """Target: the robust DMP's median over training seeds, successes of 20, on every row."""
-ALPHA = 0.05
-"""Target: robust beats base on every row at this McNemar level."""
-
-
-def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a success rate ``k/n`` (scipy's ``binomtest``)."""
-    if n <= 0:
-        return math.nan, math.nan
-    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
-    return float(ci.low), float(ci.high)
-
-
-def mcnemar(b: int, c: int) -> float:
-    """Two-sided exact McNemar p-value of ``b`` against ``c`` discordant pairs (1 if none)."""
-    if b + c == 0:
-        return 1.0
-    return float(binomtest(int(b), int(b + c), 0.5).pvalue)
-
-
-def as_bool(values: pd.Series) -> pd.Series:
-    if values.dtype == object:
-        return values.astype(str).str.strip().str.lower().isin(["true", "1", "1.0"])
-    return values.astype(bool)
-
-
-def paired_discordant(
-    base: pd.DataFrame, robust: pd.DataFrame, names: tuple[str, str] = ("base", "robust")
-) -> tuple[int, int, int]:
-    """Pair two ``trials.csv`` tables on ``trial``: ``(b, c, pairs)`` with ``b`` trials where
-    robust succeeds and base fails, ``c`` where base succeeds and robust fails.
-
-    Warns where the pairs' hole poses (or, for proxy trials, their drawn physics) differ;
-    ``names`` name the two in the warning."""
-    pose = [c for c in ("dx_mm", "dy_mm", "dtheta_deg") if c in base and c in robust]
-    physics = [c for c in PHYSICS if c in base and c in robust]
-    pairs = base[["trial", "success", *pose, *physics]].merge(
-        robust[["trial", "success", *pose, *physics]],
-        on="trial",
-        suffixes=("_base", "_robust"),
-        validate="1:1",
-    )
-    for columns, what in ((pose, "hole poses"), (physics, "proxy physics")):
-        for c in columns:
-            if not np.allclose(pairs[f"{c}_base"], pairs[f"{c}_robust"], atol=1e-6):
-                warnings.warn(
-                    f"paired trials differ in {c}: {names[0]} and {names[1]} were not tested "
-                    f"on the same {what}",
-                    stacklevel=2,
-                )
-                break
-    ok_b, ok_r = as_bool(pairs["success_base"]), as_bool(pairs["success_robust"])
-    return int((ok_r & ~ok_b).sum()), int((ok_b & ~ok_r).sum()), len(pairs)
 
 
 def _improvement(path: Path) -> float:

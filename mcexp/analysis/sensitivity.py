@@ -36,7 +36,7 @@ import pandas as pd
 import yaml
 
 from mcexp.analysis.probe import ROWS, straight_trials
-from mcexp.analysis.report import as_bool, mcnemar, paired_discordant
+from mcexp.analysis.stats import as_bool, mcnemar, paired_discordant
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import (
     CAMERA_SIGMA_THETA_DEG,
