@@ -52,6 +52,10 @@ def test_observations_judge_the_papers_four_claims():
     )
     obs = {o["claim"]: o for o in pred.observations(t1, proxy)}
     assert len(obs) == 4 and all(o["verdict"] == "holds" for o in obs.values())
+    # a base drop of 2 trials in 120 is no drop (Fisher's exact, one-sided)
+    small = proxy.assign(base_proxy_k=[39, 26])
+    third = next(o for o in pred.observations(t1, small) if "proxy" in o["claim"])
+    assert third["verdict"] == "does NOT hold" and third["p"] > 0.3
     # mmpih far easier than pih at 0.128 breaks the second claim
     easy = t1.copy()
     easy.loc[4, "base_k"] = 58

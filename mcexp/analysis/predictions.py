@@ -250,15 +250,16 @@ def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[di
         kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
         kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
         n = int(proxy["base_sim_n"].sum())
-        base_drop = kbp < kb
-        robust_holds = (kr - krp) <= max(1, round(0.05 * n))
+        p_base = float(fisher_exact([[kb, n - kb], [kbp, n - kbp]], alternative="greater")[1])
+        p_robust = float(fisher_exact([[kr, n - kr], [krp, n - krp]], alternative="greater")[1])
         out.append(
             {
                 "claim": "base drops from sim to the real world (proxy) while robust holds",
                 "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
-                "test": "counts pooled over rows and seeds; robust holds within 5 % of trials",
-                "p": math.nan,
-                "verdict": _verdict(bool(base_drop and robust_holds)),
+                "test": "Fisher's exact, one-sided, sim against proxy pooled over rows and "
+                f"seeds: base's drop p = {p_base:.2g}, robust's p = {p_robust:.2g}",
+                "p": p_base,
+                "verdict": _verdict(bool(p_base < ALPHA and not p_robust < ALPHA)),
             }
         )
     # 4. robust ≥ base on every row
@@ -572,15 +573,17 @@ def section(
         lines.append("")
     stab = stability_test(df)
     if stab:
+        crosses = stab["crossed_unst"] > stab["crossed_st"]
         lines += [
             "### Stability study, tested",
             "",
-            f"- {'holds' if stab['holds'] else 'does NOT hold'}: without the stability cost the "
-            f"controls cross and fewer insertions succeed: DMP_unst crosses for "
-            f"{100 * stab['crossed_unst']:.1f} % of the time and succeeds {stab['DMP_unst']}/"
-            f"{stab['trials']}, DMP_st {100 * stab['crossed_st']:.1f} % and {stab['DMP_st']}/"
-            f"{stab['trials']} (b:c {stab['b']}:{stab['c']}, exact McNemar p = "
-            f"{_fmt_p(stab['p'])})",
+            f"- {'holds' if crosses else 'does NOT hold'}: without the stability cost the "
+            f"controls cross: DMP_unst for {100 * stab['crossed_unst']:.1f} % of the time, "
+            f"DMP_st for {100 * stab['crossed_st']:.1f} %",
+            f"- {'holds' if stab['holds'] else 'does NOT hold'}: ... and at least as many "
+            f"insertions succeed with it: DMP_st {stab['DMP_st']}/{stab['trials']}, DMP_unst "
+            f"{stab['DMP_unst']}/{stab['trials']} (b:c {stab['b']}:{stab['c']}, exact McNemar "
+            f"p = {_fmt_p(stab['p'])})",
             "",
         ]
     costs = cost_table(df)
