@@ -175,7 +175,10 @@ def test_tiny_paper_draws_every_figure(tiny_results):
     ):
         for suffix in (".png", ".svg"):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
-    assert len(list((figs / "curves").glob("*.png"))) == sum(SWEEPS.values())
+    # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
+    # for their strategy alone)
+    reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith("_uncalibrated"))
+    assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
 
 
