@@ -162,7 +162,14 @@ def test_the_quick_study_writes_its_files_and_bad_input_is_one_line(tmp_path, ca
     best = json.loads((out / "best.json").read_text())
     cells = pd.read_csv(out / "cells.csv")
     assert len(cells) == best["cells"] == 8
-    assert best["deviance"] == pytest.approx(cells["deviance"].min()) or best["kept"]
+    # the chosen cell is the least deviance among the cells that keep the open quantities'
+    # earlier values (UNCALIBRATED), and the overall least is reported beside it
+    pool = cells
+    for name, value in best["kept"].items():
+        assert value == UNCALIBRATED[name]
+        pool = pool[np.isclose(pool[name], value)]
+    assert best["deviance"] == pytest.approx(pool["deviance"].min())
+    assert best["least_deviance"] == pytest.approx(cells["deviance"].min())
     assert (out / "figures" / "profiles.png").exists() and (
         out / "figures" / "surface.png"
     ).exists()
