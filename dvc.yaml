@@ -133,7 +133,7 @@ stages:
   # of Table I on the same calibration poses (never their test trials).
   calibration:
     cmd: >-
-      python -m mcexp.analysis.calibration --out results/calibration
+      mcexp calibration --out results/calibration
       --trained results/pih results/mmpih
     deps:
       - mcexp
@@ -186,13 +186,13 @@ stages:
       - results/stability
   sensitivity:
     cmd:
-      - python -m mcexp.analysis.sensitivity --out results/sensitivity
+      - mcexp sensitivity --out results/sensitivity
       - python -m mcexp +experiment=sensitivity -m hydra.sweep.dir=results/sensitivity/trained
       - >-
         python -m mcexp +experiment=sensitivity_theta -m
         hydra.sweep.dir=results/sensitivity/trained_theta
       - >-
-        python -m mcexp.analysis.sensitivity --out results/sensitivity
+        mcexp sensitivity --out results/sensitivity
         --trained results/sensitivity/trained results/sensitivity/trained_theta
     deps:
       - mcexp
@@ -223,37 +223,41 @@ stages:
     outs:
       - results/cmaes
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
-  # what each stopping rule would have spent and kept (python -m mcexp.experiment.convergence).
+  # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:
     cmd: >-
-      python -m mcexp.experiment.convergence results/pih results/mmpih results/cmaes
+      mcexp convergence results/pih results/mmpih results/cmaes
       --out results/convergence
     deps:
       - mcexp/__init__.py
       - mcexp/core
       - mcexp/sim
       - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
       - results/pih
       - results/mmpih
       - results/cmaes
     outs:
       - results/convergence
   # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
-  # (the reference) and at 1, 2, 2.5, 3.3 and 5 ms (python -m mcexp.experiment.fidelity).
+  # (the reference) and at 1, 2, 2.5, 3.3 and 5 ms (mcexp fidelity).
   fidelity:
     cmd: >-
-      python -m mcexp.experiment.fidelity results/pih results/mmpih --out results/fidelity
+      mcexp fidelity results/pih results/mmpih --out results/fidelity
     deps:
       - mcexp/__init__.py
       - mcexp/core
       - mcexp/sim
       - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
       - results/pih
       - results/mmpih
     outs:
       - results/fidelity
   maps:
-    cmd: python -m mcexp.analysis.maps results/pih results/mmpih --out results/maps
+    cmd: mcexp maps results/pih results/mmpih --out results/maps
     deps:
       - mcexp
       - results/pih
@@ -264,14 +268,15 @@ stages:
   # proxy's ranges alone at its extremes: the reality-gap rows and the gap sensitivity.
   transfer:
     cmd: >-
-      python -m mcexp.experiment.transfer results/pih results/mmpih results/pih_dr results/mmpih_dr
+      mcexp transfer results/pih results/mmpih results/pih_dr results/mmpih_dr
       results/friction --gaps --out results/transfer
     deps:
       - mcexp/__init__.py
-      - mcexp/__main__.py
       - mcexp/core
       - mcexp/sim
       - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
       - conf/world/proxy.yaml
       - results/pih
       - results/mmpih
@@ -282,7 +287,7 @@ stages:
       - results/transfer
   report:
     cmd: >-
-      python -m mcexp.analysis.report results/pih results/mmpih results/pih_dr results/mmpih_dr
+      mcexp report results/pih results/mmpih results/pih_dr results/mmpih_dr
       results/pih_entrance results/mmpih_entrance results/friction results/stability
       results/sensitivity --maps results/maps --transfer results/transfer
       --calibration results/calibration --uncalibrated results/pih_uncalibrated

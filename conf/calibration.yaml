@@ -1,4 +1,4 @@
-# The calibration study's declared grid (python -m mcexp.analysis.calibration; the
+# The calibration study's declared grid (mcexp calibration; the
 # `calibration` stage of dvc.yaml). Quantities the paper leaves open, each with the physical
 # range it may take and why; the grid's values lie inside that range. One set of values serves
 # every Table I row: the fit is the binomial likelihood of the paper's five simulated base
@@ -10,7 +10,7 @@ trials: 100     # pose trials per Table I row and grid cell (the same poses in e
 # Set for every cell without fitting (none: the fitted quantities are the only change).
 fixed: {}
 
-# Considered and not changed, with the evidence (python -m mcexp.analysis.probe KEY=VALUE):
+# Considered and not changed, with the evidence (mcexp probe KEY=VALUE):
 # k_c = 5000 N/m would make the grasp's Hessian the paper's reference K0 = diag(1e4, 1e4, 10)
 # (Eq. Hessian, 2 k_c = k_t). It does not move the fit: at a 300 mm peg the straight
 # insertion's counts are the same at 1000 and 5000 N/m (53, 42, 22, 35, 22 of 60), and at

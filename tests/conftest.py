@@ -76,7 +76,7 @@ def tiny_results(tmp_path_factory):
         ]
         run("mcexp", [*args, *TINY], root)
     run(
-        "mcexp.analysis.maps",
+        "mcexp.studies.maps",
         [
             f"{root}/results/pih",
             f"{root}/results/mmpih",
@@ -88,19 +88,19 @@ def tiny_results(tmp_path_factory):
         root,
     )
     run(
-        "mcexp.experiment.fidelity",
+        "mcexp.studies.fidelity",
         [f"{root}/results/pih", f"{root}/results/mmpih", "--random", "1", "--trials", "2"]
         + ["--out", f"{root}/results/fidelity"],
         root,
     )
     run(
-        "mcexp.experiment.transfer",
+        "mcexp.studies.transfer",
         [f"{root}/results/{s}" for s in TRANSFERRED]
         + ["--gaps", "--out", f"{root}/results/transfer"],
         root,
     )
     run(
-        "mcexp.analysis.calibration",
+        "mcexp.studies.calibration",
         ["--quick", "--trials", "2", "--out", f"{root}/results/calibration", "--trained"]
         + [f"{root}/results/pih", f"{root}/results/mmpih"],
         root,

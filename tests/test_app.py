@@ -210,7 +210,7 @@ def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
     for row in summary.itertuples():
         m = json.loads((sweep / row.folder / "metrics.json").read_text())
         assert row.success == f"{m['success']}/{m['trials']}" and row.status == "done"
-    assert "2/2 jobs done" in out and "the report: python -m mcexp.report" in out
+    assert "2/2 jobs done" in out and "the report: mcexp report" in out
     for name, folder in zip(summary["job"], summary["folder"], strict=True):
         # each job's own log names it on every line
         lines = (sweep / folder / "app.log").read_text().splitlines()

@@ -3,9 +3,11 @@
 import importlib
 
 import pytest
-from conftest import TINY
+from conftest import ROOT, TINY
 from hydra import compose, initialize_config_dir
 
+from mcexp import cli
+from mcexp.cli import COMMANDS
 from mcexp.experiment.app import CONF_DIR, precheck
 from mcexp.experiment.config import ConfigError
 from mcexp.experiment.job import run_job
@@ -41,10 +43,10 @@ def refused(capsys, module: str, argv: list[str]) -> str:
     "module",
     [
         "mcexp.analysis.report",
-        "mcexp.analysis.maps",
-        "mcexp.experiment.transfer",
-        "mcexp.experiment.fidelity",
-        "mcexp.experiment.convergence",
+        "mcexp.studies.maps",
+        "mcexp.studies.transfer",
+        "mcexp.studies.fidelity",
+        "mcexp.studies.convergence",
     ],
 )
 def test_an_unwritable_out_is_refused_before_any_work(module, job, blocked, capsys):
@@ -53,7 +55,7 @@ def test_an_unwritable_out_is_refused_before_any_work(module, job, blocked, caps
 
 
 def test_the_sensitivity_probe_refuses_an_unwritable_out(blocked, capsys):
-    line = refused(capsys, "mcexp.analysis.sensitivity", ["--out", str(blocked)])
+    line = refused(capsys, "mcexp.studies.sensitivity", ["--out", str(blocked)])
     assert "cannot write in" in line
 
 
@@ -76,12 +78,12 @@ def test_replay_refuses_a_folder_that_is_not_a_job(tmp_path, capsys):
 
 
 def test_bench_refuses_a_missing_convergence_table(tmp_path, capsys):
-    line = refused(capsys, "mcexp.experiment.bench", ["--convergence", str(tmp_path / "x.csv")])
+    line = refused(capsys, "mcexp.studies.bench", ["--convergence", str(tmp_path / "x.csv")])
     assert "no such file" in line
 
 
 def test_probe_refuses_an_unknown_field(capsys):
-    line = refused(capsys, "mcexp.analysis.probe", ["nonsense=1"])
+    line = refused(capsys, "mcexp.studies.probe", ["nonsense=1"])
     assert "'nonsense=1': expected KEY=VALUE" in line
 
 
@@ -92,28 +94,49 @@ def test_the_app_refuses_an_unwritable_output_folder(key, blocked):
         precheck(argv)
 
 
-@pytest.mark.parametrize(
-    ("short", "long"),
-    [
-        ("mcexp.replay", "mcexp.experiment.replay"),
-        ("mcexp.bench", "mcexp.experiment.bench"),
-        ("mcexp.report", "mcexp.analysis.report"),
-        ("mcexp.maps", "mcexp.analysis.maps"),
-        ("mcexp.probe", "mcexp.analysis.probe"),
-        ("mcexp.compare", "mcexp.analysis.compare"),
-    ],
-)
-def test_the_short_module_names_run_the_same_command(short, long):
-    assert importlib.import_module(short).main is importlib.import_module(long).main
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_each_mcexp_command_lists_its_arguments(name, capsys):
+    """``mcexp NAME --help`` is the module's own parser, named after the subcommand."""
+    if name == "run":  # the Hydra app has its own --help
+        module = importlib.import_module(COMMANDS[name][0])
+        assert module.main is importlib.import_module("mcexp.__main__").main
+        return
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([name, "--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: mcexp {name} ") and "options:" in out
+
+
+def test_mcexp_lists_every_command_and_refuses_an_unknown_one(capsys):
+    cli.main([])
+    listed = capsys.readouterr().out
+    assert all(f"  {name} " in listed for name in COMMANDS)
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["reprot"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown command 'reprot'" in err[0] and "report" in err[0]
+
+
+def test_the_console_script_is_declared():
+    import tomllib
+
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert meta["project"]["scripts"] == {"mcexp": "mcexp.cli:main"}
 
 
 @pytest.mark.slow
-def test_a_short_module_name_refuses_bad_input_in_one_line(tmp_path):
+def test_the_console_script_refuses_bad_input_in_one_line(tmp_path):
     import subprocess
     import sys
+    from pathlib import Path
 
+    script = Path(sys.executable).with_name("mcexp")  # the console script, installed beside python
     proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.replay", str(tmp_path)], capture_output=True, text=True
+        [str(script), "replay", str(tmp_path)],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

@@ -9,9 +9,9 @@ from conftest import TINY
 from hydra import compose, initialize_config_dir
 
 from mcexp.experiment.app import CONF_DIR
-from mcexp.experiment.convergence import Rule, main, settle_update, stop_update, study, summary
 from mcexp.experiment.job import run_job
 from mcexp.experiment.jobfolder import load_policy, read_trials
+from mcexp.studies.convergence import Rule, main, settle_update, stop_update, study, summary
 
 SHORT = [t for t in TINY if not t.startswith("budget.updates")]
 
@@ -110,8 +110,8 @@ def test_bad_folders_are_refused_in_one_line(tmp_path, capsys):
 def test_decided_after_counts_the_steps_past_a_lost_grasp():
     from types import SimpleNamespace
 
-    from mcexp.experiment.bench import decided_after
     from mcexp.sim.rollout import MAX_SPEED
+    from mcexp.studies.bench import decided_after
 
     # two rollouts of 10 steps: one loses its grasp at step 7 (1-based), one diverges at 3
     lay = SimpleNamespace(qvel=slice(0, 2), watched=np.array([0, 1]))
@@ -124,7 +124,7 @@ def test_decided_after_counts_the_steps_past_a_lost_grasp():
 
 
 def test_table1_estimate_sums_the_table_rows_rollouts():
-    from mcexp.experiment.bench import table1_estimate
+    from mcexp.studies.bench import table1_estimate
 
     conv = pd.DataFrame(
         {
@@ -142,7 +142,7 @@ def test_table1_estimate_sums_the_table_rows_rollouts():
 
 
 def test_table1_against_before_is_the_ratio_of_the_two_settings_times():
-    from mcexp.experiment.bench import table1_against_before
+    from mcexp.studies.bench import table1_against_before
 
     table = pd.DataFrame({"rule": ["full", "fast", "other"], "rollouts": [1000, 400, 50]})
     # 400 rollouts at 2 ms each against 1000 at 5 ms each
@@ -191,7 +191,7 @@ def test_the_budget_files_are_the_studys_full_and_fast_rules():
     import yaml
 
     from mcexp.experiment.app import CONF_DIR as conf
-    from mcexp.experiment.convergence import RULES
+    from mcexp.studies.convergence import RULES
 
     rules = {r.name: r for r in RULES}
     for name in ("full", "fast"):

@@ -3,7 +3,8 @@
 import pandas as pd
 import pytest
 
-from mcexp.experiment.fidelity import (
+from mcexp.sim.params import MIN_TIMECONST_STEPS
+from mcexp.studies.fidelity import (
     REFERENCE,
     STEPS,
     choose,
@@ -12,7 +13,6 @@ from mcexp.experiment.fidelity import (
     policies,
     summary,
 )
-from mcexp.sim.params import MIN_TIMECONST_STEPS
 
 
 def test_contact_time_constant_stays_stable_at_every_step():
@@ -44,8 +44,8 @@ def test_choose_takes_the_largest_step_as_faithful_as_today():
 
 
 def test_bench_fidelity_runs_the_study(capsys, monkeypatch):
-    import mcexp.experiment.fidelity as fid
-    from mcexp.experiment.bench import main
+    import mcexp.studies.fidelity as fid
+    from mcexp.studies.bench import main
 
     monkeypatch.setattr(fid, "policies", lambda paths, n: policies(paths, 1))
     monkeypatch.setattr(fid, "STEPS", (0.002, 0.005))

@@ -102,7 +102,7 @@ def test_make_book_refuses_a_missing_results_folder_first(tmp_path):
 def test_coverage_names_the_rows_shown_and_missing():
     import pandas as pd
 
-    from mcexp.analysis.notebook import coverage
+    from mcexp.notebook import coverage
 
     jobs = pd.DataFrame(
         {

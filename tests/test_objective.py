@@ -72,7 +72,7 @@ def test_policy_rate_must_fit_the_physics(objective):
 @pytest.mark.slow
 def test_bench_quick_reports_its_figures():
     proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.experiment.bench", "--quick", "--repeat", "1"],
+        [sys.executable, "-m", "mcexp.studies.bench", "--quick", "--repeat", "1"],
         capture_output=True,
         text=True,
         check=True,
@@ -104,7 +104,7 @@ def test_bench_quick_reports_its_figures():
 
 
 def test_a_paired_ratio_is_the_median_of_each_rounds_ratio():
-    from mcexp.experiment.bench import paired_ratio
+    from mcexp.studies.bench import paired_ratio
 
     # the best times pair round 1's 2.0 with round 3's 3.5 (2 / 3.5 = 0.57); the rounds'
     # own ratios are 0.5, 0.5 (round 2 slow for both, a load) and 0.86

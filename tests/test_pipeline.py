@@ -201,7 +201,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
     """Every results folder a notebook reads (through the notebook helpers) is a dependency
     of the book stage, and the stage depends on no other (results/training is read only
     where present: the training study stays outside the book's pipeline)."""
-    from mcexp.analysis.notebook import TRANSFERRED
+    from mcexp.notebook import TRANSFERRED
 
     read = set()
     for page in (ROOT / "notebooks").glob("*.md"):
@@ -211,7 +211,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read |= {"results/transfer", *(f"results/{s}" for s in TRANSFERRED)}
         if "success_maps(" in text:
             read.add("results/maps")
-        if "notebook_results()" in text:
+        if "sensitivity_results()" in text:
             read.add("results/sensitivity")
         if "calibration_results()" in text:
             read.add("results/calibration")

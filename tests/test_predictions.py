@@ -8,9 +8,9 @@ import pytest
 from scipy.stats import norm
 
 from mcexp.analysis import predictions as pred
-from mcexp.analysis.probe import straight_trials
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
+from mcexp.studies.probe import straight_trials
 
 
 def test_trend_z_squared_is_n_times_the_squared_correlation_of_outcome_and_score():

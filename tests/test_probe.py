@@ -2,8 +2,8 @@
 
 import pytest
 
-from mcexp.analysis.probe import main, straight_insertion
 from mcexp.core.uncertainty import PoseUncertainty
+from mcexp.studies.probe import main, straight_insertion
 
 
 def test_a_straight_insertion_at_the_exact_estimate_succeeds():

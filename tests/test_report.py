@@ -18,7 +18,6 @@ from matplotlib.collections import PathCollection
 from scipy.stats import binomtest
 
 from mcexp.analysis import plots, report
-from mcexp.analysis.notebook import by_method
 from mcexp.analysis.report import (
     PAPER_REAL,
     PAPER_TABLE1,
@@ -33,6 +32,7 @@ from mcexp.analysis.report import (
     table1_views,
     wilson,
 )
+from mcexp.notebook import by_method
 
 Z = NormalDist().inv_cdf(0.975)
 TRIALS = 20
@@ -507,7 +507,7 @@ def test_the_times_table_sums_a_probe_grid_and_reads_the_maps_timing(tmp_path):
 
 # ---------------------------------------------------------------------------------------------
 # The proxy world: Table I, the friction cross-test and the gap sensitivity
-# (mcexp.experiment.transfer's trials_proxy.csv and gaps.csv, made here by hand).
+# (mcexp.studies.transfer's trials_proxy.csv and gaps.csv, made here by hand).
 
 PHYSICS = ("pad1_mu_factor", "kc1_factor", "mass_factor", "grasp_offset_mm", "latency_steps")
 
@@ -1067,7 +1067,7 @@ def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
             "frame": ["target", "target"],
         }
     )
-    from mcexp.analysis.sensitivity import paper_base
+    from mcexp.studies.sensitivity import paper_base
 
     fig = plots.sensitivity_heatmap(df, paper=paper_base("pih"))
     titles = [ax.get_title() for ax in fig.axes[:2]]

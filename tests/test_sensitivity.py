@@ -10,11 +10,11 @@ import pandas as pd
 import pytest
 import yaml
 
-from mcexp.analysis import sensitivity
-from mcexp.analysis.probe import straight_insertion
 from mcexp.analysis.report import mcnemar
-from mcexp.analysis.sensitivity import Cell, grid_cells, probe_grid, trained_table
 from mcexp.sim.scene import TASKS, build_scene
+from mcexp.studies import sensitivity
+from mcexp.studies.probe import straight_insertion
+from mcexp.studies.sensitivity import Cell, grid_cells, probe_grid, trained_table
 
 
 def test_a_grid_cell_equals_the_probe_run_directly():
@@ -174,7 +174,7 @@ def test_quick_cli_writes_probe_csv_and_heatmaps(tmp_path):
 )
 def test_bad_cli_input_is_refused_in_one_line(args, tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.analysis.sensitivity", "--out", str(tmp_path / "o"), *args],
+        [sys.executable, "-m", "mcexp.studies.sensitivity", "--out", str(tmp_path / "o"), *args],
         capture_output=True,
         text=True,
         timeout=60,

@@ -1,4 +1,4 @@
-"""Finished policies in the proxy world: mcexp.experiment.transfer and a job's own proxy trials."""
+"""Finished policies in the proxy world: mcexp.studies.transfer and a job's own proxy trials."""
 
 import json
 
@@ -13,8 +13,8 @@ from mcexp.core.world import apply_bias
 from mcexp.experiment.app import CONF_DIR
 from mcexp.experiment.config import ConfigError
 from mcexp.experiment.job import proxy_trials, run_job
-from mcexp.experiment.transfer import in_both_worlds, main, proxy_ranges, transfer
 from mcexp.sim.scene import TASKS
+from mcexp.studies.transfer import in_both_worlds, main, proxy_ranges, transfer
 
 # three trials, so that a paired table has more than two rows
 SMALL = [o for o in TINY if not o.startswith("eval.trials=")] + ["eval.trials=3"]
@@ -91,12 +91,12 @@ def test_the_side_by_side_video_renders_from_saved_frames(jobs, tmp_path):
     called), with the recorded outcomes; the same video as simulating both worlds again."""
     from unittest import mock
 
-    from mcexp.experiment.transfer import side_by_side
+    from mcexp.studies.transfer import side_by_side
 
     transfer([jobs], tmp_path / "t", world=proxy_ranges())
     frames = np.load(tmp_path / "t" / "frames" / f"{jobs.name}__robust_dr.npz")
     assert frames["state"].shape[:2] == (3, len(frames["steps"]))
-    with mock.patch("mcexp.experiment.transfer.in_both_worlds", side_effect=AssertionError):
+    with mock.patch("mcexp.studies.transfer.in_both_worlds", side_effect=AssertionError):
         video, reasons = side_by_side(
             jobs / "robust_dr", tmp_path / "a.mp4", 1, transferred=tmp_path / "t"
         )

@@ -1,6 +1,6 @@
 # The default budget: stop once the incumbent improved by less than 1 % over 5 updates,
 # whatever the exploration, having improved by at least 5 % on its start; at most `updates`.
-# The convergence study (python -m mcexp.experiment.convergence): on the Table I rows it keeps
+# The convergence study (mcexp convergence): on the Table I rows it keeps
 # every held-out success of budget=full, paired trial by trial, with about 40 % of the robust
 # rollouts, but returns policies of higher cost J (README, "Rollouts to convergence").
 updates: 60

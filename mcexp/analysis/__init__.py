@@ -1,6 +1,7 @@
-"""What the experiments mean: tables and ``report.md`` (:mod:`.report`), figures
-(:mod:`.plots`), success maps (:mod:`.maps`), the straight-insertion probe and the sensitivity
-study (:mod:`.probe`, :mod:`.sensitivity`) and the notebooks' helpers (:mod:`.notebook`).
+"""What the experiments mean, read from finished job folders: tables and ``report.md``
+(:mod:`.report`), the calibration's predictions (:mod:`.predictions`), statistics
+(:mod:`.stats`), comparing two sweeps (:mod:`.compare`) and figures (:mod:`.plots`).
 
-The top layer: it may import every other; nothing imports it.
+It never simulates (an import contract holds it to that); studies that re-simulate live in
+:mod:`mcexp.studies`.
 """

@@ -1,4 +1,4 @@
-"""``python -m mcexp.compare A B``: what changed between two sweeps of the same jobs.
+"""``mcexp compare A B``: what changed between two sweeps of the same jobs.
 
 Two sweeps that differ in one setting (an optimiser option, a budget, a physics step) are
 paired job by job on what defines a job's row and seed (:data:`KEY`: task, chamfer ratio,
@@ -107,7 +107,7 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> None:
-    prog = "python -m mcexp.compare"
+    prog = "mcexp compare"
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     parser.add_argument("a", help="sweep folder A (the reference)")
     parser.add_argument("b", help="sweep folder B (the change)")

@@ -1,6 +1,6 @@
 """Every claim besides the calibrated base rows, judged as a prediction with a test each.
 
-The calibration study (:mod:`mcexp.analysis.calibration`) fits the scene's unstated quantities
+The calibration study (:mod:`mcexp.studies.calibration`) fits the scene's unstated quantities
 to the paper's five simulated base counts and nothing else.  What the report then says of the
 robust rows, of the paper's four observations, of the friction study and of the policies'
 strategy is a prediction of that one calibration.  This module holds those judgements; the

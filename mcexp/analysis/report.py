@@ -1,4 +1,4 @@
-"""``python -m mcexp.analysis.report SWEEP... [--maps D] [--transfer D] [--out D]``: tables.
+"""``mcexp report SWEEP... [--maps D] [--transfer D] [--out D]``: tables.
 
 Aggregates job folders (pandas) into Table I as CSV, Markdown and LaTeX: per (task, chamfer
 ratio) and method the success counts of every training seed (median, min–max), the counts
@@ -10,7 +10,7 @@ stability study when their jobs are among the inputs, every learning curve, the 
 regions, squeeze forces and trajectories, success scatters and success maps, and a
 ``report.md`` with the targets, the flat training curves and the wall times.
 
-With ``--transfer DIR`` (written by ``python -m mcexp.experiment.transfer``) the report also
+With ``--transfer DIR`` (written by ``mcexp transfer``) the report also
 tests the policies' transfer: Table I in the proxy world (``trials_proxy.csv``: sim beside proxy per
 method, base, robust and robust_dr, the paired McNemar tests in the proxy, the cost of domain
 randomisation, the paper's real-world numbers), the friction cross-test in the proxy, and the
@@ -388,7 +388,7 @@ def proxy_table(df: pd.DataFrame, trials_proxy: pd.DataFrame) -> pd.DataFrame:
     if missing:
         warnings.warn(
             f"no proxy trials for {len(missing)} job(s), e.g. {missing[0]}: run "
-            "python -m mcexp.experiment.transfer on their sweeps",
+            "mcexp transfer on their sweeps",
             stacklevel=2,
         )
     return _paper_order(pd.DataFrame(out))
@@ -861,7 +861,7 @@ def _times(df: pd.DataFrame) -> list[str]:
 def _stage_times(paths, maps: Path | None) -> list[str]:
     """Rows of the times table for the stages that are not sweeps: each probe grid
     (``probe.csv`` at or below ``paths``: its cells' summed wall time) and the success maps
-    (``timing.json`` written by :mod:`mcexp.analysis.maps`)."""
+    (``timing.json`` written by :mod:`mcexp.studies.maps`)."""
     lines = []
     grids = {p for path in map(Path, paths) for p in [path, *path.glob("**/")]}
     for folder in sorted(g for g in grids if (g / "probe.csv").exists()):
@@ -1072,10 +1072,10 @@ def _policy_figures(jobs: pd.DataFrame, label, stem: Path, claims: dict[str, str
     forces, paths = {}, {}
     for _, row in jobs.iterrows():
         nominal = read_nominal(row["path"])
-        if nominal is None:  # a folder from before jobs saved it: simulate it once more
-            from mcexp.experiment.replay import nominal as simulated
-
-            nominal = simulated(row["path"])
+        if nominal is None:
+            raise ValueError(
+                f"{row['path']}: no nominal.npz (written by every job since it was added)"
+            )
         forces[label(row)] = (nominal["time"], nominal["normal_force"])
         paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(
@@ -1171,19 +1171,15 @@ def _ranges_text(world: dict) -> str:
 
 def read_transfer(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict]:
     """``trials_proxy.csv``, ``gaps.csv`` (None without it) and ``transfer.json`` ({}
-    without it) of a folder written by ``python -m mcexp.experiment.transfer``."""
+    without it) of a folder written by ``mcexp transfer``."""
     folder = Path(folder)
     path = folder / "trials_proxy.csv"
     if not path.exists():
-        raise ValueError(
-            f"no trials_proxy.csv in {folder}: write it with python -m mcexp.experiment.transfer"
-        )
+        raise ValueError(f"no trials_proxy.csv in {folder}: write it with mcexp transfer")
     trials = pd.read_csv(path)
     lacking = [c for c in ("sweep", "job", "trial", "success") if c not in trials]
     if lacking:
-        raise ValueError(
-            f"{path}: no column {lacking[0]} (not written by mcexp.experiment.transfer?)"
-        )
+        raise ValueError(f"{path}: no column {lacking[0]} (not written by mcexp.studies.transfer?)")
     gaps = pd.read_csv(folder / "gaps.csv") if (folder / "gaps.csv").exists() else None
     if gaps is not None:
         lacking = [c for c in ("key", "level", "value", "success", "sim_success") if c not in gaps]
@@ -1213,7 +1209,7 @@ def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
     if gaps is None:
         return [], [
             *lines,
-            "No gaps.csv in the transfer folder (run mcexp.experiment.transfer --gaps).",
+            "No gaps.csv in the transfer folder (run mcexp.studies.transfer --gaps).",
             "",
         ]
     sel = table1_jobs(df, "target")
@@ -1247,8 +1243,8 @@ def report(
     uncalibrated=None,
 ) -> dict:
     """Write every table and figure for the job folders under ``paths`` into ``out``;
-    ``transfer``: a folder written by ``python -m mcexp.experiment.transfer`` (the proxy world);
-    ``calibration``: a folder written by ``python -m mcexp.analysis.calibration``;
+    ``transfer``: a folder written by ``mcexp transfer`` (the proxy world);
+    ``calibration``: a folder written by ``mcexp calibration``;
     ``uncalibrated``: sweeps of the scene before the calibration (``physics=uncalibrated``),
     for the policies' strategy before and after."""
     out = Path(out)
@@ -1320,9 +1316,7 @@ def _calibration_outputs(df, t1, pt, calibration, uncalibrated, out: Path, writt
     if calibration is not None:
         path = Path(calibration) / "best.json"
         if not path.exists():
-            raise ValueError(
-                f"no best.json in {calibration}: run python -m mcexp.analysis.calibration"
-            )
+            raise ValueError(f"no best.json in {calibration}: run mcexp calibration")
         best = json.loads(path.read_text())
     before = collect(uncalibrated) if uncalibrated else None
     lines, tables = predictions.section(df, t1, pt, best, before)
@@ -1350,25 +1344,21 @@ def _friction_proxy_outputs(df: pd.DataFrame, trials: pd.DataFrame, out: Path) -
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.analysis.report", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp report", description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="+", help="sweep or job folders")
     parser.add_argument("--out", default="results/report")
-    parser.add_argument(
-        "--maps", default=None, help="folder written by python -m mcexp.analysis.maps"
-    )
+    parser.add_argument("--maps", default=None, help="folder written by mcexp maps")
     parser.add_argument(
         "--transfer",
         default=None,
         metavar="DIR",
-        help="folder written by python -m mcexp.experiment.transfer (trials_proxy.csv, gaps.csv)",
+        help="folder written by mcexp transfer (trials_proxy.csv, gaps.csv)",
     )
     parser.add_argument(
         "--calibration",
         default=None,
         metavar="DIR",
-        help="folder written by python -m mcexp.analysis.calibration (best.json)",
+        help="folder written by mcexp calibration (best.json)",
     )
     parser.add_argument(
         "--uncalibrated",

@@ -1,4 +1,4 @@
-"""``python -m mcexp.experiment.replay JOB_DIR``: re-simulate a job's trials, render a video.
+"""``mcexp replay JOB_DIR``: re-simulate a job's trials, render a video.
 
 It rebuilds the scene from the job's ``config.yaml``, the controls from ``policy.npz`` alone,
 the hole poses from ``trials.csv``, checks that every trial ends as recorded, and writes
@@ -114,9 +114,7 @@ def replay(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.experiment.replay", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp replay", description=__doc__.split("\n")[0])
     parser.add_argument("job_dir", help="a job folder written by python -m mcexp")
     parser.add_argument("--trial", type=int, default=0, help="which trial to render")
     parser.add_argument("--out", default=None, help="video path (.mp4 or .gif)")

@@ -173,9 +173,7 @@ class SweepReport(Callback):
             f"\n{len(table)} jobs in {elapsed:.1f} min; {folder / SUMMARY}:\n"
             + table.to_string(index=False, float_format=lambda v: f"{v:.4g}")
             + "\n\nthe report: "
-            + shlex.join(
-                ["python", "-m", "mcexp.report", str(folder), "--out", f"{folder}/report"]
-            ),
+            + shlex.join(["mcexp", "report", str(folder), "--out", f"{folder}/report"]),
             flush=True,
         )
 

@@ -49,7 +49,7 @@ class TrainState:
     policy evaluated so far, flat ``(D,)``, and its cost) and the incumbent after every update
     (``incumbents``, one ``(D,)`` each).  A training is deterministic, so the one stopped
     after ``k`` updates is exactly this one's first ``k``: ``incumbents[k - 1]`` is the policy
-    it returns, whatever the stopping rule (what :mod:`mcexp.experiment.convergence` reads)."""
+    it returns, whatever the stopping rule (what :mod:`mcexp.studies.convergence` reads)."""
 
     optimizer: object
     rng: np.random.Generator

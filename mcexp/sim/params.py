@@ -19,7 +19,7 @@ MIN_TIMECONST_STEPS = 1.6
 (``refsafe``) would silently raise it to 2 steps; the scene disables that guard so that the
 contacts are the calibrated 4 ms at the 2.5 ms step (1.6 steps).  Measured: 1.6 steps held a
 grasp at rest with the same pad forces as at 2 ms and agreed with the 0.5 ms reference; 1.2
-steps (4 ms at 3⅓ ms) did not (the timestep study, :mod:`mcexp.experiment.fidelity`)."""
+steps (4 ms at 3⅓ ms) did not (the timestep study, :mod:`mcexp.studies.fidelity`)."""
 
 
 class SceneParamError(ValueError):
@@ -41,7 +41,7 @@ class SceneParams:
     peg width for one peg, the span of all pegs for several).  ``squeeze`` is how far each
     control starts inside the grasp face (the start's squeeze depth).  ``start_gap`` is the
     height of the peg tips above the hole's top surface at the start.  The peg's length is the
-    calibration study's (:mod:`mcexp.analysis.calibration`, ``conf/calibration.yaml``): a
+    calibration study's (:mod:`mcexp.studies.calibration`, ``conf/calibration.yaml``): a
     500 mm peg below a 50 mm grasp (the grasp centre 525 mm above the tips), fitted to the
     paper's five base counts; ``mu_hole = 0.5`` (plastic on plastic) and the 1 mm clearance
     are the values from before the study, which the fit leaves open.  :data:`UNCALIBRATED`
@@ -49,7 +49,7 @@ class SceneParams:
     the time constant of the pad and hole contacts (MuJoCo ``solref``): stiff enough that the
     pads sink well under a millimetre into the grasp faces, and at least
     :data:`MIN_TIMECONST_STEPS` steps.  The 2.5 ms ``timestep`` is the timestep study's
-    choice (:mod:`mcexp.experiment.fidelity`): the largest step whose outcomes agree with a
+    choice (:mod:`mcexp.studies.fidelity`): the largest step whose outcomes agree with a
     0.5 ms reference at least as often as the 2 ms used before.  ``with_hole=False`` keeps the
     fixture visible but lets nothing touch it (the free-grasp tests).
     """

@@ -23,11 +23,13 @@ from mcexp.experiment.jobfolder import find_jobs
 __all__ = [
     "SMALL",
     "by_method",
+    "calibration_results",
     "convergence",
     "coverage",
     "fidelity",
     "project_root",
     "results_dir",
+    "sensitivity_results",
     "shown",
     "success_maps",
     "sweep",
@@ -46,7 +48,7 @@ SMALL = [
 
 
 def project_root() -> Path:
-    return Path(__file__).resolve().parents[2]
+    return Path(__file__).resolve().parents[1]
 
 
 def results_dir() -> Path:
@@ -119,7 +121,7 @@ TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
 def transferred() -> tuple[Path, list[Path]]:
     """``(transfer folder, its sweeps)``: ``results/transfer`` (the proxy world's trials and
     gaps of :data:`TRANSFERRED`), or, where it is absent, ``python -m
-    mcexp.experiment.transfer --gaps`` run on the sweeps at hand (small stand-ins where those
+    mcexp.studies.transfer --gaps`` run on the sweeps at hand (small stand-ins where those
     are absent too)."""
     path = results_dir() / "transfer"
     sweeps = [sweep(stage) for stage in TRANSFERRED]
@@ -129,7 +131,7 @@ def transferred() -> tuple[Path, list[Path]]:
     cache = _cache() / "transfer"
     if not (cache / "gaps.csv").exists():
         subprocess.run(
-            [sys.executable, "-m", "mcexp.experiment.transfer", *map(str, sweeps), "--gaps"]
+            [sys.executable, "-m", "mcexp.studies.transfer", *map(str, sweeps), "--gaps"]
             + ["--out", str(cache)],
             check=True,
             capture_output=True,
@@ -169,8 +171,8 @@ def by_method(folder: Path, **where) -> dict[str, Path]:
 
 def success_maps(jobs: dict[str, Path]) -> dict:
     """Each job's success map: read from the ``maps`` stage's folder (``results/maps``),
-    computed on the stage's own grid (:data:`mcexp.analysis.maps.GRID`) where it is absent."""
-    from mcexp.analysis.maps import GRID, success_grid
+    computed on the stage's own grid (:data:`mcexp.studies.maps.GRID`) where it is absent."""
+    from mcexp.studies.maps import GRID, success_grid
 
     out, computed = {}, []
     for name, job in jobs.items():
@@ -217,7 +219,7 @@ def fidelity() -> pd.DataFrame:
     cache = _cache() / "fidelity"
     if not (cache / "summary.csv").exists():
         subprocess.run(
-            [sys.executable, "-m", "mcexp.experiment.fidelity", "--random", "2", "--trials", "4"]
+            [sys.executable, "-m", "mcexp.studies.fidelity", "--random", "2", "--trials", "4"]
             + ["--out", str(cache)],
             check=True,
             capture_output=True,
@@ -238,7 +240,7 @@ def convergence() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
         cache = _cache() / "convergence"
         if not (cache / "summary.csv").exists():
             subprocess.run(
-                [sys.executable, "-m", "mcexp.experiment.convergence", str(sweep("pih"))]
+                [sys.executable, "-m", "mcexp.studies.convergence", str(sweep("pih"))]
                 + ["--out", str(cache)],
                 check=True,
                 capture_output=True,
@@ -267,3 +269,93 @@ def coverage(jobs: pd.DataFrame) -> str:
             missing.append(f"{task} {ratio:g}")
     text = "rows shown: " + (", ".join(shown_rows) or "none")
     return text + ("; missing from these sweeps: " + ", ".join(missing) if missing else "")
+
+
+def calibration_results() -> Path:
+    """For the book: the calibration folder from ``$MCEXP_RESULTS``/``results``, or where it
+    is absent a ``--quick`` stand-in run into the notebooks' cache (saying so)."""
+    folder = results_dir() / "calibration"
+    if (folder / "best.json").exists():
+        print(f"results: {shown(folder)}")
+        return folder
+    cache = (
+        Path(
+            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
+        )
+        / "calibration"
+    )
+    if not (cache / "best.json").exists():
+        subprocess.run(
+            [sys.executable, "-m", "mcexp.studies.calibration", "--quick", "--out", str(cache)],
+            check=True,
+            capture_output=True,
+            cwd=project_root(),
+        )
+    print(
+        f"{shown(folder)} is absent: ran the quick grid instead (two values per quantity, "
+        f"6 trials) into {shown(cache)}; run `dvc repro calibration` for the full grid"
+    )
+    return cache
+
+
+def _stand_in(args: list[str]) -> None:
+    """Run ``python -m ARGS`` from the project's root; its stderr's tail on failure."""
+    proc = subprocess.run(
+        [sys.executable, "-m", *args],
+        capture_output=True,
+        text=True,
+        cwd=project_root(),
+        check=False,
+    )
+    if proc.returncode:
+        raise RuntimeError(proc.stderr[-2000:])
+
+
+def sensitivity_results(stage: str = "sensitivity") -> dict[str, Path]:
+    """For the book: the folders of ``probe.csv`` (``probe``) and of the trained sweeps
+    (``trained``), from ``$MCEXP_RESULTS``/``results``; where absent, a stand-in run (the quick
+    probe; the trained sweeps at :data:`mcexp.notebook.SMALL` size) into the
+    notebooks' cache."""
+    results = results_dir() / stage
+    cache = (
+        Path(
+            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
+        )
+        / stage
+    )
+    found: dict[str, Path] = {}
+    if (results / "probe.csv").exists():
+        print(f"results: {shown(results / 'probe.csv')}")
+        found["probe"] = results
+    else:
+        if not (cache / "probe.csv").exists():
+            _stand_in(["mcexp.studies.sensitivity", "--out", str(cache), "--quick"])
+        print(
+            f"{shown(results / 'probe.csv')} is absent: ran the quick probe grid instead into "
+            f"{shown(cache)}; "
+            "run `dvc repro sensitivity` for the full grid"
+        )
+        found["probe"] = cache
+    sweeps = {"trained": "sensitivity", "trained_theta": "sensitivity_theta"}
+    if all(find_jobs([results / name]) for name in sweeps):
+        print(f"results: {shown(results / 'trained')}, {shown(results / 'trained_theta')}")
+        found["trained"] = results
+        return found
+    for name, experiment in sweeps.items():
+        if not find_jobs([cache / name]):
+            _stand_in(
+                [
+                    "mcexp",
+                    f"+experiment={experiment}",
+                    "-m",
+                    *SMALL,
+                    f"hydra.sweep.dir={cache / name}",
+                ]
+            )
+    print(
+        f"{shown(results / 'trained')} is absent: trained a small configuration instead "
+        f"({' '.join(SMALL)}) into {shown(cache)}; run `dvc repro sensitivity` for the full "
+        "results"
+    )
+    found["trained"] = cache
+    return found

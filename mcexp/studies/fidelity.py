@@ -1,4 +1,4 @@
-"""``python -m mcexp.experiment.fidelity [SWEEP...]``: how the physics timestep changes outcomes.
+"""``mcexp fidelity [SWEEP...]``: how the physics timestep changes outcomes.
 
 A fixed set of policies (the finished jobs under the given sweeps, e.g. the Table I policies,
 plus random DMPs on ``pih``) runs on the same paired test trials at a reference step of 0.5 ms
@@ -163,25 +163,21 @@ def choose(table: pd.DataFrame) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.experiment.fidelity", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp fidelity", description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="*", help="sweep folders whose policies to compare")
     parser.add_argument("--random", type=int, default=6, help="random DMPs on pih")
     parser.add_argument("--trials", type=int, default=20, help="paired trials per policy")
     parser.add_argument("--out", default=None, help="write fidelity.csv and summary.csv here")
     args = parser.parse_args(argv)
-    check_out("mcexp.experiment.fidelity", args.out)
+    check_out("mcexp.studies.fidelity", args.out)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing or args.trials < 1 or args.random < 0:
         what = f"no such folder: {missing[0]}" if missing else "--trials >= 1, --random >= 0"
-        print(f"mcexp.experiment.fidelity: error: {what}", file=sys.stderr)
+        print(f"mcexp.studies.fidelity: error: {what}", file=sys.stderr)
         sys.exit(2)
     pols = policies(args.paths, args.random)
     if not pols:
-        print(
-            "mcexp.experiment.fidelity: error: no policies (no jobs, --random 0)", file=sys.stderr
-        )
+        print("mcexp.studies.fidelity: error: no policies (no jobs, --random 0)", file=sys.stderr)
         sys.exit(2)
     rows = compare(pols, args.trials)
     table = summary(rows)

@@ -1,6 +1,6 @@
 """Success maps: a trained policy over a regular grid of hole offsets (δx, δθ).
 
-``python -m mcexp.analysis.maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
+``mcexp maps JOB_DIR_OR_SWEEP... --out results/maps [--grid 9] [--span 3]``
 re-simulates each job's policy (``policy.npz``, in the scene of its ``config.yaml``) on an
 ``n × n`` grid of bore-entrance poses covering ±span standard deviations of the entrance's
 sideways offset (which the uncertainty's frame sets, :func:`~mcexp.core.uncertainty.
@@ -61,15 +61,13 @@ def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.analysis.maps", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp maps", description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="+", help="job folders or sweep folders")
     parser.add_argument("--out", default="results/maps", help="folder for the CSV files")
     parser.add_argument("--grid", type=int, default=GRID, help="points per axis")
     parser.add_argument("--span", type=float, default=3.0, help="half width in sigmas")
     args = parser.parse_args(argv)
-    check_out("python -m mcexp.analysis.maps", args.out)
+    check_out("mcexp maps", args.out)
     if args.grid < 2 or args.span <= 0:
         parser.error("--grid must be >= 2 and --span > 0")
     jobs = find_jobs(args.paths)

@@ -1,4 +1,4 @@
-"""``python -m mcexp.analysis.calibration --out DIR [--trials N] [--quick] [--trained SWEEP...]``.
+"""``mcexp calibration --out DIR [--trials N] [--quick] [--trained SWEEP...]``.
 
 The calibration study: the scene quantities the paper leaves open, fitted once for every row.
 
@@ -12,7 +12,7 @@ friction and stability studies) is then a prediction.
 
 The grid and the quantities' physical ranges and reasons are declared in
 ``conf/calibration.yaml`` (:func:`load_grid`).  Each grid cell runs the straight insertion
-(the untrained base DMP, :func:`~mcexp.analysis.probe.straight_trials`) on every Table I row,
+(the untrained base DMP, :func:`~mcexp.studies.probe.straight_trials`) on every Table I row,
 on ``trials`` hole poses drawn from the calibration's own seed, ``[seed, row index]``: the same
 poses in every cell (common random numbers, so the surface is smooth), and never the Table I
 test trials (``[eval.seed, training seed]``).  The cell's fit is the binomial deviance
@@ -45,7 +45,6 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp.analysis.predictions import CHI2_1DF_95, CHI2_5DF_95, deviance, fisher_p
-from mcexp.analysis.probe import ROWS, straight_trials
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty
 from mcexp.experiment import checkpoint
@@ -55,6 +54,7 @@ from mcexp.experiment.replay import load_job, simulate_job
 from mcexp.sim.params import UNCALIBRATED
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import SceneParams, build_scene
+from mcexp.studies.probe import ROWS, straight_trials
 
 __all__ = [
     "GRID_FILE",
@@ -63,7 +63,6 @@ __all__ = [
     "best_cell",
     "calibration_poses",
     "load_grid",
-    "notebook_results",
     "pinned",
     "profiles",
     "provenance",
@@ -159,7 +158,7 @@ def row_label(task: str, ratio: float) -> str:
 
 def calibration_poses(grid: Grid, row: int, geometry, trials: int | None = None) -> np.ndarray:
     """The calibration's hole poses of Table I row ``row`` (an index into
-    :data:`~mcexp.analysis.probe.ROWS`): generator entropy ``[grid.seed, row]``, the paper's
+    :data:`~mcexp.studies.probe.ROWS`): generator entropy ``[grid.seed, row]``, the paper's
     camera on the target pose."""
     return trial_poses([grid.seed, row], PoseUncertainty(), geometry, trials or grid.trials)
 
@@ -369,43 +368,8 @@ def figures(
     return written
 
 
-def notebook_results() -> Path:
-    """For the book: the calibration folder from ``$MCEXP_RESULTS``/``results``, or where it
-    is absent a ``--quick`` stand-in run into the notebooks' cache (saying so)."""
-    import os
-    import subprocess
-    import tempfile
-
-    from mcexp.analysis.notebook import project_root, results_dir, shown
-
-    folder = results_dir() / "calibration"
-    if (folder / "best.json").exists():
-        print(f"results: {shown(folder)}")
-        return folder
-    cache = (
-        Path(
-            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
-        )
-        / "calibration"
-    )
-    if not (cache / "best.json").exists():
-        subprocess.run(
-            [sys.executable, "-m", "mcexp.analysis.calibration", "--quick", "--out", str(cache)],
-            check=True,
-            capture_output=True,
-            cwd=project_root(),
-        )
-    print(
-        f"{shown(folder)} is absent: ran the quick grid instead (two values per quantity, "
-        f"6 trials) into {shown(cache)}; run `dvc repro calibration` for the full grid"
-    )
-    return cache
-
-
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.analysis.calibration", description=__doc__.split("\n")[2]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp calibration", description=__doc__.split("\n")[2])
     parser.add_argument("--out", default="results/calibration", help="output folder")
     parser.add_argument("--grid", default=str(GRID_FILE), help="the declared grid (YAML)")
     parser.add_argument("--trials", type=int, help="pose trials per row (default: the grid's)")
@@ -417,7 +381,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("set", nargs="*", help="grid overrides, KEY=VALUE (OmegaConf dot-list)")
     args = parser.parse_args(argv)
-    check_out("python -m mcexp.analysis.calibration", args.out)
+    check_out("mcexp calibration", args.out)
     sets = list(args.set)
     if args.trials is not None:
         sets.append(f"trials={args.trials}")
@@ -458,9 +422,7 @@ def main(argv: list[str] | None = None) -> None:
     best["wall_s"] = time.perf_counter() - started
     best["cells"] = len(df)
     checkpoint.save_json(out / "best.json", best)
-    command = "python -m mcexp.analysis.calibration " + " ".join(
-        argv if argv is not None else sys.argv[1:]
-    )
+    command = "mcexp calibration " + " ".join(argv if argv is not None else sys.argv[1:])
     figures(df, prof, grid, out / "figures", provenance(command.strip()))
     values = ", ".join(f"{k}={v:g}" for k, v in best["values"].items())
     print(

@@ -1,4 +1,4 @@
-"""``python -m mcexp.experiment.transfer SWEEP_DIR... [--out DIR] [--gaps] [--set KEY=VALUE ...]``.
+"""``mcexp transfer SWEEP_DIR... [--out DIR] [--gaps] [--set KEY=VALUE ...]``.
 
 Tests finished policies in the proxy world (:mod:`mcexp.core.world`), the stand-in for the paper's
 hardware: every job folder's policy runs on its own paired test trials (the hole poses of
@@ -260,9 +260,7 @@ def _parse_set(items: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.experiment.transfer", description=__doc__.split("\n")[2]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp transfer", description=__doc__.split("\n")[2])
     parser.add_argument("paths", nargs="+", help="sweep or job folders written by python -m mcexp")
     parser.add_argument("--out", default="results/transfer", help="output folder")
     parser.add_argument("--gaps", action="store_true", help="one range at a time, at its ends")
@@ -270,19 +268,19 @@ def main(argv: list[str] | None = None) -> None:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="change a proxy range"
     )
     args = parser.parse_args(argv)
-    check_out("mcexp.experiment.transfer", args.out)
+    check_out("mcexp.studies.transfer", args.out)
     try:
         world = proxy_ranges(_parse_set(args.set))
     except ConfigError as err:
-        print(f"mcexp.experiment.transfer: error: {err}", file=sys.stderr)
+        print(f"mcexp.studies.transfer: error: {err}", file=sys.stderr)
         sys.exit(2)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing:
-        print(f"mcexp.experiment.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
+        print(f"mcexp.studies.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
         sys.exit(2)
     if not find_jobs(args.paths):
         print(
-            f"mcexp.experiment.transfer: error: no finished job folder (with metrics.json) under "
+            f"mcexp.studies.transfer: error: no finished job folder (with metrics.json) under "
             f"{', '.join(args.paths)}",
             file=sys.stderr,
         )

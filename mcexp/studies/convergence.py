@@ -1,4 +1,4 @@
-"""``python -m mcexp.experiment.convergence SWEEP... --out DIR``: how many rollouts a training
+"""``mcexp convergence SWEEP... --out DIR``: how many rollouts a training
 needs, and what stopping earlier would have cost.
 
 A training is deterministic: the one that stops after ``k`` updates is exactly the first ``k``
@@ -15,7 +15,7 @@ without training again.  Per job this reports:
   and the curve not flat, :func:`mcexp.experiment.train.converged`): the update it stops at,
   the rollouts, the incumbent's cost, and the successes of its policy on the job's test
   trials, paired trial by trial with the job's own policy, in sim and in the proxy world
-  (``conf/world/proxy.yaml``, the same trials as :mod:`mcexp.experiment.transfer`'s): where
+  (``conf/world/proxy.yaml``, the same trials as :mod:`mcexp.studies.transfer`'s): where
   every policy succeeds in sim, the proxy is the harder yardstick.
 
 Before anything else it checks that the recorded incumbent of the job's last update is the
@@ -48,8 +48,8 @@ from mcexp.experiment.jobfolder import (
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
 from mcexp.experiment.train import converged
-from mcexp.experiment.transfer import job_cfg, proxy_ranges
 from mcexp.sim.rollout import Simulator
+from mcexp.studies.transfer import job_cfg, proxy_ranges
 
 __all__ = [
     "FULL",
@@ -256,24 +256,22 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.experiment.convergence", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp convergence", description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="+", help="sweep folders of finished jobs")
     parser.add_argument(
         "--out", default=None, help="write convergence.csv, curves.csv, summary.csv"
     )
     args = parser.parse_args(argv)
-    check_out("mcexp.experiment.convergence", args.out)
+    check_out("mcexp.studies.convergence", args.out)
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing:
-        print(f"mcexp.experiment.convergence: error: no such folder: {missing[0]}", file=sys.stderr)
+        print(f"mcexp.studies.convergence: error: no such folder: {missing[0]}", file=sys.stderr)
         sys.exit(2)
     jobs = find_jobs(args.paths)
     old = [j for j in jobs if "incumbents" not in np.load(j / "policy.npz").files]
     if not jobs or old:
         what = f"{old[0]} has no incumbents (made before jobs kept them)" if old else "no jobs"
-        print(f"mcexp.experiment.convergence: error: {what}", file=sys.stderr)
+        print(f"mcexp.studies.convergence: error: {what}", file=sys.stderr)
         sys.exit(2)
     per_job, curves = study(args.paths)
     table = summary(per_job)

@@ -1,4 +1,4 @@
-"""``python -m mcexp.experiment.bench``: where a training update's time goes, side by side.
+"""``mcexp bench``: where a training update's time goes, side by side.
 
 On the default ``pih`` scene and horizon it times, in one process:
 
@@ -17,7 +17,7 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
 - (d) evaluating a policy on 20 test trials in the proxy world (``conf/world/proxy.yaml``:
   per-trial physics, latency, noise, a camera bias) against (e) the same in ``sim``, each round
   on fresh trials so neither reuses models or settled starts, and d/e;
-- with ``--convergence`` (a :mod:`mcexp.experiment.convergence` table), the rollouts each
+- with ``--convergence`` (a :mod:`mcexp.studies.convergence` table), the rollouts each
   stopping rule spends on the Table I rows and the Table I time it implies on this machine:
   those rollouts at the measured update's seconds per rollout, and Table I's time now (the
   default budget at the default step) over its time before (``full`` at 2 ms), both at this
@@ -95,7 +95,7 @@ def _sequential(sim: Simulator, controls: np.ndarray, poses: np.ndarray) -> None
 
 def _proxy_against_sim(sim, dmp, goal, rng, *, repeat: int, trials: int = 20):
     """Best times of evaluating one policy on ``trials`` fresh trials in the proxy and in sim."""
-    from mcexp.experiment.transfer import proxy_ranges
+    from mcexp.studies.transfer import proxy_ranges
 
     ranges = WorldRanges(**proxy_ranges())
     unc, params = PoseUncertainty(), sim.scene.params
@@ -323,9 +323,7 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.experiment.bench", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp bench", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer rollouts, under a minute")
     parser.add_argument("--repeat", type=int, default=3, help="take the best of this many runs")
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo threads (cores)")
@@ -334,8 +332,7 @@ def main(argv: list[str] | None = None) -> None:
         nargs="*",
         metavar="SWEEP",
         default=None,
-        help="instead: the timestep fidelity study on these sweeps' policies "
-        "(python -m mcexp.experiment.fidelity)",
+        help="instead: the timestep fidelity study on these sweeps' policies (mcexp fidelity)",
     )
     parser.add_argument(
         "--convergence",
@@ -345,14 +342,14 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     if args.fidelity is not None:
-        from mcexp.experiment.fidelity import main as fidelity
+        from mcexp.studies.fidelity import main as fidelity
 
         fidelity(args.fidelity)
         return
     if args.convergence is not None and not Path(args.convergence).is_file():
         print(
-            f"mcexp.experiment.bench: error: --convergence {args.convergence}: no such file "
-            "(a convergence.csv of python -m mcexp.experiment.convergence)",
+            f"mcexp.studies.bench: error: --convergence {args.convergence}: no such file "
+            "(a convergence.csv of mcexp convergence)",
             file=sys.stderr,
         )
         sys.exit(2)

@@ -1,10 +1,10 @@
-"""``python -m mcexp.analysis.sensitivity --out DIR [--trials N] [--seeds N] [--trained D]``.
+"""``mcexp sensitivity --out DIR [--trials N] [--seeds N] [--trained D]``.
 
 The sensitivity study: where does the chamfer start to matter, and where does robust beat base?
 
 The probe grid runs the untrained straight insertion
-(:func:`~mcexp.analysis.probe.straight_trials`, the Θ = 0 DMP) on every Table I row
-(:data:`~mcexp.analysis.probe.ROWS`) × where the camera's pose error acts
+(:func:`~mcexp.studies.probe.straight_trials`, the Θ = 0 DMP) on every Table I row
+(:data:`~mcexp.studies.probe.ROWS`) × where the camera's pose error acts
 (:data:`FRAME_CELLS`: the bore entrance, a fixture frame 25 … 100 mm below it, the paper's
 target pose above it) × σθ scale (:data:`THETA_SCALES`) × σx scale (:data:`XY_SCALES`), each
 cell on ``trials × seeds`` test poses (generator entropy ``[2024, s]`` for ``s`` in
@@ -23,10 +23,6 @@ import argparse
 import itertools
 import json
 import math
-import os
-import subprocess
-import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +31,6 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from mcexp.analysis.probe import ROWS, straight_trials
 from mcexp.analysis.stats import as_bool, mcnemar, paired_discordant
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import (
@@ -49,6 +44,7 @@ from mcexp.experiment.jobfolder import check_out, find_jobs, read_trials, write_
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import REASONS
+from mcexp.studies.probe import ROWS, straight_trials
 
 __all__ = [
     "EVAL_SEED",
@@ -62,7 +58,6 @@ __all__ = [
     "chamfer_effect",
     "grid_cells",
     "heatmaps",
-    "notebook_results",
     "probe_grid",
     "run_probe",
     "trained_table",
@@ -374,73 +369,6 @@ def run_probe(
     return df
 
 
-def _stand_in(args: list[str]) -> None:
-    """Run ``python -m ARGS`` from the project's root; its stderr's tail on failure."""
-    from mcexp.analysis.notebook import project_root
-
-    proc = subprocess.run(
-        [sys.executable, "-m", *args],
-        capture_output=True,
-        text=True,
-        cwd=project_root(),
-        check=False,
-    )
-    if proc.returncode:
-        raise RuntimeError(proc.stderr[-2000:])
-
-
-def notebook_results(stage: str = "sensitivity") -> dict[str, Path]:
-    """For the book: the folders of ``probe.csv`` (``probe``) and of the trained sweeps
-    (``trained``), from ``$MCEXP_RESULTS``/``results``; where absent, a stand-in run (the quick
-    probe; the trained sweeps at :data:`mcexp.analysis.notebook.SMALL` size) into the
-    notebooks' cache."""
-    from mcexp.analysis.notebook import SMALL, results_dir, shown
-
-    results = results_dir() / stage
-    cache = (
-        Path(
-            os.environ.get("MCEXP_NOTEBOOK_CACHE", Path(tempfile.gettempdir()) / "mcexp-notebooks")
-        )
-        / stage
-    )
-    found: dict[str, Path] = {}
-    if (results / "probe.csv").exists():
-        print(f"results: {shown(results / 'probe.csv')}")
-        found["probe"] = results
-    else:
-        if not (cache / "probe.csv").exists():
-            _stand_in(["mcexp.analysis.sensitivity", "--out", str(cache), "--quick"])
-        print(
-            f"{shown(results / 'probe.csv')} is absent: ran the quick probe grid instead into "
-            f"{shown(cache)}; "
-            "run `dvc repro sensitivity` for the full grid"
-        )
-        found["probe"] = cache
-    sweeps = {"trained": "sensitivity", "trained_theta": "sensitivity_theta"}
-    if all(find_jobs([results / name]) for name in sweeps):
-        print(f"results: {shown(results / 'trained')}, {shown(results / 'trained_theta')}")
-        found["trained"] = results
-        return found
-    for name, experiment in sweeps.items():
-        if not find_jobs([cache / name]):
-            _stand_in(
-                [
-                    "mcexp",
-                    f"+experiment={experiment}",
-                    "-m",
-                    *SMALL,
-                    f"hydra.sweep.dir={cache / name}",
-                ]
-            )
-    print(
-        f"{shown(results / 'trained')} is absent: trained a small configuration instead "
-        f"({' '.join(SMALL)}) into {shown(cache)}; run `dvc repro sensitivity` for the full "
-        "results"
-    )
-    found["trained"] = cache
-    return found
-
-
 class _Parser(argparse.ArgumentParser):
     """Refuses bad arguments in one line on stderr (exit status 2)."""
 
@@ -459,9 +387,7 @@ def _positive(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = _Parser(
-        prog="python -m mcexp.analysis.sensitivity", description=__doc__.split("\n")[2]
-    )
+    parser = _Parser(prog="mcexp sensitivity", description=__doc__.split("\n")[2])
     parser.add_argument("--out", default="results/sensitivity", help="output folder")
     parser.add_argument(
         "--trials", type=_positive, default=None, help="test poses per seed (20; quick: 4)"
@@ -477,7 +403,7 @@ def main(argv: list[str] | None = None) -> None:
         help="tabulate these finished trained sweeps into trained.csv (no probe run)",
     )
     args = parser.parse_args(argv)
-    check_out("python -m mcexp.analysis.sensitivity", args.out)
+    check_out("mcexp sensitivity", args.out)
     out = Path(args.out)
     if args.trained:
         missing = [p for p in args.trained if not find_jobs([p])]

@@ -1,4 +1,4 @@
-"""``python -m mcexp.analysis.probe [KEY=VALUE ...]``: a straight insertion per Table I row.
+"""``mcexp probe [KEY=VALUE ...]``: a straight insertion per Table I row.
 
 A calibration aid: the Θ = 0 DMP (straight down from the start grasp to a full insertion at the
 estimated pose, no training) on the paired test poses of every Table I row, with scene
@@ -65,9 +65,7 @@ def _value(text: str):
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="python -m mcexp.analysis.probe", description=__doc__.split("\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="mcexp probe", description=__doc__.split("\n")[0])
     parser.add_argument("overrides", nargs="*", help="SceneParams fields, KEY=VALUE")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=2024)
