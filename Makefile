@@ -4,16 +4,26 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test test-fast lint run repro study book book-results lab clean
+.PHONY: install lock test test-fast lint run repro study book book-results lab clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
-# Reinstall whenever the package metadata changes.
-$(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e '.[dev,pipeline,book]'
+# Every package at the version pinned in the lock (the versions the recorded results were made
+# with); reinstall whenever the package metadata or the lock changes.
+LOCK := requirements.lock
+$(STAMP): pyproject.toml $(LOCK) | $(PY)
+	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book]'
 	touch $(STAMP)
+
+# Refresh the lock from pyproject.toml's ranges (Linux x86_64, this Python), keeping every pin
+# that still fits them; `make lock UPGRADE=1` moves each package to its newest allowed version.
+lock: | $(PY)
+	$(PY) -m pip install --quiet 'uv>=0.9,<1'
+	$(VENV)/bin/uv pip compile pyproject.toml --extra dev --extra pipeline --extra book \
+	  --extra notebook --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
+	  $(if $(UPGRADE),--upgrade) --quiet -o $(LOCK)
 
 # MathJax from the npm registry, served from the book's own static files (no CDN).
 MATHJAX := book/_static/mathjax/tex-chtml.js
@@ -28,8 +38,8 @@ install: $(STAMP)
 # results/ (or MCEXP_RESULTS).
 LAB_STAMP := $(VENV)/.lab
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
-$(LAB_STAMP): pyproject.toml notebooks/lab-settings.json | $(STAMP)
-	$(PY) -m pip install --quiet -e '.[dev,pipeline,book,notebook]'
+$(LAB_STAMP): pyproject.toml $(LOCK) notebooks/lab-settings.json | $(STAMP)
+	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
 	mkdir -p $(dir $(LAB_SETTINGS)) && cp notebooks/lab-settings.json $(LAB_SETTINGS)
 	touch $(LAB_STAMP)
 

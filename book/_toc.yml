@@ -17,7 +17,10 @@ parts:
       - file: notebooks/09_sensitivity
       - file: notebooks/10_reality_gap
       - file: findings
+      - file: performance
   - caption: Using mcexp
     chapters:
+      - file: usage
+      - file: library
       - file: reproduce
       - file: add_task
