@@ -320,8 +320,11 @@ stages:
       - book/intro.md
       - book/reproduce.md
       - book/findings.md
-      - README.md
+      - book/performance.md
+      - book/usage.md
+      - book/library.md
       - book/add_task.md
+      - book/_static/table1_seeds.png
       - results/pih
       - results/mmpih
       - results/pih_dr

@@ -2,7 +2,8 @@
 # whatever the exploration, having improved by at least 5 % on its start; at most `updates`.
 # The convergence study (mcexp convergence): on the Table I rows it keeps
 # every held-out success of budget=full, paired trial by trial, with about 40 % of the robust
-# rollouts, but returns policies of higher cost J (README, "Rollouts to convergence").
+# rollouts, but returns policies of higher cost J (the book's "Performance", "Rollouts to
+# convergence").
 updates: 60
 tol: 0.01
 patience: 5

@@ -1,6 +1,6 @@
-# MuJoCo physics shared by every task and row (calibrated once; see the README).
+# MuJoCo physics shared by every task and row (calibrated once; see the book's "Calibration").
 # k_c: the pads' impedance (N/m), damping (N s/m); 2.5 ms steps (the timestep study's choice:
-# mcexp fidelity, README) with a 4 ms contact time constant.
+# mcexp fidelity, the book's "Performance") with a 4 ms contact time constant.
 kc: 1000.0
 damping: 20.0
 gravity: 9.81

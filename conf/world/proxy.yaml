@@ -1,7 +1,7 @@
 # A reality-gap proxy for the paper's hardware (two 2-DOF HEBI linkages, printed parts, an
 # AprilTag camera): each test trial draws its own physics from these ranges and one camera bias
-# is shared by every trial of a run (mcexp.core.world). Why each value: the README's "The proxy
-# world". Relative ranges are fractions of the model's value (0.3 is ±30 %).
+# is shared by every trial of a run (mcexp.core.world). Why each value: the book's chapter "The
+# reality gap". Relative ranges are fractions of the model's value (0.3 is ±30 %).
 name: proxy
 pad_mu: 0.3           # pad–object friction, each pad its own draw
 hole_mu: 0.3          # peg–hole friction

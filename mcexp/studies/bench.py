@@ -18,10 +18,10 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
   per-trial physics, latency, noise, a camera bias) against (e) the same in ``sim``, each round
   on fresh trials so neither reuses models or settled starts, and d/e;
 - with ``--convergence`` (a :mod:`mcexp.studies.convergence` table), the rollouts each
-  stopping rule spends on the Table I rows and the Table I time it implies on this machine:
-  those rollouts at the measured update's seconds per rollout, and Table I's time now (the
-  default budget at the default step) over its time before (``full`` at 2 ms), both at this
-  run's rates (:func:`table1_against_before`).
+  stopping rule spends on the Table I rows and the Table I time it implies on the machine it
+  runs on: those rollouts at the measured update's seconds per rollout, and Table I's time at
+  the default budget and step over its time at the earlier ones (``full`` at 2 ms), both at
+  this run's rates (:func:`table1_against_before`).
 
 The last line is one JSON object.  Each time is the best of ``--repeat`` interleaved runs,
 the usual way to time on a shared machine; each ratio is given from those best times and as
@@ -159,9 +159,9 @@ def table1_estimate(convergence: pd.DataFrame, s_per_rollout: float) -> pd.DataF
 def table1_against_before(
     table: pd.DataFrame, s_per_rollout: float, s_per_rollout_before: float
 ) -> float:
-    """Table I's time at today's defaults over its time at the settings before the speed work,
-    both from one run's measured rates: the default rule's (``fast``) rollouts at today's step
-    against ``full``'s rollouts at the 2 ms step (:data:`BASELINE_STEP`).  It does not depend
+    """Table I's time at the defaults over its time at the settings before the speed work,
+    both from one run's measured rates: the default rule's (``fast``) rollouts at the default
+    step against ``full``'s rollouts at the 2 ms step (:data:`BASELINE_STEP`).  It does not depend
     on how fast the machine happens to be, so it compares across machines and runs.  A table
     from before the ``full`` rule was named so calls it ``default``; NaN if a rule is missing."""
     rollouts = table.set_index("rule")["rollouts"]
@@ -289,8 +289,9 @@ def run(
             + table.to_string(index=False, float_format=lambda v: f"{v:.1f}")
         )
         print(
-            f"Table I now (budget fast, {params.timestep * 1e3:g} ms) against before (budget "
-            f"full, {BASELINE_STEP * 1e3:g} ms), at this run's rates: {against_before:.3f}"
+            f"Table I at the defaults (budget fast, {params.timestep * 1e3:g} ms) against the "
+            f"earlier ones (budget full, {BASELINE_STEP * 1e3:g} ms), at this run's rates: "
+            f"{against_before:.3f}"
         )
     result = {
         "raw_steps_per_s": raw_rate,

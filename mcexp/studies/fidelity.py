@@ -15,8 +15,8 @@ stay stable.  Per step it reports, against the reference on the same policy and 
 - ``steps_per_s`` and ``s_per_rollout``: MuJoCo's speed and a 2 s rollout's time.
 
 The largest step whose agreement is at least that of 2 ms (the step every result was made
-with before this study, :data:`BASELINE`) is the one a faster default may take: the default is
-now 2.5 ms, chosen so.  ``fidelity.csv`` holds every row.
+with before this study, :data:`BASELINE`) is the one a faster default may take: the default,
+2.5 ms, was chosen so.  ``fidelity.csv`` holds every row.
 """
 
 from __future__ import annotations

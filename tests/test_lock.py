@@ -1,0 +1,102 @@
+"""requirements.lock pins what pyproject.toml asks for, within its ranges, and make installs
+from it."""
+
+import re
+import tomllib
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
+from packaging.version import Version
+
+ROOT = Path(__file__).resolve().parents[1]
+PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+# The extras `make install` and `make lab` install, all constrained by the one lock.
+EXTRAS = ("dev", "pipeline", "book", "notebook")
+
+
+def read_lock(text: str) -> dict[str, Version]:
+    """``name == version`` of every package a pip constraints file pins; a line that is
+    neither a comment nor such a pin is an error."""
+    pins: dict[str, Version] = {}
+    for number, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        match = re.fullmatch(r"([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;]+)", line)
+        assert match, f"requirements.lock line {number} is not a pin: {line!r}"
+        name = canonicalize_name(match.group(1))
+        assert name not in pins, f"{name} is pinned twice"
+        pins[name] = Version(match.group(2))
+    return pins
+
+
+LOCK = read_lock((ROOT / "requirements.lock").read_text())
+
+
+def direct_requirements() -> list[Requirement]:
+    names = list(PROJECT["dependencies"])
+    for extra in EXTRAS:
+        names += PROJECT["optional-dependencies"][extra]
+    return [Requirement(r) for r in names]
+
+
+def test_read_lock_takes_pins_and_refuses_ranges():
+    assert read_lock("# made by make lock\nDm_Control==1.0.53  # via mcexp\n\n") == {
+        "dm-control": Version("1.0.53")
+    }
+    try:
+        read_lock("numpy>=2\n")
+    except AssertionError as err:
+        assert "line 1 is not a pin" in str(err)
+    else:
+        raise AssertionError("a range was taken for a pin")
+
+
+def test_the_lock_pins_every_direct_dependency_within_its_range():
+    requirements = direct_requirements()
+    assert {"mujoco", "dm-control", "numpy", "pytest-cov"} <= {
+        canonicalize_name(r.name) for r in requirements
+    }
+    for requirement in requirements:
+        name = canonicalize_name(requirement.name)
+        assert name in LOCK, f"requirements.lock does not pin {name}"
+        assert requirement.specifier.contains(LOCK[name], prereleases=True), (
+            f"{name}=={LOCK[name]} is outside pyproject.toml's {requirement.specifier}"
+        )
+
+
+def test_the_lock_is_closed_over_what_its_installed_packages_require():
+    if Version(metadata.version("mujoco")) != LOCK["mujoco"]:
+        pytest.skip("this environment was not installed from requirements.lock")
+    checked = 0
+    for dist in metadata.distributions():
+        name = canonicalize_name(dist.metadata["Name"])
+        if LOCK.get(name) != Version(dist.version):
+            continue  # not installed from the lock (or not at all): nothing to read
+        for line in dist.requires or []:
+            requirement = Requirement(line)
+            if requirement.marker and not requirement.marker.evaluate({"extra": ""}):
+                continue  # an extra of that package, or another platform's
+            needed = canonicalize_name(requirement.name)
+            assert needed in LOCK, f"{name} needs {needed}, which the lock does not pin"
+            assert requirement.specifier.contains(LOCK[needed], prereleases=True), (
+                f"{name} needs {requirement}; the lock pins {needed}=={LOCK[needed]}"
+            )
+        checked += 1
+    assert checked >= len(PROJECT["dependencies"])
+
+
+def test_make_installs_from_the_lock_and_says_how_to_refresh_it():
+    make = (ROOT / "Makefile").read_text()
+    stamp = re.search(r"^\$\(STAMP\): (.*)$", make, flags=re.M).group(1)
+    assert "$(LOCK)" in stamp.split("|")[0] and "LOCK := requirements.lock" in make
+    installs = re.findall(r"pip install --quiet (.*)$", make, flags=re.M)
+    project = [i for i in installs if "-e '." in i]
+    assert project and all(i.startswith("-c $(LOCK) ") for i in project), project
+    assert "-c $(LOCK) -e '.[dev,pipeline,book]'" in make
+    assert re.search(r"^lock: ", make, flags=re.M) and "uv pip compile pyproject.toml" in make
+    for extra in EXTRAS:
+        assert f"--extra {extra}" in make, extra
