@@ -26,6 +26,9 @@ CHAPTERS = [
     "notebooks/09_sensitivity",
     "notebooks/10_reality_gap",
     "findings",
+    "performance",
+    "usage",
+    "library",
     "reproduce",
     "add_task",
 ]
@@ -83,6 +86,14 @@ def test_every_chapter_is_built_without_warnings(built):
     assert "Chosen: peg_length" in calibration and "observations, as predictions" in calibration
     gap = (html / "notebooks" / "10_reality_gap.html").read_text()
     assert gap.count("<video") == 1 and ", proxy <b>" in gap and "is absent" not in gap
+    assert "grasp_offset" in gap and "an assumption" in gap  # the proxy's ranges, and why
+    assert "One set of values for every row" in calibration
+    # the findings are the book's own page now, with the recorded Table I figure
+    findings = (html / "findings.html").read_text()
+    assert "Base rows consistent with the paper" in findings and "table1_seeds.png" in findings
+    assert (html / "_images" / "table1_seeds.png").exists()
+    performance = (html / "performance.html").read_text()
+    assert "Rollouts to convergence" in performance and "2-core" in performance
 
 
 def test_the_book_needs_no_network(built):
