@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("mcexp.analysis.report", "tables, figures and report.md of finished sweeps"),
     "compare": ("mcexp.analysis.compare", "what changed between two sweeps of the same jobs"),
     "replay": ("mcexp.experiment.replay", "re-simulate a job's trial: video and outcome check"),
+    "upgrade": ("mcexp.experiment.upgrade", "older job folders in the current format"),
     "maps": ("mcexp.studies.maps", "success maps over the hole's offset"),
     "probe": ("mcexp.studies.probe", "the straight insertion on Table I's rows"),
     "calibration": ("mcexp.studies.calibration", "fit the scene's open quantities"),

@@ -7,7 +7,6 @@ cache folder and say so, so every notebook runs on its own.
 
 from __future__ import annotations
 
-import json
 import os
 import shlex
 import subprocess
@@ -18,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from mcexp.experiment.jobfolder import find_jobs
+from mcexp.experiment.jobfolder import find_jobs, read_metrics
 
 __all__ = [
     "SMALL",
@@ -123,9 +122,11 @@ def transferred() -> tuple[Path, list[Path]]:
     gaps of :data:`TRANSFERRED`), or, where it is absent, ``python -m
     mcexp.studies.transfer --gaps`` run on the sweeps at hand (small stand-ins where those
     are absent too)."""
+    from mcexp.studies.transfer import TRIALS
+
     path = results_dir() / "transfer"
     sweeps = [sweep(stage) for stage in TRANSFERRED]
-    if (path / "trials_proxy.csv").exists() and (path / "gaps.csv").exists():
+    if (path / TRIALS).exists() and (path / "gaps.csv").exists():
         print(f"results: {shown(path)}")
         return path, sweeps
     cache = _cache() / "transfer"
@@ -143,10 +144,6 @@ def transferred() -> tuple[Path, list[Path]]:
     return cache, sweeps
 
 
-MISSING = {"frame": "entrance"}
-"""What a key of ``metrics.json`` means where an older job folder lacks it."""
-
-
 def by_method(folder: Path, **where) -> dict[str, Path]:
     """Job folders under ``folder`` keyed by ``method``, among those whose metrics match
     ``where`` (e.g. ``chamfer_ratio=0.128, seed=0``: one training seed's policies).
@@ -156,8 +153,8 @@ def by_method(folder: Path, **where) -> dict[str, Path]:
     """
     found: dict[str, list[Path]] = {}
     for job in find_jobs([folder]):
-        metrics = json.loads((job / "metrics.json").read_text())
-        if all(metrics.get(k, MISSING.get(k)) == v for k, v in where.items()):
+        metrics = read_metrics(job).to_json()  # an older folder's upgraded: same keys
+        if all(metrics.get(k) == v for k, v in where.items()):
             found.setdefault(metrics["method"], []).append(job)
     several = {m: jobs for m, jobs in found.items() if len(jobs) > 1}
     if several:
@@ -192,20 +189,14 @@ def success_maps(jobs: dict[str, Path]) -> dict:
 
 
 def trial_video(job: str | Path, trial: int, path: str | Path, width=320, height=240) -> Path:
-    """A video of test trial ``trial`` of a job, rendered from its ``frames.npz`` (no
-    simulation); a folder from before jobs saved frames is re-simulated for it."""
-    from mcexp.experiment.jobfolder import FPS, hole_offsets, read_frames, read_trials
-    from mcexp.experiment.replay import load_job, simulate_job
-    from mcexp.sim.render import render_frames, render_saved, save_video
+    """A video of test trial ``trial`` of a job, rendered from its saved frames (no
+    simulation; ``mcexp upgrade`` adds them to a folder from before jobs saved them)."""
+    from mcexp.experiment.jobfolder import FPS, read_frames
+    from mcexp.experiment.replay import load_job
+    from mcexp.sim.render import render_saved, save_video
 
     frames = read_frames(job)
-    scene = load_job(job)[1]
-    if frames is not None:
-        video = render_saved(scene, frames, trial, width=width, height=height)
-    else:
-        scene, traj, _ = simulate_job(job, hole_offsets(read_trials(job))[trial])
-        stride = max(1, round(1.0 / (FPS * scene.params.timestep)))
-        video = render_frames(scene, traj, stride=stride, width=width, height=height)
+    video = render_saved(load_job(job)[1], frames, trial, width=width, height=height)
     return save_video(path, video, fps=FPS)
 
 

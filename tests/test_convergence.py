@@ -231,6 +231,6 @@ def test_a_fast_budget_stops_a_training_as_its_rule_says(tmp_path):
     run_job(cfg, tmp_path / "job")
     curve = pd.read_csv(tmp_path / "job" / "curve.csv").to_dict("records")
     rule = Rule("x", updates=12, tol=0.5, patience=2, shrunk=1.0)
-    assert read_metrics(tmp_path / "job")["updates"] == len(curve)
+    assert read_metrics(tmp_path / "job").training.updates == len(curve)
     # the job ran exactly as long as the study says the rule would, from its own curve
     assert stop_update(curve, rule) == len(curve) < 12

@@ -207,7 +207,7 @@ def hydra_main(cfg: DictConfig) -> float:
     # in a sweep the sweep's bar (mcexp.experiment.sweeplog) is the one progress bar
     progress = False if hc.mode == RunMode.MULTIRUN else None
     metrics = run_job(cfg, out, parallel_jobs=_parallel_jobs(), progress=progress)
-    return metrics["success"] / metrics["trials"]
+    return metrics.evaluation.success / metrics.evaluation.trials
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,10 +1,11 @@
 """One job of the Hydra app: train, evaluate and write a job folder; resumable.
 
-The job folder holds ``config.yaml`` (the resolved config), ``checkpoint.json/.npz`` (after
-every update), and at the end ``policy.npz``, ``curve.csv``, ``trials.csv`` (the test trials in
-the model's world), ``trials_proxy.csv`` (the same trials in the proxy world, when
-``world=proxy``) and, written last as the mark of completion, ``metrics.json``.  Every file is
-written atomically.
+The job folder (:mod:`mcexp.experiment.jobfolder`) holds the resolved config from the start,
+the training checkpoint after every update, and at the end the
+:class:`~mcexp.experiment.jobfolder.JobResult`: the policy, the learning curve, the test
+trials (in the model's world, and in the proxy world with ``world=proxy``), the nominal
+rollout, the trials' frames and, written last as the mark of completion, the
+:class:`~mcexp.experiment.result.Metrics`.  Every file is written atomically.
 
 Run again with the same config, a complete job is skipped, an interrupted one resumes from
 its last checkpoint (same numbers as an uninterrupted run), and a job whose checkpoint or
@@ -42,8 +43,25 @@ from mcexp.experiment.config import (
     world_ranges,
 )
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
-from mcexp.experiment.jobfolder import FRAMES, NOMINAL, nominal_arrays, trial_frames, write_csv
+from mcexp.experiment.jobfolder import (
+    JobResult,
+    load_training,
+    nominal_arrays,
+    save_training,
+    trial_frames,
+    write_config,
+)
 from mcexp.experiment.objective import Objective
+from mcexp.experiment.result import (
+    Evaluation,
+    Identity,
+    Metrics,
+    Policy,
+    ResultError,
+    Run,
+    Setting,
+    Training,
+)
 from mcexp.experiment.train import FLAT, TrainState, improvement, train
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import Scene, SceneParams, build_scene
@@ -51,9 +69,9 @@ from mcexp.sim.scene import Scene, SceneParams, build_scene
 __all__ = [
     "Setup",
     "build",
+    "evaluate_trained",
     "make_optimizer",
     "run_job",
-    "test_policy",
     "train_job",
     "write_results",
 ]
@@ -67,29 +85,22 @@ def _digest(resolved: dict) -> str:
     return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _complete(out: Path, digest: str) -> dict | None:
+def _complete(out: Path, digest: str) -> Metrics | None:
     """The metrics of a finished job made with this config, else None."""
     try:
-        metrics = checkpoint.load_json(out / "metrics.json")
-        if metrics.get("config_digest") != digest:
-            return None
-        checkpoint.load_npz(out / "policy.npz")
-        names = ["curve.csv", "trials.csv"]
-        if metrics.get("world") == "proxy":
-            names.append("trials_proxy.csv")
-        for name in names:
-            pd.read_csv(out / name)
-    except (checkpoint.CheckpointError, OSError, ValueError, AttributeError):
+        result = JobResult.read(out)
+    except (checkpoint.CheckpointError, ResultError, OSError, ValueError, AttributeError):
         return None
-    return metrics
+    return result.metrics if result.metrics.run.config_digest == digest else None
 
 
 def _resume(out: Path, digest: str) -> tuple[TrainState, float] | None:
     """Training state and elapsed seconds from the job's checkpoint, if usable."""
-    if not (out / "checkpoint.json").exists():
-        return None
     try:
-        opt, rng, extra = checkpoint.load_optimizer(out / "checkpoint")
+        loaded = load_training(out)
+        if loaded is None:
+            return None
+        opt, rng, extra = loaded
         if extra.get("config_digest") != digest or rng is None:
             log.warning("checkpoint in %s was made with another config: starting afresh", out)
             return None
@@ -258,8 +269,8 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
         log.info("%s: resuming after update %d", out, state.updates_done)
 
     def save(st: TrainState) -> None:
-        checkpoint.save_optimizer(
-            out / "checkpoint",
+        save_training(
+            out,
             st.optimizer,
             st.rng,
             extra={
@@ -287,7 +298,7 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
     return state, objective, earlier
 
 
-def test_policy(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: int):
+def evaluate_trained(cfg, setup: Setup, sim: Simulator, theta, out: Path, threads: int):
     """The policy ``theta`` on the job's paired test trials in its test world (the training
     world, or ``eval.mu``'s) and, with ``world=proxy``, in the proxy, and its rollout at the
     estimated pose there, and the test trials' frames for videos: ``(rows, proxy_rows,
@@ -317,98 +328,127 @@ def _nominal(sim: Simulator, setup: Setup, theta) -> dict[str, np.ndarray]:
     return nominal_arrays(sim.rollout(controls, setup.scene.nominal_pose()))
 
 
-def write_results(
-    cfg, setup: Setup, sim, state, objective, theta, rows, proxy_rows, nominal, frames, out, info
-):
-    """``policy.npz``, ``curve.csv``, ``trials.csv`` (and ``trials_proxy.csv``), and last
-    ``metrics.json``; returns the metrics."""
-    policy, o = cfg.policy, cfg.optimizer
-    checkpoint.save_npz(
-        out / "policy.npz",
-        {
-            "theta": theta,
-            "u0": sim.u0.ravel(),
-            "uT": setup.goal,
-            "dt": policy.dt,
-            "duration": policy.duration,
-            "n_basis": policy.n_basis,
-            "n_dims": 4,
-            "alpha": policy.alpha,
-            "width": setup.dmp.width,
-            "physics_timestep": setup.params.timestep,
-            "scenario_poses": setup.poses,
-            "incumbents": np.reshape(state.incumbents, (len(state.incumbents), -1)),
-        },
+def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState, theta) -> Policy:
+    """What ``policy.npz`` keeps: enough to replay the controls without the config."""
+    return Policy(
+        theta=theta,
+        u0=sim.u0.ravel(),
+        uT=setup.goal,
+        dt=cfg.policy.dt,
+        duration=cfg.policy.duration,
+        n_basis=cfg.policy.n_basis,
+        n_dims=4,
+        alpha=cfg.policy.alpha,
+        width=setup.dmp.width,
+        physics_timestep=setup.params.timestep,
+        scenario_poses=setup.poses,
+        incumbents=np.reshape(state.incumbents, (len(state.incumbents), -1)),
     )
-    checkpoint.save_npz(out / NOMINAL, nominal)
-    checkpoint.save_npz(out / FRAMES, frames)
-    write_csv(out / "curve.csv", state.curve)
-    write_csv(out / "trials.csv", rows)
-    if proxy_rows is not None:
-        write_csv(out / "trials_proxy.csv", proxy_rows)
-    final = objective.evaluate(theta[None])
-    s = setup.poses.shape[0]
-    tested = len(rows) + (len(proxy_rows) if proxy_rows is not None else 0)
-    per_update = (o.popsize + 1) * s  # a checkpoint from before rows counted their own
-    simulated = sum(row.get("simulated", per_update) for row in state.curve) + s + tested
+
+
+def _evaluation(rows: list[dict], proxy_rows: list[dict] | None) -> Evaluation:
+    """The metrics of the test trials (``rows``, and ``proxy_rows`` in the proxy world)."""
     reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
-    name = optimizer_name(cfg)
-    metrics = {
-        "study": cfg.study,
-        "task": cfg.task.name,
-        "method": cfg.method.name,
-        "optimizer": name,
-        "exploration_mm": o.sigma * 1e3,
-        "elitist": bool(name == "pibb" and o.elitist),
-        "chamfer_ratio": cfg.task.chamfer_ratio,
-        "mu": cfg.task.mu,
-        "mu_hole": cfg.task.mu_hole,
-        "eval_mu": cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
-        "scenarios": s,
-        "success": int(sum(r["success"] for r in rows)),
-        "trials": len(rows),
-        "reasons": {str(k): int(v) for k, v in reasons.items()},
-        "world": str(cfg.world.name),
-        "success_proxy": None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
-        "success_straight": int(sum(r["straight_success"] for r in rows)),
-        "median_entry_tilt_deg": float(np.nanmedian(np.abs([r["entry_tilt_deg"] for r in rows])))
-        if np.any(np.isfinite([r["entry_tilt_deg"] for r in rows]))
+    tilts = [r["entry_tilt_deg"] for r in rows]
+    return Evaluation(
+        success=int(sum(r["success"] for r in rows)),
+        trials=len(rows),
+        reasons={str(k): int(v) for k, v in reasons.items()},
+        success_proxy=None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
+        success_straight=int(sum(r["straight_success"] for r in rows)),
+        median_entry_tilt_deg=float(np.nanmedian(np.abs(tilts)))
+        if np.any(np.isfinite(tilts))
         else None,
-        "final_cost": {
+        crossed_fraction=float(np.mean([r["crossed_fraction"] for r in rows])),
+        max_rotation_deg=float(np.max([r["max_rotation_deg"] for r in rows])),
+        mean_squeeze_N=float(np.mean([r["mean_squeeze_N"] for r in rows])),
+    )
+
+
+def _training(cfg, state: TrainState, objective: Objective, theta, tested: int) -> Training:
+    """The learning curve's summary, the incumbent's cost and the rollouts spent (``tested``:
+    the test rollouts)."""
+    final = objective.evaluate(theta[None])
+    s = objective.poses.shape[0]
+    per_update = (cfg.optimizer.popsize + 1) * s  # a checkpoint from before rows counted their own
+    simulated = sum(row.get("simulated", per_update) for row in state.curve) + s + tested
+    return Training(
+        final_cost={
             k: float(v[0] @ objective.weights)
             for k, v in {**final.components, "total": final.total}.items()
         },
-        "frame": str(cfg.uncertainty.frame),
-        "start_cost": state.curve[0]["mean_total"],
-        "best_cost": state.best_cost,
-        "mean_final_cost": state.curve[-1]["mean_total"],
-        "improvement": improvement(state.curve),
-        "flat_curve": improvement(state.curve) < FLAT,
-        "crossed_fraction": float(np.mean([r["crossed_fraction"] for r in rows])),
-        "max_rotation_deg": float(np.max([r["max_rotation_deg"] for r in rows])),
-        "mean_squeeze_N": float(np.mean([r["mean_squeeze_N"] for r in rows])),
-        "updates": state.updates_done,
-        "converged": state.updates_done < cfg.budget.updates,
-        "rollouts_simulated": int(simulated),
-        "diverged_rollouts": int(sum(row["diverged"] for row in state.curve)),
-        "seed": cfg.seed,
-        "eval_seed": cfg.eval.seed,
-        **info,
-        "finished_at": time.time(),
-        "versions": _versions(),
-        "git_commit": _git_commit(),
-    }
-    checkpoint.save_json(out / "metrics.json", metrics)
+        start_cost=state.curve[0]["mean_total"],
+        best_cost=state.best_cost,
+        mean_final_cost=state.curve[-1]["mean_total"],
+        improvement=improvement(state.curve),
+        flat_curve=improvement(state.curve) < FLAT,
+        updates=state.updates_done,
+        converged=state.updates_done < cfg.budget.updates,
+        rollouts_simulated=int(simulated),
+        diverged_rollouts=int(sum(row["diverged"] for row in state.curve)),
+    )
+
+
+def job_metrics(cfg, setup: Setup, state, objective, theta, rows, proxy_rows, info) -> Metrics:
+    """The job's :class:`~mcexp.experiment.result.Metrics`; ``info``: the run's ``threads``,
+    ``wall_s`` and ``config_digest``."""
+    name, o = optimizer_name(cfg), cfg.optimizer
+    tested = len(rows) + (len(proxy_rows) if proxy_rows is not None else 0)
+    return Metrics(
+        identity=Identity(
+            study=cfg.study,
+            task=cfg.task.name,
+            method=cfg.method.name,
+            optimizer=name,
+            world=str(cfg.world.name),
+            frame=str(cfg.uncertainty.frame),
+            seed=cfg.seed,
+            eval_seed=cfg.eval.seed,
+        ),
+        setting=Setting(
+            chamfer_ratio=cfg.task.chamfer_ratio,
+            mu=cfg.task.mu,
+            mu_hole=cfg.task.mu_hole,
+            eval_mu=cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
+            scenarios=setup.poses.shape[0],
+            exploration_mm=o.sigma * 1e3,
+            elitist=bool(name == "pibb" and o.elitist),
+        ),
+        evaluation=_evaluation(rows, proxy_rows),
+        training=_training(cfg, state, objective, theta, tested),
+        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=_git_commit()),
+    )
+
+
+def write_results(cfg, setup: Setup, sim, state, objective, theta, tested, out, info) -> Metrics:
+    """The job's :class:`~mcexp.experiment.jobfolder.JobResult` written into ``out``
+    (``metrics.json`` last); ``tested``: :func:`evaluate_trained`'s ``(rows, proxy_rows,
+    nominal, frames)``, ``info``: the run's ``threads``, ``wall_s`` and ``config_digest``.
+    Returns the metrics."""
+    rows, proxy_rows, nominal, frames = tested
+    metrics = job_metrics(cfg, setup, state, objective, theta, rows, proxy_rows, info)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved.pop("hydra", None)
+    JobResult(
+        config=resolved,
+        policy=_policy(cfg, setup, sim, state, theta),
+        curve=pd.DataFrame(state.curve),
+        trials=pd.DataFrame(rows),
+        proxy_trials=None if proxy_rows is None else pd.DataFrame(proxy_rows),
+        nominal=nominal,
+        frames=frames,
+        metrics=metrics,
+    ).write(out)
     return metrics
 
 
 def run_job(
     cfg: DictConfig, out: str | Path, *, parallel_jobs: int = 1, progress: bool | None = None
-) -> dict:
-    """Train and evaluate the policy of ``cfg`` into the folder ``out``; returns metrics.
+) -> Metrics:
+    """Train and evaluate the policy of ``cfg`` into the folder ``out``; returns its metrics.
 
-    :func:`build`, :func:`train_job`, :func:`test_policy`, :func:`write_results`; a finished job
-    made with the same config is skipped, an interrupted one resumes."""
+    :func:`build`, :func:`train_job`, :func:`evaluate_trained`, :func:`write_results`; a
+    finished job made with the same config is skipped, an interrupted one resumes."""
     out = Path(out)
     params = validate(cfg)
     resolved = OmegaConf.to_container(cfg, resolve=True)
@@ -417,28 +457,26 @@ def run_job(
     done = _complete(out, digest)
     if done is not None:
         log.info("%s is complete: skipped", out)
-        return {**done, "skipped": True}
+        return done
     started = time.perf_counter()
-    checkpoint.atomic_write_bytes(out / "config.yaml", OmegaConf.to_yaml(resolved).encode())
+    write_config(out, resolved)
     setup = build(cfg, params)
     threads = threads_for_job(cfg, parallel_jobs)
     with Simulator(setup.scene, nthread=threads) as sim:
         state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
         theta = state.best_theta.reshape(setup.dmp.shape)
-        rows, proxy_rows, nominal, frames = test_policy(cfg, setup, sim, theta, out, threads)
+        tested = evaluate_trained(cfg, setup, sim, theta, out, threads)
         info = {
             "threads": threads,
             "wall_s": earlier + time.perf_counter() - started,
             "config_digest": digest,
         }
-        metrics = write_results(
-            cfg, setup, sim, state, objective, theta, rows, proxy_rows, nominal, frames, out, info
-        )
+        metrics = write_results(cfg, setup, sim, state, objective, theta, tested, out, info)
     log.info(
         "%s: %d/%d successes after %d updates",
         out,
-        metrics["success"],
-        len(rows),
+        metrics.evaluation.success,
+        metrics.evaluation.trials,
         state.updates_done,
     )
     return metrics

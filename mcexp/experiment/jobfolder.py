@@ -1,29 +1,37 @@
-"""The job folder: its files, and the one place that writes, finds and reads them.
+"""The job folder: its files, and the one module that names, writes, finds and reads them.
 
-A finished job folder (written by :func:`mcexp.experiment.job.run_job`) holds:
+A finished job folder (written by :func:`mcexp.experiment.job.run_job` through
+:meth:`JobResult.write`) holds:
 
-- ``config.yaml``: the resolved config;
-- ``policy.npz``: ``theta (K, P)``, ``u0 (K,)``, ``uT (K,)``, the DMP's ``n_dims``, ``n_basis``,
-  ``duration``, ``dt``, ``alpha``, ``width``, the ``physics_timestep`` and the training
-  ``scenario_poses (S, 3)``: enough to replay the controls without the config; and
-  ``incumbents (updates, K·P)``, the policy after every update (a training stopped after
-  ``k`` updates returns row ``k − 1``: what the convergence study tests);
-- ``curve.csv``: one row per update (every cost component of the mean policy, the best so far);
-- ``trials.csv``: one row per test trial in the model's world (the hole's offset, success,
-  failure reason, depth, tilt, cost, …), and ``trials_proxy.csv`` the same trials in the proxy
-  world (with each trial's drawn physics) when the job ran with ``world=proxy``;
-- ``nominal.npz``: the policy's rollout at the estimated hole pose in its test world,
-  ``time (n,)``, ``z (n, 3)``, ``controls (n, 2, 2)``, ``pivots (n, 2, 2)``,
-  ``normal_force (n, 2)``, ``tangential_force (n, 2)``: what the force and path figures
-  read (folders written before it existed lack it; :func:`mcexp.experiment.replay.nominal`
-  re-simulates those);
-- ``frames.npz``: the sim test trials at :data:`FPS` frames a second, for videos:
-  ``state (B, F, nstate)`` (MuJoCo's full physics state, float32), ``controls (B, F, 2, 2)``,
-  ``pivots (B, F, 2, 2)``, ``fixture (B, 3)`` and the physics ``steps (F,)`` they were taken at;
-- ``metrics.json``: written last, the mark of completion;
-- while training, ``checkpoint.json``/``checkpoint.npz``.
+- ``config.yaml`` (:data:`CONFIG`): the resolved config;
+- ``policy.npz`` (:data:`POLICY`, :class:`~mcexp.experiment.result.Policy`): ``theta (K, P)``,
+  ``u0 (K,)``, ``uT (K,)``, the DMP's ``n_dims``, ``n_basis``, ``duration``, ``dt``, ``alpha``,
+  ``width``, the ``physics_timestep`` and the training ``scenario_poses (S, 3)``: enough to
+  replay the controls without the config; and ``incumbents (updates, K·P)``, the policy after
+  every update (a training stopped after ``k`` updates returns row ``k − 1``: what the
+  convergence study tests);
+- ``curve.csv`` (:data:`CURVE`): one row per update (every cost component of the mean policy,
+  the best so far, the rollouts simulated);
+- ``trials.csv`` (:data:`TRIALS`): one row per test trial in the model's world (the hole's
+  offset, success, failure reason, depth, tilt, cost, …), and ``trials_proxy.csv``
+  (:data:`PROXY_TRIALS`) the same trials in the proxy world (with each trial's drawn physics)
+  when the job ran with ``world=proxy``;
+- ``nominal.npz`` (:data:`NOMINAL`): the policy's rollout at the estimated hole pose in its
+  test world, ``time (n,)``, ``z (n, 3)``, ``controls (n, 2, 2)``, ``pivots (n, 2, 2)``,
+  ``normal_force (n, 2)``, ``tangential_force (n, 2)``: what the force and path figures read;
+- ``frames.npz`` (:data:`FRAMES`): the sim test trials at :data:`FPS` frames a second, for
+  videos: ``state (B, F, nstate)`` (MuJoCo's full physics state, float32),
+  ``controls (B, F, 2, 2)``, ``pivots (B, F, 2, 2)``, ``fixture (B, 3)`` and the physics
+  ``steps (F,)`` they were taken at;
+- ``metrics.json`` (:data:`METRICS`, :class:`~mcexp.experiment.result.Metrics`): written last,
+  the mark of completion;
+- while training, ``checkpoint.json``/``checkpoint.npz`` (:func:`save_training`).
 
-Every file is written atomically (:mod:`mcexp.experiment.checkpoint`), JSON, CSV or NPZ.
+Every file is written atomically (:mod:`mcexp.experiment.checkpoint`), JSON, CSV or NPZ.  Every
+reader applies :func:`mcexp.experiment.result.upgrade`, so a folder of an older version reads
+as the current one; what it lacks that only a simulation makes (``nominal.npz``,
+``frames.npz``) ``mcexp upgrade`` adds (:func:`mcexp.experiment.upgrade.upgrade_folder`).
+No other module opens a job's file by name (a test checks).
 """
 
 from __future__ import annotations
@@ -31,39 +39,67 @@ from __future__ import annotations
 import io
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
+from omegaconf import DictConfig, OmegaConf
 
 from mcexp.core.dmp import DMP
 from mcexp.experiment import checkpoint
+from mcexp.experiment.result import Metrics, Policy, ResultError, upgrade
 
 __all__ = [
     "FPS",
-    "FRAMES",
-    "METRICS",
-    "NOMINAL",
-    "RESULT_FILES",
+    "JobResult",
     "find_jobs",
+    "has_frames",
+    "has_nominal",
+    "has_proxy_trials",
     "hole_offsets",
     "load_policy",
+    "load_training",
+    "missing_results",
     "nominal_arrays",
+    "read_config",
+    "read_curve",
     "read_frames",
     "read_metrics",
     "read_nominal",
+    "read_policy",
     "read_trials",
+    "save_training",
+    "schema_version",
     "trial_frames",
+    "write_config",
     "write_csv",
 ]
 
-METRICS = "metrics.json"
+CONFIG = "config.yaml"
+POLICY = "policy.npz"
+CURVE = "curve.csv"
+TRIALS = "trials.csv"
+PROXY_TRIALS = "trials_proxy.csv"
 NOMINAL = "nominal.npz"
 FRAMES = "frames.npz"
+METRICS = "metrics.json"
+CHECKPOINT = "checkpoint"
+"""The stem of the training checkpoint, ``checkpoint.json`` and ``checkpoint.npz``."""
 FPS = 25.0
 """Frames a second that ``frames.npz`` keeps (of the physics' 400 steps a second)."""
-RESULT_FILES = ("config.yaml", "policy.npz", "curve.csv", "trials.csv", METRICS)
+RESULT_FILES = (CONFIG, POLICY, CURVE, TRIALS, METRICS)
 """The files of every finished job folder (``trials_proxy.csv`` too with ``world=proxy``)."""
+JOB_FILES = (
+    *RESULT_FILES,
+    PROXY_TRIALS,
+    NOMINAL,
+    FRAMES,
+    f"{CHECKPOINT}.json",
+    f"{CHECKPOINT}.npz",
+)
+"""Every file a job folder may hold."""
 
 
 def unwritable(folder: str | Path) -> str | None:
@@ -116,41 +152,116 @@ def hole_offsets(trials: pd.DataFrame) -> np.ndarray:
     )
 
 
-def read_metrics(job: str | Path) -> dict:
-    """A job's ``metrics.json``."""
-    return checkpoint.load_json(Path(job) / METRICS)
+def missing_results(job: str | Path) -> list[str]:
+    """The files of every finished job folder (:data:`RESULT_FILES`) that ``job`` lacks."""
+    return [name for name in RESULT_FILES if not (Path(job) / name).exists()]
+
+
+# ---------------------------------------------------------------------------- reading
+
+
+def _load_config(path: Path) -> dict:
+    try:
+        return OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+    except (OSError, yaml.YAMLError) as err:
+        raise checkpoint.CheckpointError(f"cannot read YAML file {path}: {err}") from err
+
+
+def _contents(job: str | Path) -> tuple[dict, dict, pd.DataFrame | None]:
+    """``(metrics, config, curve)`` of a finished job folder, upgraded; the config and the
+    curve may be absent (a hand-made folder): ``{}`` and None."""
+    job = Path(job)
+    doc = checkpoint.load_json(job / METRICS)
+    if not isinstance(doc, dict):
+        raise ResultError(f"{job / METRICS}: not a JSON object")
+    config = _load_config(job / CONFIG) if (job / CONFIG).exists() else {}
+    curve = pd.read_csv(job / CURVE) if (job / CURVE).exists() else None
+    return upgrade(doc, config, curve)
+
+
+def schema_version(job: str | Path) -> int:
+    """The version of the format ``job`` was written in (0: before ``schema_version``)."""
+    return int(checkpoint.load_json(Path(job) / METRICS).get("schema_version", 0))
+
+
+def read_metrics(job: str | Path) -> Metrics:
+    """A job's ``metrics.json``, typed (an older folder's upgraded)."""
+    return Metrics.from_json(_contents(job)[0])
+
+
+def read_config(job: str | Path) -> DictConfig:
+    """A finished job's ``config.yaml`` (an older folder's upgraded)."""
+    job = Path(job)
+    if not (job / CONFIG).exists():
+        raise ResultError(f"{job}: no {CONFIG}: not a job folder")
+    return OmegaConf.create(_contents(job)[1])
+
+
+def read_curve(job: str | Path) -> pd.DataFrame:
+    """A finished job's learning curve, one row per update (an older folder's upgraded)."""
+    curve = _contents(job)[2]
+    if curve is None:
+        raise ResultError(f"{job}: no {CURVE}: not a job folder")
+    return curve
 
 
 def read_trials(job: str | Path, world: str = "sim") -> pd.DataFrame:
     """A job's test trials in ``world`` (``sim``: ``trials.csv``; ``proxy``:
     ``trials_proxy.csv``)."""
-    name = "trials.csv" if world == "sim" else f"trials_{world}.csv"
-    return pd.read_csv(Path(job) / name)
+    if world not in ("sim", "proxy"):
+        raise ValueError(f"world={world!r}: must be 'sim' or 'proxy'")
+    return pd.read_csv(Path(job) / (TRIALS if world == "sim" else PROXY_TRIALS))
 
 
-def load_policy(path: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarray]:
-    """``(dmp, theta, u0, uT)`` from a job's ``policy.npz`` (or the job folder): enough to
-    replay the controls."""
-    path = Path(path)
-    data = checkpoint.load_npz(path / "policy.npz" if path.is_dir() else path)
-    dmp = DMP(
-        int(data["n_dims"]),
-        int(data["n_basis"]),
-        float(data["duration"]),
-        float(data["dt"]),
-        alpha=float(data["alpha"]),
-        width=float(data["width"]),
+def has_proxy_trials(job: str | Path) -> bool:
+    """Whether the job was tested in the proxy world too (``trials_proxy.csv``)."""
+    return (Path(job) / PROXY_TRIALS).exists()
+
+
+def read_policy(job: str | Path) -> Policy:
+    """A job's ``policy.npz``."""
+    return Policy.from_arrays(checkpoint.load_npz(Path(job) / POLICY))
+
+
+def load_policy(job: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarray]:
+    """``(dmp, theta, u0, uT)`` of a job's policy: enough to replay the controls."""
+    policy = read_policy(job)
+    return policy.dmp(), policy.theta, policy.u0, policy.uT
+
+
+def has_nominal(job: str | Path) -> bool:
+    """Whether the job folder holds its nominal rollout (every folder since it was added)."""
+    return (Path(job) / NOMINAL).exists()
+
+
+def has_frames(job: str | Path) -> bool:
+    """Whether the job folder holds its test trials' frames (every folder since they were
+    added)."""
+    return (Path(job) / FRAMES).exists()
+
+
+def _older(job: Path, name: str) -> ResultError:
+    return ResultError(
+        f"{job}: no {name} (a folder from before jobs saved it): add it with `mcexp upgrade {job}`"
     )
-    return dmp, data["theta"], data["u0"], data["uT"]
 
 
-def read_nominal(job: str | Path) -> dict[str, np.ndarray] | None:
-    """A job's rollout at the estimated hole pose (:data:`NOMINAL`), or None for a folder
-    written before it existed (:func:`mcexp.experiment.replay.nominal` re-simulates those)."""
+def read_nominal(job: str | Path) -> dict[str, np.ndarray]:
+    """A job's rollout at the estimated hole pose (:data:`NOMINAL`); ResultError naming
+    ``mcexp upgrade`` for a folder written before it existed."""
     job = Path(job)
-    if not (job / NOMINAL).exists():
-        return None
+    if not has_nominal(job):
+        raise _older(job, NOMINAL)
     return checkpoint.load_npz(job / NOMINAL)
+
+
+def read_frames(job: str | Path) -> dict[str, np.ndarray]:
+    """A job's test-trial frames (:data:`FRAMES`); ResultError naming ``mcexp upgrade`` for a
+    folder written before them."""
+    job = Path(job)
+    if not has_frames(job):
+        raise _older(job, FRAMES)
+    return checkpoint.load_npz(job / FRAMES)
 
 
 def nominal_arrays(traj) -> dict[str, np.ndarray]:
@@ -182,7 +293,79 @@ def trial_frames(traj, fps: float = FPS) -> dict[str, np.ndarray]:
     }
 
 
-def read_frames(job: str | Path) -> dict[str, np.ndarray] | None:
-    """A job's test-trial frames (:data:`FRAMES`), or None for a folder written before it."""
-    job = Path(job)
-    return checkpoint.load_npz(job / FRAMES) if (job / FRAMES).exists() else None
+# ---------------------------------------------------------------------------- writing
+
+
+def write_config(job: str | Path, resolved: dict) -> None:
+    """The job's resolved config as ``config.yaml`` (written before it trains)."""
+    checkpoint.atomic_write_bytes(Path(job) / CONFIG, OmegaConf.to_yaml(resolved).encode())
+
+
+def save_training(job: str | Path, optimizer, rng: np.random.Generator, extra: dict) -> None:
+    """The training's checkpoint (``checkpoint.json``/``.npz``: the optimiser, its generator
+    and ``extra``, JSON-able)."""
+    checkpoint.save_optimizer(Path(job) / CHECKPOINT, optimizer, rng, extra)
+
+
+def load_training(job: str | Path):
+    """``(optimizer, rng, extra)`` of the job's training checkpoint, or None where it has
+    none; CheckpointError where it is corrupt."""
+    stem = Path(job) / CHECKPOINT
+    if not stem.with_suffix(".json").exists():
+        return None
+    return checkpoint.load_optimizer(stem)
+
+
+@dataclass(kw_only=True, eq=False)
+class JobResult:
+    """Everything a finished job folder holds but its checkpoint: the resolved ``config``
+    (a mapping), the :class:`~mcexp.experiment.result.Policy`, the learning ``curve`` and the
+    test ``trials`` (and ``proxy_trials`` with ``world=proxy``), the ``nominal`` rollout and
+    the trials' ``frames`` (arrays; None in a folder from before them), and the
+    :class:`~mcexp.experiment.result.Metrics`."""
+
+    config: dict
+    policy: Policy
+    curve: pd.DataFrame
+    trials: pd.DataFrame
+    metrics: Metrics
+    proxy_trials: pd.DataFrame | None = None
+    nominal: dict[str, np.ndarray] | None = None
+    frames: dict[str, np.ndarray] | None = None
+
+    def write(self, folder: str | Path) -> None:
+        """Every file into ``folder``, atomically, ``metrics.json`` last (the mark of
+        completion)."""
+        folder = Path(folder)
+        write_config(folder, self.config)
+        checkpoint.save_npz(folder / POLICY, self.policy.to_arrays())
+        if self.nominal is not None:
+            checkpoint.save_npz(folder / NOMINAL, self.nominal)
+        if self.frames is not None:
+            checkpoint.save_npz(folder / FRAMES, self.frames)
+        write_csv(folder / CURVE, self.curve)
+        write_csv(folder / TRIALS, self.trials)
+        if self.proxy_trials is not None:
+            write_csv(folder / PROXY_TRIALS, self.proxy_trials)
+        checkpoint.save_json(folder / METRICS, self.metrics.to_json())
+
+    @classmethod
+    def read(cls, folder: str | Path) -> JobResult:
+        """A finished job folder (an older one upgraded); CheckpointError or ResultError
+        where a file is missing or corrupt."""
+        folder = Path(folder)
+        doc, config, curve = _contents(folder)
+        metrics = Metrics.from_json(doc)
+        if curve is None or not config:
+            raise ResultError(f"{folder}: no {CURVE if curve is None else CONFIG}")
+        proxy = metrics.identity.world == "proxy"
+        return cls(
+            config=config,
+            policy=read_policy(folder),
+            curve=curve,
+            trials=read_trials(folder),
+            metrics=metrics,
+            proxy_trials=read_trials(folder, "proxy") if proxy else None,
+            nominal=read_nominal(folder) if has_nominal(folder) else None,
+            frames=read_frames(folder) if has_frames(folder) else None,
+        )

@@ -1,8 +1,9 @@
 """``mcexp replay JOB_DIR``: re-simulate a job's trials, render a video.
 
-It rebuilds the scene from the job's ``config.yaml``, the controls from ``policy.npz`` alone,
-the hole poses from ``trials.csv``, checks that every trial ends as recorded, and writes
-``replay_trial<i>.mp4`` (or the ``--out`` path) of the chosen trial.
+It rebuilds the scene from the job's config, the controls from its policy alone, the hole
+poses from its test trials (:mod:`mcexp.experiment.jobfolder` reads them), checks that every
+trial ends as recorded, and writes ``replay_trial<i>.mp4`` (or the ``--out`` path) of the chosen
+trial.
 """
 
 from __future__ import annotations
@@ -12,14 +13,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from omegaconf import OmegaConf
 
 from mcexp.experiment.config import criteria, scene_params
 from mcexp.experiment.jobfolder import (
     hole_offsets,
     load_policy,
-    nominal_arrays,
-    read_nominal,
+    missing_results,
+    read_config,
     read_trials,
 )
 from mcexp.experiment.objective import Objective
@@ -28,7 +28,7 @@ from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import Scene, build_scene
 from mcexp.sim.success import judge
 
-__all__ = ["load_job", "nominal", "render_trial", "replay", "simulate_job"]
+__all__ = ["load_job", "render_trial", "replay", "simulate_job"]
 
 
 def render_trial(
@@ -51,11 +51,11 @@ def load_job(job_dir: str | Path):
     """``(cfg, scene, dmp, theta, u0, goal)`` of a finished job folder; ``scene`` is the world
     the job was tested in (its ``eval.mu``, when set, replaces the pad friction)."""
     job_dir = Path(job_dir)
-    cfg = OmegaConf.load(job_dir / "config.yaml")
+    cfg = read_config(job_dir)
     params = scene_params(cfg)
-    if cfg.eval.get("mu") is not None:
+    if cfg.eval.mu is not None:
         params = params.with_(mu=cfg.eval.mu)
-    dmp, theta, u0, goal = load_policy(job_dir / "policy.npz")
+    dmp, theta, u0, goal = load_policy(job_dir)
     return cfg, build_scene(params), dmp, theta, u0, goal
 
 
@@ -73,16 +73,6 @@ def simulate_job(job_dir: str | Path, poses: np.ndarray):
         objective = Objective(sim, dmp, poses, goal)
         traj = sim.rollout(objective.controls(theta[None]).repeat(len(poses), axis=0), poses)
     return scene, traj, judge(traj, scene.params, criteria(cfg))
-
-
-def nominal(job_dir: str | Path) -> dict[str, np.ndarray]:
-    """The job's rollout at the estimated pose: its ``nominal.npz``, or for a folder written
-    before jobs saved it, the policy simulated again at the estimate."""
-    saved = read_nominal(job_dir)
-    if saved is not None:
-        return saved
-    _, traj, _ = simulate_job(job_dir, np.zeros(3))
-    return nominal_arrays(traj)
 
 
 def replay(
@@ -121,7 +111,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-video", action="store_true", help="only re-simulate and compare")
     args = parser.parse_args(argv)
     job = Path(args.job_dir)
-    missing = [n for n in ("config.yaml", "policy.npz", "trials.csv") if not (job / n).exists()]
+    missing = missing_results(job)
 
     def refuse(what: str) -> None:
         print(f"mcexp.experiment.replay: error: {what}", file=sys.stderr)

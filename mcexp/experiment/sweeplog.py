@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from mcexp.experiment.checkpoint import CheckpointError
 from mcexp.experiment.jobfolder import read_metrics, write_csv
+from mcexp.experiment.result import ResultError
 
 __all__ = ["PROGRESS", "SUMMARY", "SweepReport", "job_name", "summary_table"]
 
@@ -68,19 +69,20 @@ def summary_table(jobs: list[dict]) -> pd.DataFrame:
         row = {"job": job["job"], "status": job["status"], "folder": Path(job["folder"]).name}
         try:
             m = read_metrics(job["folder"])
-        except CheckpointError:
+        except (CheckpointError, ResultError):
             rows.append(row)
             continue
+        ev = m.evaluation
         row.update(
-            task=m.get("task"),
-            method=m.get("method"),
-            chamfer_ratio=m.get("chamfer_ratio"),
-            seed=m.get("seed"),
-            success=f"{m['success']}/{m['trials']}",
+            task=m.identity.task,
+            method=m.identity.method,
+            chamfer_ratio=m.setting.chamfer_ratio,
+            seed=m.identity.seed,
+            success=f"{ev.success}/{ev.trials}",
         )
-        if m.get("success_proxy") is not None:
-            row["success_proxy"] = f"{m['success_proxy']}/{m['trials']}"
-        row.update(best_cost=m.get("best_cost"), updates=m.get("updates"), wall_s=m.get("wall_s"))
+        if ev.success_proxy is not None:
+            row["success_proxy"] = f"{ev.success_proxy}/{ev.trials}"
+        row.update(best_cost=m.training.best_cost, updates=m.training.updates, wall_s=m.run.wall_s)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -195,18 +197,18 @@ class SweepReport(Callback):
         status = "failed"
         try:
             m = read_metrics(folder)
-            fresh = m.get("finished_at", 0) >= self._job_started
+            fresh = (m.run.finished_at or 0) >= self._job_started
             status = "done" if fresh else "skipped (complete)"
             log.info(
                 "end (%s): %d/%d successes, best cost %.5g, %d updates, %.0f s",
                 status,
-                m["success"],
-                m["trials"],
-                m["best_cost"],
-                m["updates"],
+                m.evaluation.success,
+                m.evaluation.trials,
+                m.training.best_cost,
+                m.training.updates,
                 wall,
             )
-        except (CheckpointError, KeyError):
+        except (CheckpointError, ResultError, TypeError):
             log.error("end: failed after %.0f s (%s)", wall, getattr(job_return, "status", "?"))
         if hc.mode.name != "MULTIRUN":
             return

@@ -282,8 +282,8 @@ def trained_check(paths, grid: Grid) -> pd.DataFrame:
     rows = []
     for job in find_jobs(paths):
         m = read_metrics(job)
-        key = (m["task"], round(float(m["chamfer_ratio"]), 3))
-        if m.get("method") != "base" or key not in index or m.get("study", "table1") != "table1":
+        key = (m.identity.task, round(float(m.setting.chamfer_ratio), 3))
+        if m.identity.method != "base" or key not in index or m.identity.study != "table1":
             continue
         _, scene, *_ = load_job(job)
         poses = calibration_poses(grid, index[key], scene.params)
@@ -293,7 +293,7 @@ def trained_check(paths, grid: Grid) -> pd.DataFrame:
                 "job": str(job),
                 "task": key[0],
                 "chamfer_ratio": key[1],
-                "seed": int(m.get("seed", 0)),
+                "seed": int(m.identity.seed),
                 "successes": int(np.sum(outcome.success)),
                 "trials": len(poses),
             }

@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
 from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
@@ -41,7 +40,9 @@ from mcexp.experiment.job import proxy_trials
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,
+    read_curve,
     read_metrics,
+    read_policy,
     read_trials,
     write_csv,
 )
@@ -115,14 +116,10 @@ def settle_update(values: np.ndarray, within: float = WITHIN) -> int:
 
 
 def job_curve(job: Path) -> pd.DataFrame:
-    """The job's learning curve with the rollouts spent after each update."""
-    metrics, cfg = read_metrics(job), OmegaConf.load(job / "config.yaml")
-    curve = pd.read_csv(job / "curve.csv")
-    if "simulated" in curve:  # each update's own count (fewer where PI-BB reuses samples)
-        rollouts = curve["simulated"].cumsum()
-    else:  # older jobs: R samples and the mean on every scenario, every update
-        rollouts = curve["update"] * (int(cfg.optimizer.popsize) + 1) * int(metrics["scenarios"])
-    curve.insert(1, "rollouts", rollouts)
+    """The job's learning curve with the rollouts spent after each update (each update's own
+    count: fewer where PI-BB reuses samples)."""
+    curve = read_curve(job)
+    curve.insert(1, "rollouts", curve["simulated"].cumsum())
     return curve
 
 
@@ -131,7 +128,7 @@ class _Tester:
 
     def __init__(self, job: Path, threads: int | None):
         self.cfg, self.scene, self.dmp, self.theta, _, self.goal = load_job(job)
-        self.incumbents = np.load(job / "policy.npz")["incumbents"]
+        self.incumbents = read_policy(job).incumbents
         self.threads = threads
         self.poses = trial_poses(
             [self.cfg.eval.seed, self.cfg.seed],
@@ -183,12 +180,12 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
                 raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
             base = {
                 "job": name,
-                "study": metrics["study"],
-                "task": metrics["task"],
-                "method": metrics["method"],
-                "optimizer": metrics["optimizer"],
-                "chamfer_ratio": metrics["chamfer_ratio"],
-                "seed": metrics["seed"],
+                "study": metrics.identity.study,
+                "task": metrics.identity.task,
+                "method": metrics.identity.method,
+                "optimizer": metrics.identity.optimizer,
+                "chamfer_ratio": metrics.setting.chamfer_ratio,
+                "seed": metrics.identity.seed,
                 "job_updates": len(curve),
                 "mean_settles_at": mean_settles,
                 "best_settles_at": best_settles,
@@ -268,7 +265,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"mcexp.studies.convergence: error: no such folder: {missing[0]}", file=sys.stderr)
         sys.exit(2)
     jobs = find_jobs(args.paths)
-    old = [j for j in jobs if "incumbents" not in np.load(j / "policy.npz").files]
+    old = [j for j in jobs if read_policy(j).incumbents is None]
     if not jobs or old:
         what = f"{old[0]} has no incumbents (made before jobs kept them)" if old else "no jobs"
         print(f"mcexp.studies.convergence: error: {what}", file=sys.stderr)

@@ -17,12 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import pose_uncertainty, scene_params
-from mcexp.experiment.jobfolder import check_out, find_jobs, write_csv
+from mcexp.experiment.jobfolder import check_out, find_jobs, read_config, write_csv
 from mcexp.experiment.replay import simulate_job
 
 __all__ = ["GRID", "grid_poses", "success_grid"]
@@ -42,7 +41,7 @@ def grid_poses(sigma_x: float, sigma_theta: float, n: int, span: float) -> np.nd
 def success_grid(job: str | Path, n: int = 9, span: float = 3.0) -> pd.DataFrame:
     """Success of the job's policy at every grid offset: columns dx_mm, dtheta_deg, success,
     reason."""
-    cfg = OmegaConf.load(Path(job) / "config.yaml")
+    cfg = read_config(job)
     unc = pose_uncertainty(cfg)
     if not (unc.sigma_xy > 0 and unc.sigma_theta_deg > 0):
         # a job trained without uncertainty: map over the paper's camera error

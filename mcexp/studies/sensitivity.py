@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -29,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from mcexp.analysis.stats import as_bool, mcnemar, paired_discordant
 from mcexp.core.paper import TABLE1
@@ -40,7 +38,14 @@ from mcexp.core.uncertainty import (
     entrance_lateral_std,
 )
 from mcexp.experiment.evaluate import trial_poses
-from mcexp.experiment.jobfolder import check_out, find_jobs, read_trials, write_csv
+from mcexp.experiment.jobfolder import (
+    check_out,
+    find_jobs,
+    read_config,
+    read_metrics,
+    read_trials,
+    write_csv,
+)
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import REASONS
@@ -223,24 +228,23 @@ def chamfer_effect(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _job(path: Path) -> dict:
-    metrics = json.loads((path / "metrics.json").read_text())
-    cfg = yaml.safe_load((path / "config.yaml").read_text())
+    metrics, cfg = read_metrics(path), read_config(path)
     unc = cfg.get("uncertainty", {})
-    frame = str(unc.get("frame", metrics.get("frame", "target")))
+    frame = str(unc.get("frame", metrics.identity.frame))
     return {
         "path": path,
-        "method": metrics["method"],
+        "method": metrics.identity.method,
         "key": (
-            metrics["task"],
-            float(metrics["chamfer_ratio"]),
+            metrics.identity.task,
+            float(metrics.setting.chamfer_ratio),
             frame,
             float(unc.get("pivot_depth", math.nan)) if frame == "fixture" else math.nan,
             float(unc.get("sigma_xy", CAMERA_SIGMA_XY)),
             float(unc.get("sigma_theta_deg", CAMERA_SIGMA_THETA_DEG)),
-            int(metrics.get("seed", 0)),
-            metrics.get("eval_seed"),
+            int(metrics.identity.seed),
+            metrics.identity.eval_seed,
         ),
-        "flat": bool(metrics.get("flat_curve", False)),
+        "flat": bool(metrics.training.flat_curve),
     }
 
 

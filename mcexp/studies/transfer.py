@@ -50,7 +50,11 @@ from mcexp.experiment.job import proxy_trials
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,
+    has_frames,
+    has_proxy_trials,
+    read_config,
     read_frames,
+    read_metrics,
     read_trials,
     trial_frames,
     write_csv,
@@ -59,10 +63,21 @@ from mcexp.experiment.objective import Objective
 from mcexp.experiment.replay import load_job
 from mcexp.sim.rollout import Simulator
 
-__all__ = ["PROXY_CONFIG", "in_both_worlds", "main", "proxy_ranges", "side_by_side", "transfer"]
+__all__ = [
+    "PROXY_CONFIG",
+    "TRIALS",
+    "in_both_worlds",
+    "main",
+    "proxy_ranges",
+    "side_by_side",
+    "transfer",
+]
 
 PROXY_CONFIG = Path(__file__).resolve().parents[2] / "conf" / "world" / "proxy.yaml"
 KEYS = ("study", "task", "chamfer_ratio", "method", "seed", "mu", "eval_mu", "frame")
+TRIALS = "trials_proxy.csv"
+"""This study's own table (one row per job and trial) in its output folder: not a job folder's
+file, though named like a job's proxy trials, whose columns it repeats."""
 GAP_STREAM = 2
 """The one-at-a-time set-point noise draws from ``default_rng([eval.seed, seed,
 GAP_STREAM])``."""
@@ -86,18 +101,15 @@ def proxy_ranges(overrides: dict | None = None) -> dict:
 
 def job_cfg(job: Path, world: dict):
     """The job's config with the proxy world (the job's own, if it was tested in one)."""
-    cfg = OmegaConf.load(job / "config.yaml")
-    if cfg.get("world") is None or cfg.world.get("name", "sim") != "proxy":
+    cfg = read_config(job)
+    if cfg.world.name != "proxy":
         cfg.world = world
     return cfg
 
 
-def _keys(job: Path, metrics: dict) -> dict:
-    row = {"sweep": job.parent.name, "job": job.name}
-    row.update({k: metrics.get(k) for k in KEYS})
-    row["frame"] = metrics.get("frame", "entrance")
-    row["eval_mu"] = metrics.get("eval_mu", metrics.get("mu"))
-    return row
+def _keys(job: Path) -> dict:
+    metrics = read_metrics(job).to_json()
+    return {"sweep": job.parent.name, "job": job.name, **{k: metrics[k] for k in KEYS}}
 
 
 def transfer(
@@ -110,9 +122,8 @@ def transfer(
     trial_rows, gap_rows, reproduced, compared = [], [], 0, 0
     jobs = find_jobs(paths)
     for job in jobs:
-        metrics = checkpoint.load_json(job / "metrics.json")
         cfg = job_cfg(job, world)
-        keys = _keys(job, metrics)
+        keys = _keys(job)
         _, scene, dmp, theta, _, goal = load_job(job)
         with Simulator(scene) as sim:
             poses, physics, _ = proxy_trials(cfg, scene.params, scene.params.timestep)
@@ -124,14 +135,14 @@ def transfer(
             columns = physics.as_columns()
             for i, row in enumerate(rows):
                 row.update({k: v[i].item() for k, v in columns.items()})
-            if (job / "trials_proxy.csv").exists():
+            if has_proxy_trials(job):
                 compared += 1
                 mine = read_trials(job, "proxy")["success"].astype(bool).to_numpy()
                 reproduced += int(np.array_equal(mine, [r["success"] for r in rows]))
             trial_rows += [{**keys, **row} for row in rows]
             if with_gaps:
                 gap_rows += _gap_rows(cfg, keys, sim, dmp, theta, goal, job)
-    write_csv(out / "trials_proxy.csv", trial_rows)
+    write_csv(out / TRIALS, trial_rows)
     if with_gaps:
         write_csv(out / "gaps.csv", gap_rows)
     summary = {
@@ -219,11 +230,11 @@ def side_by_side(
     from mcexp.sim.render import render_frames, render_saved, save_video
 
     job_dir = Path(job_dir)
-    saved = [read_frames(job_dir)]
+    name = None
     if transferred is not None:
         name = Path(transferred) / "frames" / f"{job_dir.parent.name}__{job_dir.name}.npz"
-        saved.append(checkpoint.load_npz(name) if name.exists() else None)
-    if transferred is not None and all(f is not None for f in saved):
+    if name is not None and name.exists() and has_frames(job_dir):
+        saved = [read_frames(job_dir), checkpoint.load_npz(name)]
         scene = load_job(job_dir)[1]
         frames = [render_saved(scene, f, trial, width=width, height=height) for f in saved]
         reasons = (
@@ -241,7 +252,7 @@ def side_by_side(
 
 
 def _proxy_reason(transferred, job_dir: Path, trial: int) -> str:
-    trials = pd.read_csv(Path(transferred) / "trials_proxy.csv")
+    trials = pd.read_csv(Path(transferred) / TRIALS)
     mine = trials[(trials["sweep"] == job_dir.parent.name) & (trials["job"] == job_dir.name)]
     return mine.set_index("trial").loc[trial, "reason"]
 
@@ -288,7 +299,7 @@ def main(argv: list[str] | None = None) -> None:
     summary = transfer(args.paths, args.out, world=world, with_gaps=args.gaps)
     print(
         f"{summary['jobs']} jobs tested in the proxy world in {summary['wall_s']:.0f} s "
-        f"-> {Path(args.out) / 'trials_proxy.csv'}"
+        f"-> {Path(args.out) / TRIALS}"
         + (f" and {Path(args.out) / 'gaps.csv'}" if args.gaps else "")
     )
 
