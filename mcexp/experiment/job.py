@@ -57,7 +57,6 @@ from mcexp.experiment.result import (
     Identity,
     Metrics,
     Policy,
-    ResultError,
     Run,
     Setting,
     Training,
@@ -89,7 +88,7 @@ def _complete(out: Path, digest: str) -> Metrics | None:
     """The metrics of a finished job made with this config, else None."""
     try:
         result = JobResult.read(out)
-    except (checkpoint.CheckpointError, ResultError, OSError, ValueError, AttributeError):
+    except (checkpoint.CheckpointError, OSError, ValueError, AttributeError, TypeError):
         return None
     return result.metrics if result.metrics.run.config_digest == digest else None
 

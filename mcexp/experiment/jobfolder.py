@@ -167,26 +167,34 @@ def _load_config(path: Path) -> dict:
         raise checkpoint.CheckpointError(f"cannot read YAML file {path}: {err}") from err
 
 
-def _contents(job: str | Path) -> tuple[dict, dict, pd.DataFrame | None]:
-    """``(metrics, config, curve)`` of a finished job folder, upgraded; the config and the
-    curve may be absent (a hand-made folder): ``{}`` and None."""
-    job = Path(job)
+def _metrics_doc(job: Path) -> dict:
     doc = checkpoint.load_json(job / METRICS)
     if not isinstance(doc, dict):
         raise ResultError(f"{job / METRICS}: not a JSON object")
-    config = _load_config(job / CONFIG) if (job / CONFIG).exists() else {}
+    return doc
+
+
+def _contents(job: str | Path, *, config: bool = True) -> tuple[dict, dict, pd.DataFrame | None]:
+    """``(metrics, config, curve)`` of a finished job folder, upgraded; the config (not read
+    with ``config=False``) and the curve may be absent (a hand-made folder): ``{}`` and None."""
+    job = Path(job)
+    doc = _metrics_doc(job)
+    cfg = _load_config(job / CONFIG) if config and (job / CONFIG).exists() else {}
     curve = pd.read_csv(job / CURVE) if (job / CURVE).exists() else None
-    return upgrade(doc, config, curve)
+    return upgrade(doc, cfg, curve)
 
 
 def schema_version(job: str | Path) -> int:
     """The version of the format ``job`` was written in (0: before ``schema_version``)."""
-    return int(checkpoint.load_json(Path(job) / METRICS).get("schema_version", 0))
+    return int(_metrics_doc(Path(job)).get("schema_version", 0))
 
 
 def read_metrics(job: str | Path) -> Metrics:
-    """A job's ``metrics.json``, typed (an older folder's upgraded)."""
-    return Metrics.from_json(_contents(job)[0])
+    """A job's ``metrics.json``, typed (an older folder's upgraded, from its curve)."""
+    doc = _metrics_doc(Path(job))
+    if "schema_version" not in doc:
+        doc = _contents(job, config=False)[0]
+    return Metrics.from_json(doc)
 
 
 def read_config(job: str | Path) -> DictConfig:

@@ -154,12 +154,32 @@ class _Tester:
         return self._cache[k, proxy]
 
 
+def _job_row(name: str, metrics, curve: pd.DataFrame) -> dict:
+    """The job's columns of every row of :func:`study`: its keys, and when its curve settled."""
+    spent = curve["rollouts"].to_numpy()
+    mean_settles, best_settles = (settle_update(curve[c]) for c in ("mean_total", "best_total"))
+    return {
+        "job": name,
+        "study": metrics.identity.study,
+        "task": metrics.identity.task,
+        "method": metrics.identity.method,
+        "optimizer": metrics.identity.optimizer,
+        "chamfer_ratio": metrics.setting.chamfer_ratio,
+        "seed": metrics.identity.seed,
+        "job_updates": len(curve),
+        "mean_settles_at": mean_settles,
+        "best_settles_at": best_settles,
+        "mean_settles_rollouts": int(spent[mean_settles - 1]),
+        "best_settles_rollouts": int(spent[best_settles - 1]),
+        "job_rollouts": int(spent[-1]),
+    }
+
+
 def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(per_job_rule, curves)``: one row per (job, rule), and every job's curve."""
     rows, curves = [], []
     for job in find_jobs(paths):
         curve = job_curve(job)
-        metrics = read_metrics(job)
         name = f"{job.parent.name}/{job.name}"
         curves.append(curve.assign(job=name))
         tester = _Tester(job, threads)
@@ -171,28 +191,13 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
             raise ValueError(f"{job}: the last incumbent is not the job's policy")
         recorded = read_trials(job)["success"].to_numpy(dtype=bool)
         spent = curve["rollouts"].to_numpy()  # after each update
-        mean_settles, best_settles = (settle_update(curve[c]) for c in ("mean_total", "best_total"))
         records = curve.to_dict("records")
         with Simulator(tester.scene, nthread=threads) as sim:
             full = tester.success(sim, len(curve))
             full_proxy = tester.success(sim, len(curve), proxy=True)
             if not np.array_equal(full, recorded):
                 raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
-            base = {
-                "job": name,
-                "study": metrics.identity.study,
-                "task": metrics.identity.task,
-                "method": metrics.identity.method,
-                "optimizer": metrics.identity.optimizer,
-                "chamfer_ratio": metrics.setting.chamfer_ratio,
-                "seed": metrics.identity.seed,
-                "job_updates": len(curve),
-                "mean_settles_at": mean_settles,
-                "best_settles_at": best_settles,
-                "mean_settles_rollouts": int(spent[mean_settles - 1]),
-                "best_settles_rollouts": int(spent[best_settles - 1]),
-                "job_rollouts": int(spent[-1]),
-            }
+            base = _job_row(name, read_metrics(job), curve)
             for rule in rules:
                 k = stop_update(records, rule)
                 exact = k is not None or len(curve) >= rule.updates
