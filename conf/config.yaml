@@ -14,8 +14,8 @@ defaults:
   - override hydra/launcher: local_cores
   - _self_
 
-seed: 0
-study: table1  # the report table a job belongs to; experiments set their own
+# seed (0) and study (table1, the report table a job belongs to; experiments set their own)
+# are the schema's defaults (mcexp.experiment.config.Config).
 
 hydra:
   callbacks:

@@ -101,35 +101,38 @@ def test_every_task_config_builds_a_scene_that_settles(task):
 
 
 def test_public_keys_exist_with_their_defaults():
+    from mcexp.experiment import config
+
     cfg = compose_cfg(["+task=pih"])
     assert cfg.optimizer.popsize == 15 and cfg.eval.trials == 20
     assert cfg.uncertainty.sigma_xy == pytest.approx(0.34e-3)
     assert cfg.uncertainty.sigma_theta_deg == pytest.approx(3.63)
-    # each public key holds the value its group file (read here with plain YAML) gives it
+    # each public key holds the value its group file (read here with plain YAML) gives it,
+    # else its schema's default (where the class declares it: SceneParams for the task)
     files = {
-        "task": CONF_DIR / "task" / "pih.yaml",
-        "method": CONF_DIR / "method" / "robust.yaml",
-        "optimizer": CONF_DIR / "optimizer" / "pibb.yaml",
-        "budget": CONF_DIR / "budget" / "fast.yaml",
-        "eval": CONF_DIR / "eval" / "default.yaml",
-        "": CONF_DIR / "config.yaml",
+        "task": (CONF_DIR / "task" / "pih.yaml", SceneParams),
+        "method": (CONF_DIR / "method" / "robust.yaml", config.MethodConfig),
+        "optimizer": (CONF_DIR / "optimizer" / "pibb.yaml", config.PIBBConfig),
+        "budget": (CONF_DIR / "budget" / "fast.yaml", config.BudgetConfig),
+        "eval": (CONF_DIR / "eval" / "default.yaml", config.EvalConfig),
+        "": (CONF_DIR / "config.yaml", config.Config),
     }
     for key in (
         "task.chamfer_ratio",
         "task.mu",
         "task.mu_hole",
         "method.scenarios",
+        "optimizer.elitist",
+        "optimizer.eliteness",
         "budget.updates",
         "eval.seed",
         "seed",
     ):
         group, _, leaf = key.rpartition(".")
-        data = yaml.safe_load(files[group].read_text())
-        if group == "task":  # the task file, else the scene's default (SceneParams)
-            expected = data["task"].get(leaf, getattr(SceneParams, leaf))
-        else:
-            expected = data[leaf]
-        assert OmegaConf.select(cfg, key) == expected, key
+        path, schema = files[group]
+        data = yaml.safe_load(path.read_text()) or {}
+        data = data.get("task", {}) if group == "task" else data
+        assert OmegaConf.select(cfg, key) == data.get(leaf, getattr(schema, leaf)), key
 
 
 def mcexp(args, cwd, timeout=300, check=True):
@@ -344,10 +347,42 @@ BAD = [
     (["+task=pih", "method=robust_dr"], "method.name='robust_dr': must be used with world=proxy"),
     (["+task=pih", "task.bogus=1"], "task.bogus: Key 'bogus' not in 'TaskConfig'"),
     (["+task=pih", "task.chamfer_ratio=0.1,0.2"], "need -m"),
-    (["+task=pih", "cost.alpha=[1,1]"], "cost.alpha=[1.0, 1.0]: must be five"),
+    (["+task=pih", "cost.alpha=[1,1]"], "cost: alpha must be five non-negative weights"),
     (["+task=pih", "policy.dt=0.004"], "a whole multiple of physics.timestep"),
-    (["+task=pih", "policy.duration=1.005", "policy.dt=0.01"], "whole multiple of policy.dt"),
+    (
+        ["+task=pih", "policy.duration=1.005", "policy.dt=0.01"],
+        "policy.duration=1.005: must be a whole multiple of dt (0.01)",
+    ),
     (["+task=pih", "-m", "method.scenarios=0"], "method.scenarios=0"),
+    # every float refuses nan and inf, naming the key
+    (["+task=pih", "task.mu_hole=inf"], "task.mu_hole=inf: must be a finite number"),
+    (["+task=pih", "task.mu=nan"], "task.mu=nan: must be a finite number"),
+    (["+task=pih", "physics.kc=-inf"], "physics.kc=-inf: must be a finite number"),
+    (["+task=pih", "optimizer.sigma=inf"], "optimizer.sigma=inf: must be a finite number"),
+    (["+task=pih", "eval.mu=inf"], "eval.mu=inf: must be a finite number"),
+    (["+task=pih", "cost.alpha=[1,1,1,inf,0]"], "cost.alpha=[1.0, 1.0, 1.0, inf, 0.0]: must be"),
+    (["+task=pih", "world=proxy", "world.kc=nan"], "world.kc=nan: must be a finite number"),
+    # the classes' own checks, named by the config's keys
+    (["+task=pih", "optimizer.adaptation_rate=0"], "optimizer.adaptation_rate=0.0: must be in"),
+    (["+task=pih", "optimizer.sigma_floor=-1"], "optimizer.sigma_floor=-1.0: must be >= 0"),
+    (["+task=pih", "optimizer.eliteness=0"], "optimizer.eliteness=0.0: must be > 0"),
+    (["+task=pih", "optimizer.covariance_decay=2"], "optimizer.covariance_decay=2.0: must be in"),
+    (["+task=pih", "optimizer.sigma=0"], "optimizer.sigma=0.0: must be > 0"),
+    (["+task=pih", "optimizer=cmaes", "optimizer.popsize=1"], "optimizer.popsize=1: must be"),
+    (["+task=pih", "policy.width=0"], "policy.width=0.0: must be > 0"),
+    (["+task=pih", "policy.alpha=-1"], "policy.alpha=-1.0: must be > 0"),
+    (["+task=pih", "eval.mu=-1"], "eval.mu=-1.0: must be >= 0 (null: the training task.mu)"),
+    (["+task=pih", "cost.k_r=0"], "cost: k0 must be three positive stiffnesses"),
+    (["+task=pih", "cost.terminal_length=0"], "cost.terminal_length=0.0: must be > 0"),
+    # more than any machine holds, refused before anything is built
+    (
+        ["+task=pih", "optimizer.popsize=100000000"],
+        "optimizer.popsize=100000000, method.scenarios=20, policy.dur",
+    ),
+    (
+        ["+task=pih", "eval.trials=1000000000"],
+        "eval.trials=1000000000, policy.duration=2.0: the job needs",
+    ),
 ]
 
 

@@ -118,11 +118,11 @@ def test_rollout_matches_a_direct_ode_integration(rng):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"n_dims": 0}, "n_dims must be an integer >= 1"),
-        ({"n_basis": 0}, "n_basis must be an integer >= 1"),
-        ({"duration": 0.0}, "duration must be > 0"),
-        ({"dt": -0.1}, "dt must be > 0"),
-        ({"dt": 0.3}, "whole multiple of dt"),
+        ({"n_dims": 0}, "n_dims=0: must be an integer >= 1"),
+        ({"n_basis": 0}, "n_basis=0: must be an integer >= 1"),
+        ({"duration": 0.0}, "duration=0.0: must be > 0"),
+        ({"dt": -0.1}, "dt=-0.1: must be > 0"),
+        ({"dt": 0.3}, "duration=1.0: must be a whole multiple of dt"),
     ],
 )
 def test_bad_settings_are_rejected(kwargs, message):

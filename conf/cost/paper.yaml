@@ -1,8 +1,4 @@
-# Eq. J_i: alpha = (terminal, friction, squeeze, stability, regularisation);
-# d0 = 1 mm, l0 = 25 mm, K0 = diag(k_t, k_t, k_r) (Section V).
-alpha: [1.0, 1.0, 1.0, 1.0, 0.001]
-d0: 0.001
-l0: 0.025
-k_t: 10000.0
-k_r: 10.0
-terminal_length: 0.039
+# Eq. J_i: alpha = (terminal, friction, squeeze, stability, regularisation) = (1, 1, 1, 1,
+# 0.001); d0 = 1 mm, l0 = 25 mm, K0 = diag(k_t, k_t, k_r) = diag(1e4, 1e4, 10) (Section V),
+# terminal_length 39 mm. Every value is the schema's default, CostParams' own
+# (mcexp.core.costs, through mcexp.experiment.config.CostConfig).

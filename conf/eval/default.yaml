@@ -1,9 +1,4 @@
-# 20 paired test trials with their own seed; success thresholds (mcexp.sim.success).
-trials: 20
-seed: 2024
-depth_fraction: 0.5
-angle_tol_deg: 5.0
-unstable_angle_deg: 30.0
-hold_tol: 0.02
-video: false
-mu: null  # the test world's pad friction (the friction study's cross-test); null: task.mu
+# Paired test trials with their own seed, and the success thresholds (SuccessCriteria,
+# mcexp.sim.success); eval.mu null: the test world's pad friction is the training task.mu
+# (the friction study's cross-test sets it). Every value is the schema's default:
+# mcexp.experiment.config.EvalConfig.

@@ -1,3 +1,2 @@
-# Robust DMP: trained over S hole poses sampled from N(z_est, Σ) (Eq. eq:cost).
-name: robust
-scenarios: 20
+# Robust DMP: trained over S hole poses sampled from N(z_est, Σ) (Eq. eq:cost). Its name and
+# S are the schema's defaults (mcexp.experiment.config.MethodConfig).

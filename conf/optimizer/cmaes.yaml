@@ -1,10 +1,6 @@
 # CMA-ES through pycma, instantiated from _target_; sigma as for PI-BB (m of control per
-# weight's sigma0); options: further cma.CMAOptions.
+# weight's sigma0); options: further cma.CMAOptions. The schema is made from
+# mcexp.core.optim.CMAES's signature (mcexp.experiment.config): every value is its default.
 defaults:
   - /schema/optimizer_cmaes@_here_
   - _self_
-
-_target_: mcexp.core.optim.CMAES
-popsize: 15
-sigma: 0.005
-options: {}

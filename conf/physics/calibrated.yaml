@@ -1,10 +1,5 @@
-# MuJoCo physics shared by every task and row (calibrated once; see the README).
-# k_c: the pads' impedance (N/m), damping (N s/m); 2.5 ms steps (the timestep study's choice:
-# mcexp fidelity, README) with a 4 ms contact time constant.
-kc: 1000.0
-damping: 20.0
-gravity: 9.81
-timestep: 0.0025
-contact_timeconst: 0.004
-settle_time: 0.5
-threads: null
+# MuJoCo physics shared by every task and row (calibrated once; see the README): the pads'
+# impedance k_c and damping, the timestep (the timestep study's choice: mcexp fidelity), the
+# contact time constant, the settle time. Every value is the schema's default, SceneParams'
+# field of the same name (mcexp.sim.params); physics.threads null: the cores shared by the
+# jobs running side by side. Override any on the command line (physics.kc=...).

@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from mcexp.core.errors import ParamError
+
 __all__ = ["DMP"]
 
 
@@ -53,6 +55,8 @@ class DMP:
         dt: sample period in seconds; ``duration`` must be a whole multiple of it.
         alpha: spring gain ``α`` of the transformation system (``β = α/4``).
         width: basis width as a multiple of the spacing between basis centres.
+
+    A bad argument raises :class:`~mcexp.core.errors.ParamError` naming it.
     """
 
     def __init__(
@@ -66,18 +70,19 @@ class DMP:
         width: float = 0.75,
     ):
         if not (isinstance(n_dims, int | np.integer) and n_dims >= 1):
-            raise ValueError(f"n_dims must be an integer >= 1, got {n_dims!r}")
+            raise ParamError("n_dims", n_dims, "an integer >= 1")
         if not (isinstance(n_basis, int | np.integer) and n_basis >= 1):
-            raise ValueError(f"n_basis must be an integer >= 1, got {n_basis!r}")
+            raise ParamError("n_basis", n_basis, "an integer >= 1")
         if not duration > 0:
-            raise ValueError(f"duration must be > 0 seconds, got {duration!r}")
+            raise ParamError("duration", duration, "> 0 seconds")
         if not dt > 0:
-            raise ValueError(f"dt must be > 0 seconds, got {dt!r}")
+            raise ParamError("dt", dt, "> 0 seconds")
         steps = duration / dt
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-            raise ValueError(f"duration ({duration}) must be a whole multiple of dt ({dt})")
-        if not (alpha > 0 and width > 0):
-            raise ValueError(f"alpha and width must be > 0, got alpha={alpha!r}, width={width!r}")
+            raise ParamError("duration", duration, f"a whole multiple of dt ({dt})")
+        for name, value in (("alpha", alpha), ("width", width)):
+            if not value > 0:
+                raise ParamError(name, value, "> 0")
         self.n_dims, self.n_basis = int(n_dims), int(n_basis)
         self.duration, self.dt = float(duration), float(dt)
         self.alpha, self.width = float(alpha), float(width)

@@ -18,27 +18,38 @@ the proxy's ranges, :mod:`mcexp.core.world`), and the top-level ``seed``.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
 import math
 import os
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from hydra.core.config_store import ConfigStore
+from hydra.utils import instantiate
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from mcexp.core import optim
 from mcexp.core.costs import CostParams
+from mcexp.core.dmp import DMP
+from mcexp.core.errors import ParamError
 from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
 from mcexp.core.world import WorldError, WorldRanges
+from mcexp.experiment.memory import available_memory, gib, largest_arrays, peak_bytes
 from mcexp.sim.params import SceneParamError, SceneParams
 from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
     "Config",
     "ConfigError",
+    "check_memory",
     "cost_params",
     "criteria",
     "optimizer_name",
+    "policy_dmp",
     "pose_uncertainty",
     "register",
     "scene_params",
@@ -47,6 +58,8 @@ __all__ = [
 ]
 
 PHYSICS_FIELDS = ("kc", "damping", "gravity", "timestep", "contact_timeconst", "settle_time")
+N_CONTROLS = 4
+"""The DMP's dimensions K: the two pads' planar controls (u1x, u1y, u2x, u2y)."""
 
 
 class ConfigError(ValueError):
@@ -54,28 +67,56 @@ class ConfigError(ValueError):
     accepted, in one line."""
 
 
-def _task_schema():
-    """``TaskConfig``: a name plus every non-physics field of SceneParams, with its default."""
-    hints = typing.get_type_hints(SceneParams)
-    fields = [("name", str, MISSING)]
-    for f in dataclasses.fields(SceneParams):
-        if f.name not in PHYSICS_FIELDS:
-            fields.append((f.name, hints[f.name], field(default=f.default)))
-    return dataclasses.make_dataclass("TaskConfig", fields)
+# The schemas.  Where a group's keys are a class's parameters, the schema is made from the
+# class (its dataclass fields or its __init__'s keyword options, with their defaults): each
+# default is declared once, by the class, and a group's YAML file holds only what differs.
 
 
-TaskConfig = _task_schema()
+def _fields(cls, names: tuple[str, ...] | None = None) -> list[tuple]:
+    """``make_dataclass`` fields for the dataclass ``cls``'s fields (``names`` alone, in their
+    order, if given), each with the class's type and default."""
+    hints = typing.get_type_hints(cls)
+    by_name = {f.name: f for f in dataclasses.fields(cls)}
+    return [(n, hints[n], field(default=by_name[n].default)) for n in names or by_name]
 
 
-@dataclass
-class PhysicsConfig:
-    kc: float = SceneParams.kc
-    damping: float = SceneParams.damping
-    gravity: float = SceneParams.gravity
-    timestep: float = SceneParams.timestep
-    contact_timeconst: float = SceneParams.contact_timeconst
-    settle_time: float = SceneParams.settle_time
-    threads: int | None = None  # MuJoCo threads per job; None: cores / parallel jobs
+def _options(cls) -> list[tuple]:
+    """``make_dataclass`` fields for the keyword options of ``cls.__init__``, each with its
+    annotated type and default (a mapping default: a dict field holding a copy)."""
+    hints = typing.get_type_hints(cls.__init__)
+    out = []
+    for p in inspect.signature(cls.__init__).parameters.values():
+        if p.kind is not p.KEYWORD_ONLY:
+            continue
+        if isinstance(p.default, Mapping):
+            out.append(
+                (p.name, dict[str, Any], field(default_factory=functools.partial(dict, p.default)))
+            )
+        else:
+            out.append((p.name, hints[p.name], field(default=p.default)))
+    return out
+
+
+def _schema(name: str, fields: list[tuple], doc: str):
+    return dataclasses.make_dataclass(name, fields, namespace={"__doc__": doc})
+
+
+TaskConfig = _schema(
+    "TaskConfig",
+    [("name", str, MISSING)]
+    + _fields(
+        SceneParams,
+        tuple(f.name for f in dataclasses.fields(SceneParams) if f.name not in PHYSICS_FIELDS),
+    ),
+    "``task``: a name plus every non-physics field of SceneParams, with its default.",
+)
+
+PhysicsConfig = _schema(
+    "PhysicsConfig",
+    _fields(SceneParams, PHYSICS_FIELDS) + [("threads", int | None, field(default=None))],
+    "``physics``: SceneParams' physics fields, and ``threads``, MuJoCo threads per job "
+    "(None: the cores shared by the jobs running side by side).",
+)
 
 
 @dataclass
@@ -84,32 +125,29 @@ class MethodConfig:
     scenarios: int = 20  # S for robust; base always trains on the estimated pose alone (S = 1)
 
 
-@dataclass
-class PIBBConfig:
-    """PI-BB's options (``conf/optimizer/pibb.yaml``), instantiated with the start mean and the
-    per-weight exploration that ``sigma`` gives (:func:`mcexp.experiment.job.exploration`)."""
-
-    _target_: str = "mcexp.core.optim.PIBB"
-    popsize: int = 15  # R
-    sigma: float = 0.005  # exploration: m the controls move per σ of any weight
-    eliteness: float = 10.0
-    covariance_decay: float = 0.95
-    adapt_covariance: bool = False
-    elitist: bool = True  # the best policy so far joins each update's average
-    reuse: int = 0  # the previous update's best samples that join the next one's (K < R - 1)
+SIGMA = 0.005
+"""``optimizer.sigma``'s default: how far (m) one standard deviation of any DMP weight moves
+the controls at most (each weight's own: :func:`mcexp.experiment.job.exploration`)."""
 
 
-@dataclass
-class CMAESConfig:
-    """CMA-ES's options (``conf/optimizer/cmaes.yaml``), through pycma."""
+def _optimizer_schema(cls):
+    """The options of an optimiser class: ``_target_`` (the class), its keyword options with
+    their defaults, and ``sigma`` (m of control motion) after ``popsize``."""
+    options = _options(cls)
+    at = [o[0] for o in options].index("popsize") + 1
+    options.insert(at, ("sigma", float, field(default=SIGMA)))
+    target = ("_target_", str, field(default=f"{optim.__name__}.{cls.__name__}"))
+    doc = (
+        f"``optimizer`` for {cls.__name__}: made from its __init__ (every option, its default); "
+        "instantiated with the start mean and the per-weight exploration ``sigma`` gives."
+    )
+    return _schema(f"{cls.__name__}Config", [target, *options], doc)
 
-    _target_: str = "mcexp.core.optim.CMAES"
-    popsize: int = 15  # R
-    sigma: float = 0.005  # as PI-BB's: m of control motion per weight's σ0
-    options: dict[str, Any] = field(default_factory=dict)  # further cma.CMAOptions
 
-
-OPTIMIZERS = {PIBBConfig._target_: "pibb", CMAESConfig._target_: "cmaes"}
+OPTIMIZER_SCHEMAS = {name: _optimizer_schema(cls) for name, cls in optim.OPTIMIZERS.items()}
+"""Per short name (``pibb``, ``cmaes``), the schema of ``conf/optimizer/<name>.yaml``."""
+PIBBConfig, CMAESConfig = OPTIMIZER_SCHEMAS["pibb"], OPTIMIZER_SCHEMAS["cmaes"]
+OPTIMIZERS = {schema._target_: name for name, schema in OPTIMIZER_SCHEMAS.items()}
 """The optimiser classes a config may name, and their short names (in ``metrics.json``)."""
 
 
@@ -124,72 +162,66 @@ class BudgetConfig:
     shrunk: float = 1.0  # ... with the exploration at most this fraction of its start (1: any)
 
 
-@dataclass
-class PolicyConfig:
-    n_basis: int = 8
-    duration: float = 2.0
-    dt: float = 0.01
-    alpha: float = 25.0
+PolicyConfig = _schema(
+    "PolicyConfig",
+    [
+        ("n_basis", int, field(default=8)),  # P, basis functions per control
+        ("duration", float, field(default=2.0)),  # T (s)
+        ("dt", float, field(default=0.01)),  # s between the policy's set points
+        *_options(DMP),  # alpha, width: the DMP's own
+    ],
+    "``policy``: the DMP of the four pad controls; ``n_basis``, ``duration`` and ``dt`` are "
+    "declared here, the DMP's keyword options come from its __init__.",
+)
 
 
 @dataclass
 class CostConfig:
-    alpha: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0, 1e-3])
-    d0: float = 1e-3
-    l0: float = 25e-3
-    k_t: float = 1e4
-    k_r: float = 10.0
-    terminal_length: float = 0.039  # L in Σ = diag(1, 1, L²): θ counts as the arc L·θ
+    """``cost``: Eq. J_i's weights and constants, CostParams' defaults (``K0 = diag(k_t, k_t,
+    k_r)``, ``Σ = diag(1, 1, L²)`` with ``L = terminal_length``: θ counts as the arc L·θ)."""
+
+    alpha: list[float] = field(default_factory=lambda: list(CostParams.alpha))
+    d0: float = CostParams.d0
+    l0: float = CostParams.l0
+    k_t: float = CostParams.k0[0]
+    k_r: float = CostParams.k0[2]
+    terminal_length: float = math.sqrt(CostParams.terminal[2])
 
 
-@dataclass
-class UncertaintyConfig:
-    name: str = "camera"
-    sigma_xy: float = PoseUncertainty.sigma_xy
-    sigma_theta_deg: float = PoseUncertainty.sigma_theta_deg
-    frame: str = PoseUncertainty.frame  # where the Gaussian acts: target, entrance, fixture
-    pivot_depth: float = PoseUncertainty.pivot_depth  # frame=fixture: m below the entrance
+UncertaintyConfig = _schema(
+    "UncertaintyConfig",
+    [("name", str, field(default="camera")), *_fields(PoseUncertainty)],
+    "``uncertainty``: a name and PoseUncertainty's fields (frame: target, entrance, fixture).",
+)
 
+WorldConfig = _schema(
+    "WorldConfig",
+    _fields(WorldRanges),
+    "``world``: WorldRanges' fields (sim: the model; proxy: per-trial physics from the ranges).",
+)
 
-@dataclass
-class WorldConfig:
-    name: str = "sim"  # sim: the model; proxy: per-trial physics from the ranges below
-    pad_mu: float = 0.0  # relative half-ranges (0.3 is ±30 %)
-    hole_mu: float = 0.0
-    kc: float = 0.0
-    damping: float = 0.0
-    mass: float = 0.0
-    grasp_offset: float = 0.0  # m along the peg
-    latency: float = 0.0  # s, the largest delay of the set points
-    setpoint_noise: float = 0.0  # m, standard deviation per physics step
-    camera_bias_xy: float = 0.0  # m, half-range of the run's one bias
-    camera_bias_theta_deg: float = 0.0  # degrees
-
-
-@dataclass
-class EvalConfig:
-    trials: int = 20
-    seed: int = 2024
-    depth_fraction: float = SuccessCriteria.depth_fraction
-    angle_tol_deg: float = SuccessCriteria.angle_tol_deg
-    unstable_angle_deg: float = SuccessCriteria.unstable_angle_deg
-    hold_tol: float = SuccessCriteria.hold_tol
-    mu: float | None = None  # the test world's pad friction; None: the training task.mu
-    video: bool = False
+EvalConfig = _schema(
+    "EvalConfig",
+    [("trials", int, field(default=20)), ("seed", int, field(default=2024))]
+    + _fields(SuccessCriteria)
+    + [("mu", float | None, field(default=None)), ("video", bool, field(default=False))],
+    "``eval``: the paired test trials and their seed, SuccessCriteria's thresholds, ``mu`` the "
+    "test world's pad friction (None: the training task.mu), ``video``.",
+)
 
 
 @dataclass
 class Config:
     task: TaskConfig = MISSING  # type: ignore[valid-type]
-    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)  # type: ignore[valid-type]
     method: MethodConfig = field(default_factory=MethodConfig)
     optimizer: Any = MISSING  # PIBBConfig or CMAESConfig (conf/optimizer/)
     budget: BudgetConfig = field(default_factory=BudgetConfig)
-    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)  # type: ignore[valid-type]
     cost: CostConfig = field(default_factory=CostConfig)
-    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
-    eval: EvalConfig = field(default_factory=EvalConfig)
-    world: WorldConfig = field(default_factory=WorldConfig)
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)  # type: ignore[valid-type]
+    eval: EvalConfig = field(default_factory=EvalConfig)  # type: ignore[valid-type]
+    world: WorldConfig = field(default_factory=WorldConfig)  # type: ignore[valid-type]
     seed: int = 0
     study: str = "table1"  # which table of the report a job belongs to (set by experiments)
 
@@ -210,8 +242,8 @@ def register() -> None:
         ("world", WorldConfig),
     ):
         cs.store(group="schema", name=group, node=node)
-    cs.store(group="schema", name="optimizer_pibb", node=PIBBConfig)
-    cs.store(group="schema", name="optimizer_cmaes", node=CMAESConfig)
+    for name, node in OPTIMIZER_SCHEMAS.items():
+        cs.store(group="schema", name=f"optimizer_{name}", node=node)
     if not OmegaConf.has_resolver("jobdir"):
         OmegaConf.register_new_resolver("jobdir", lambda s: s.replace("/", "_") or "default")
 
@@ -229,16 +261,28 @@ def scene_params(cfg: DictConfig) -> SceneParams:
         raise ConfigError(f"task: {err}") from None
 
 
+def policy_dmp(cfg: DictConfig) -> DMP:
+    """The DMP of ``cfg.policy`` over the four pad controls; bad values raise ConfigError."""
+    try:
+        return DMP(N_CONTROLS, **OmegaConf.to_container(cfg.policy))
+    except ParamError as err:
+        raise ConfigError(f"policy.{err}") from None
+
+
 def cost_params(cfg: DictConfig) -> CostParams:
+    """Eq. J_i's parameters of ``cfg.cost`` (and ``task.mu``); bad values raise ConfigError."""
     c = cfg.cost
-    return CostParams(
-        alpha=tuple(c.alpha),
-        mu=cfg.task.mu,
-        d0=c.d0,
-        l0=c.l0,
-        k0=(c.k_t, c.k_t, c.k_r),
-        terminal=(1.0, 1.0, c.terminal_length**2),
-    )
+    try:
+        return CostParams(
+            alpha=tuple(c.alpha),
+            mu=cfg.task.mu,
+            d0=c.d0,
+            l0=c.l0,
+            k0=(c.k_t, c.k_t, c.k_r),
+            terminal=(1.0, 1.0, c.terminal_length**2),
+        )
+    except ValueError as err:
+        raise ConfigError(f"cost: {err}") from None
 
 
 def pose_uncertainty(cfg: DictConfig) -> PoseUncertainty:
@@ -267,13 +311,17 @@ def world_ranges(cfg: DictConfig) -> WorldRanges:
 
 
 def criteria(cfg: DictConfig) -> SuccessCriteria:
+    """The success thresholds of ``cfg.eval``; bad values raise ConfigError."""
     e = cfg.eval
-    return SuccessCriteria(
-        depth_fraction=e.depth_fraction,
-        angle_tol_deg=e.angle_tol_deg,
-        unstable_angle_deg=e.unstable_angle_deg,
-        hold_tol=e.hold_tol,
-    )
+    try:
+        return SuccessCriteria(
+            depth_fraction=e.depth_fraction,
+            angle_tol_deg=e.angle_tol_deg,
+            unstable_angle_deg=e.unstable_angle_deg,
+            hold_tol=e.hold_tol,
+        )
+    except ValueError as err:
+        raise ConfigError(f"eval: {err}") from None
 
 
 def _need(ok: bool, key: str, value, accepted: str) -> None:
@@ -282,82 +330,142 @@ def _need(ok: bool, key: str, value, accepted: str) -> None:
 
 
 def validate(cfg: DictConfig) -> SceneParams:
-    """Check every value a job uses; raise ConfigError (one line) at the first bad one."""
-    m, o, b, p, e = cfg.method, cfg.optimizer, cfg.budget, cfg.policy, cfg.eval
+    """Check every value a job uses; raise ConfigError (one line) at the first bad one.
+
+    Each value is checked in one place: here, that every number is finite and the keys no
+    class takes (method, budget, seeds, counts) and the rules between groups; every other
+    value by the class that takes it, built here once from the config (the scene, the DMP,
+    the optimiser, the camera's error, the test world, the cost, the success criteria), its
+    error naming the key.  Before the DMP and the optimiser are built, the job's largest
+    arrays are estimated and a job the machine's memory cannot hold is refused
+    (:func:`check_memory`).  Returns the scene's parameters.
+    """
+    _check_finite(cfg)
+    _check_own_keys(cfg)
+    scene = scene_params(cfg)
+    check_memory(cfg, scene)
+    dmp = policy_dmp(cfg)
+    ratio = dmp.dt / scene.timestep
     _need(
-        m.name in ("base", "robust", "robust_dr"),
-        "method.name",
-        m.name,
-        "'base', 'robust' or 'robust_dr'",
+        abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
+        "policy.dt",
+        cfg.policy.dt,
+        f"a whole multiple of physics.timestep={scene.timestep}",
     )
-    _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
-    target = o.get("_target_")
-    _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
-    _need(o.popsize >= 2, "optimizer.popsize", o.popsize, "an integer >= 2 (R)")
-    _need(o.sigma > 0, "optimizer.sigma", o.sigma, "> 0")
-    if "reuse" in o:
-        _need(
-            0 <= o.reuse <= o.popsize - 2,
-            "optimizer.reuse",
-            o.reuse,
-            f"an integer in [0, {o.popsize - 2}] (popsize - 2: two new samples an update)",
-        )
-    _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
-    _need(b.tol >= 0, "budget.tol", b.tol, ">= 0")
-    _need(b.patience >= 1, "budget.patience", b.patience, "an integer >= 1")
-    _need(0 < b.shrunk <= 1, "budget.shrunk", b.shrunk, "in (0, 1]")
-    _need(p.n_basis >= 1, "policy.n_basis", p.n_basis, "an integer >= 1")
-    _need(p.duration > 0, "policy.duration", p.duration, "> 0 seconds")
-    _need(p.dt > 0, "policy.dt", p.dt, "> 0 seconds")
-    steps = p.duration / p.dt if p.dt > 0 else 0
-    _need(
-        abs(steps - round(steps)) < 1e-9 * max(1, steps),
-        "policy.duration",
-        p.duration,
-        f"a whole multiple of policy.dt={p.dt}",
-    )
+    _check_optimizer(cfg, dmp.n_weights)
     pose_uncertainty(cfg)
     world = world_ranges(cfg)
     _need(
-        m.name != "robust_dr" or not world.is_model,
+        cfg.method.name != "robust_dr" or not world.is_model,
         "method.name",
-        m.name,
+        cfg.method.name,
         "used with world=proxy: robust_dr draws its scenarios' physics from the world's "
         "ranges, and world=sim has none",
     )
     _need(
-        world.latency < p.duration,
+        world.latency < dmp.duration,
         "world.latency",
         world.latency,
-        f"shorter than the policy's duration ({p.duration} s)",
+        f"shorter than the policy's duration ({dmp.duration} s)",
     )
+    if cfg.eval.mu is not None:  # the test world: the scene with the pads' friction eval.mu
+        try:
+            scene.with_(mu=cfg.eval.mu)
+        except SceneParamError as err:
+            raise ConfigError(f"eval.{err.detail} (null: the training task.mu)") from None
+    cost_params(cfg)
+    criteria(cfg)
+    return scene
+
+
+def _check_finite(cfg: DictConfig) -> None:
+    """Every float of the config is finite (``optimizer.options``, pycma's own, aside)."""
+    values = {k: OmegaConf.select(cfg, k) for k in cfg if k != "hydra"}
+    values = {
+        k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+        for k, v in values.items()
+    }
+    for key, value in _floats(values):
+        numbers = value if isinstance(value, list) else [value]
+        if not all(math.isfinite(v) for v in numbers if isinstance(v, float)):
+            raise ConfigError(f"{key}={value!r}: must be a finite number (not nan or inf)")
+
+
+def _floats(node: dict, prefix: str = ""):
+    """``(key, value)`` for every float or list leaf of a plain config."""
+    for key, value in node.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and name != "optimizer.options":
+            yield from _floats(value, f"{name}.")
+        elif isinstance(value, float | list):
+            yield name, value
+
+
+def _check_own_keys(cfg: DictConfig) -> None:
+    """The keys that no class checks: the method, the optimiser's class, the budget, the
+    counts and seeds, the threads."""
+    m, b, e = cfg.method, cfg.budget, cfg.eval
+    methods = ("base", "robust", "robust_dr")
+    _need(m.name in methods, "method.name", m.name, "'base', 'robust' or 'robust_dr'")
+    _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
+    target = cfg.optimizer.get("_target_")
+    _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
+    _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
+    _need(b.tol >= 0, "budget.tol", b.tol, ">= 0")
+    _need(b.patience >= 1, "budget.patience", b.patience, "an integer >= 1")
+    _need(0 < b.shrunk <= 1, "budget.shrunk", b.shrunk, "in (0, 1]")
     _need(e.trials >= 1, "eval.trials", e.trials, "an integer >= 1")
-    _need(e.mu is None or e.mu >= 0, "eval.mu", e.mu, "null (the training task.mu) or >= 0")
-    _need(
-        len(cfg.cost.alpha) == 5 and all(a >= 0 for a in cfg.cost.alpha),
-        "cost.alpha",
-        list(cfg.cost.alpha),
-        "five non-negative weights",
-    )
-    for key in ("d0", "l0", "k_t", "k_r", "terminal_length"):
-        _need(cfg.cost[key] > 0, f"cost.{key}", cfg.cost[key], "> 0")
     _need(cfg.seed >= 0, "seed", cfg.seed, "an integer >= 0")
     _need(e.seed >= 0, "eval.seed", e.seed, "an integer >= 0")
+    _need(
+        cfg.cost.terminal_length > 0,
+        "cost.terminal_length",
+        cfg.cost.terminal_length,
+        "> 0 (m: the terminal cost counts an angle θ as the arc L·θ)",
+    )
     threads = cfg.physics.threads
     _need(threads is None or threads >= 1, "physics.threads", threads, "null or >= 1")
-    scene = scene_params(cfg)
-    ratio = p.dt / scene.timestep
-    _need(
-        abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
-        "policy.dt",
-        p.dt,
-        f"a whole multiple of physics.timestep={scene.timestep}",
-    )
+
+
+def _check_optimizer(cfg: DictConfig, n_weights: int) -> None:
+    """The optimiser's own checks: its class built once from ``cfg.optimizer`` (as a job
+    builds it, at the origin)."""
+    factory = instantiate(cfg.optimizer, _partial_=True, _convert_="all")
     try:
-        criteria(cfg)
+        factory(mean=np.zeros(n_weights))
+    except ParamError as err:
+        raise ConfigError(f"optimizer.{err}") from None
     except ValueError as err:
-        raise ConfigError(f"eval: {err}") from None
-    return scene
+        raise ConfigError(f"optimizer: {err}") from None
+
+
+def check_memory(cfg: DictConfig, scene: SceneParams, available: int | None = None) -> None:
+    """Refuse, naming the keys, a job whose largest arrays (:mod:`mcexp.experiment.memory`)
+    need more than the memory ``available`` (default: what the machine has now)."""
+    p, o = cfg.policy, cfg.optimizer
+    if not (p.dt > 0 and p.duration > 0 and p.n_basis >= 1):
+        return  # the DMP refuses these, naming the key
+    steps = round(p.duration / p.dt) * max(1, round(p.dt / scene.timestep))
+    arrays = largest_arrays(
+        popsize=max(0, o.popsize),
+        scenarios=1 if cfg.method.name == "base" else max(1, cfg.method.scenarios),
+        trials=max(1, cfg.eval.trials),
+        steps=steps,
+        weights=N_CONTROLS * p.n_basis,
+        duration=p.duration,
+    )
+    need = peak_bytes(arrays)
+    available = available_memory() if available is None else available
+    if available is None or need <= available:
+        return
+    big = arrays[0]
+    base = cfg.method.name == "base"  # trains on one scenario whatever method.scenarios says
+    keys = [f"{k}={OmegaConf.select(cfg, k)}" for k in big.keys if not (base and "scen" in k)]
+    raise ConfigError(
+        f"{', '.join(keys)}: the job needs about {gib(need)} of memory, more than the "
+        f"{gib(available)} available (its {big.name} alone take {gib(big.nbytes)}: "
+        f"{big.counted}); accepted: smaller values, whose arrays fit"
+    )
 
 
 def threads_for_job(cfg: DictConfig, parallel_jobs: int) -> int:

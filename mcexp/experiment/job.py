@@ -36,6 +36,7 @@ from mcexp.experiment.config import (
     cost_params,
     criteria,
     optimizer_name,
+    policy_dmp,
     pose_uncertainty,
     threads_for_job,
     validate,
@@ -222,8 +223,7 @@ def build(cfg: DictConfig, params: SceneParams) -> Setup:
     else:
         rng = np.random.default_rng(scenario_seed)
         poses = sample_hole_poses(rng, pose_uncertainty(cfg), params, cfg.method.scenarios)
-    policy = cfg.policy
-    dmp = DMP(4, policy.n_basis, policy.duration, policy.dt, alpha=policy.alpha)
+    dmp = policy_dmp(cfg)
     return Setup(
         params=params,
         scene=scene,

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcexp.core.errors import ParamError
+
 
 def checked_start(mean, sigma, popsize) -> tuple[np.ndarray, np.ndarray, int]:
-    """Checked ``mean (D,)``, per-dimension ``sigma (D,)`` and ``popsize``."""
+    """Checked ``mean (D,)``, per-dimension ``sigma (D,)`` and ``popsize``; a bad ``sigma`` or
+    ``popsize`` raises :class:`~mcexp.core.errors.ParamError` naming it."""
     mean = np.asarray(mean, dtype=float).ravel().copy()
     if mean.size == 0 or not np.all(np.isfinite(mean)):
         raise ValueError("mean must be a non-empty vector of finite numbers")
-    sigma = np.broadcast_to(np.asarray(sigma, dtype=float), mean.shape).copy()
+    given = np.asarray(sigma, dtype=float)
+    sigma = np.broadcast_to(given, mean.shape).copy()
     if not np.all(sigma > 0) or not np.all(np.isfinite(sigma)):
-        raise ValueError(f"sigma must be > 0 and finite (scalar or one per dimension), got {sigma}")
+        raise ParamError("sigma", given.tolist(), "> 0 and finite (a scalar or one per dimension)")
     if not (isinstance(popsize, int | np.integer) and popsize >= 2):
-        raise ValueError(
-            f"popsize (R, rollouts per update) must be an integer >= 2, got {popsize!r}"
-        )
+        raise ParamError("popsize", popsize, "an integer >= 2 (R, samples per update)")
     return mean, sigma, int(popsize)
 
 

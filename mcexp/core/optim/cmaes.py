@@ -14,6 +14,10 @@ Reference: N. Hansen, "The CMA evolution strategy: a tutorial", arXiv:1604.00772
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any
+
 import cma
 import numpy as np
 
@@ -22,6 +26,7 @@ from mcexp.core.optim._common import checked_batch, checked_start
 __all__ = ["CMAES"]
 
 _QUIET = {"verbose": -9, "verb_log": 0, "verb_disp": 0, "seed": np.nan}
+_NO_OPTIONS: Mapping[str, Any] = MappingProxyType({})
 
 
 class CMAES:
@@ -32,15 +37,21 @@ class CMAES:
         sigma: initial step size, scalar or ``(D,)`` (the latter through pycma's ``CMA_stds``).
         popsize: ``R``, samples per update.
         options: ``cma.CMAOptions`` as a dict (JSON-serialisable values, for checkpoints);
+            none by default (a read-only empty mapping);
         **more: further options, merged into ``options``.
+
+    The keyword options and their defaults are the config's (``conf/optimizer/cmaes.yaml``):
+    :mod:`mcexp.experiment.config` derives its schema from this signature.
     """
 
     name = "cmaes"
 
-    def __init__(self, mean, sigma, *, popsize: int = 15, options: dict | None = None, **more):
+    def __init__(
+        self, mean, sigma, *, popsize: int = 15, options: Mapping[str, Any] = _NO_OPTIONS, **more
+    ):
         mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
         self._init = {"mean": mean, "sigma": sigma}
-        self.options = {**(options or {}), **more}
+        self.options = {**options, **more}
         self._draws: list[np.ndarray] = []
         self._told: list[tuple[np.ndarray, np.ndarray]] = []
         self._pending = False

@@ -21,8 +21,11 @@ to evolution strategies", Paladyn 2013.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from mcexp.core.errors import ParamError
 from mcexp.core.optim._common import checked_batch, checked_start
 
 __all__ = ["PIBB", "pibb_weights"]
@@ -58,6 +61,10 @@ class PIBB:
         reuse: ``K``, the best samples of the previous update (new or kept) that take part in
             the next update with their costs; :meth:`ask` then draws ``R − K`` new ones
             (all ``R`` in the first update).
+
+    The keyword options and their defaults are the config's (``conf/optimizer/pibb.yaml``
+    sets ``elitist`` for the app): :mod:`mcexp.experiment.config` derives its schema from this
+    signature, so every option can be set from the command line (``optimizer.sigma_floor=…``).
     """
 
     name = "pibb"
@@ -78,18 +85,20 @@ class PIBB:
     ):
         self._mean, sigma, self.popsize = checked_start(mean, sigma, popsize)
         if not (isinstance(reuse, int | np.integer) and 0 <= reuse <= self.popsize - 2):
-            raise ValueError(
-                f"reuse must be an integer in [0, popsize - 2] = [0, {self.popsize - 2}] "
-                f"(at least 2 new samples per update), got {reuse!r}"
+            raise ParamError(
+                "reuse",
+                reuse,
+                f"an integer in [0, {self.popsize - 2}] (popsize - 2: at least 2 new samples "
+                "per update)",
             )
-        if not eliteness > 0:
-            raise ValueError(f"eliteness must be > 0, got {eliteness!r}")
+        if not (eliteness > 0 and math.isfinite(eliteness)):
+            raise ParamError("eliteness", eliteness, "> 0 and finite")
         if not 0 < covariance_decay <= 1:
-            raise ValueError(f"covariance_decay must be in (0, 1], got {covariance_decay!r}")
+            raise ParamError("covariance_decay", covariance_decay, "in (0, 1]")
         if not 0 < adaptation_rate <= 1:
-            raise ValueError(f"adaptation_rate must be in (0, 1], got {adaptation_rate!r}")
-        if not sigma_floor >= 0:
-            raise ValueError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
+            raise ParamError("adaptation_rate", adaptation_rate, "in (0, 1]")
+        if not (sigma_floor >= 0 and math.isfinite(sigma_floor)):
+            raise ParamError("sigma_floor", sigma_floor, ">= 0 and finite")
         self.eliteness = float(eliteness)
         self.covariance_decay = float(covariance_decay)
         self.adapt_covariance = bool(adapt_covariance)
