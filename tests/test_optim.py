@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mcexp.core import optim
+from mcexp.core.errors import ParamError
 from mcexp.core.optim import CMAES, PIBB
 from mcexp.core.optim.pibb import pibb_weights
 from mcexp.experiment import checkpoint
@@ -112,7 +113,7 @@ def test_pibb_reuse_keeps_the_best_samples_with_their_costs(rng):
     with pytest.raises(ValueError, match=r"samples must have shape \(4, 3\)"):
         opt.tell(opt.ask(rng)[:3], np.zeros(3))
     for bad in (5, -1, 1.5):
-        with pytest.raises(ValueError, match=r"reuse must be an integer in \[0, popsize - 2\]"):
+        with pytest.raises(ParamError, match=r"reuse=.*: must be an integer in \[0, 4\]"):
             PIBB(np.zeros(3), 0.2, popsize=6, reuse=bad)
 
 
@@ -199,16 +200,39 @@ def test_corrupt_checkpoint_is_detected(tmp_path):
 
 @pytest.mark.parametrize("cls", [PIBB, CMAES])
 def test_bad_input_is_rejected(cls, rng):
-    with pytest.raises(ValueError, match="popsize"):
+    with pytest.raises(ParamError, match=r"^popsize=1: must be an integer >= 2") as err:
         cls(np.zeros(3), 0.1, popsize=1)
-    with pytest.raises(ValueError, match="sigma must be > 0"):
+    assert err.value.field == "popsize" and err.value.value == 1
+    with pytest.raises(ParamError, match=r"^sigma=\[0.1, 0.0, 0.1\]: must be > 0"):
         cls(np.zeros(3), [0.1, 0.0, 0.1])
+    with pytest.raises(ParamError, match=r"^sigma=inf: must be > 0 and finite"):
+        cls(np.zeros(3), np.inf)
     opt = cls(np.zeros(3), 0.1, popsize=4)
     samples = opt.ask(rng)
     with pytest.raises(ValueError, match=r"samples must have shape \(4, 3\)"):
         opt.tell(samples[:3], np.zeros(3))
     with pytest.raises(ValueError, match="costs must be finite"):
         opt.tell(samples, [0.0, np.nan, 1.0, 2.0])
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "accepted"),
+    [
+        ("eliteness", 0.0, "> 0 and finite"),
+        ("eliteness", np.inf, "> 0 and finite"),
+        ("covariance_decay", 1.5, "in (0, 1]"),
+        ("covariance_decay", 0.0, "in (0, 1]"),
+        ("adaptation_rate", 0.0, "in (0, 1]"),
+        ("adaptation_rate", np.nan, "in (0, 1]"),
+        ("sigma_floor", -0.1, ">= 0 and finite"),
+        ("sigma_floor", np.inf, ">= 0 and finite"),
+    ],
+)
+def test_pibb_refuses_a_bad_option_naming_it(option, value, accepted):
+    with pytest.raises(ParamError) as err:
+        PIBB(np.zeros(3), 0.1, **{option: value})
+    assert str(err.value) == f"{option}={value!r}: must be {accepted}"
+    assert err.value.field == option
 
 
 def test_make_optimizer_names():

@@ -1,0 +1,300 @@
+"""The config's schemas are their classes', each value is checked in one place, and a job that
+the machine's memory cannot hold is refused before anything is simulated."""
+
+import dataclasses
+import inspect
+
+import numpy as np
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from mcexp.core import optim
+from mcexp.core.costs import CostParams
+from mcexp.core.dmp import DMP
+from mcexp.core.errors import ParamError
+from mcexp.core.uncertainty import PoseUncertainty
+from mcexp.core.world import WorldRanges
+from mcexp.experiment import app, config, memory
+from mcexp.experiment.app import CONF_DIR, precheck
+from mcexp.experiment.config import ConfigError, validate
+from mcexp.experiment.job import make_optimizer
+from mcexp.sim.params import SceneParams
+from mcexp.sim.success import SuccessCriteria
+
+
+def compose_cfg(overrides):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def keyword_defaults(cls) -> dict:
+    """The keyword options of ``cls.__init__`` and their defaults, read off its signature."""
+    return {
+        p.name: p.default
+        for p in inspect.signature(cls.__init__).parameters.values()
+        if p.kind is p.KEYWORD_ONLY
+    }
+
+
+def schema_defaults(schema) -> dict:
+    return OmegaConf.to_container(OmegaConf.structured(schema))
+
+
+@pytest.mark.parametrize("name", sorted(optim.OPTIMIZERS))
+def test_each_optimizer_schema_is_its_class_signature(name):
+    cls = optim.OPTIMIZERS[name]
+    options = schema_defaults(config.OPTIMIZER_SCHEMAS[name])
+    assert options.pop("_target_") == f"mcexp.core.optim.{cls.__name__}"
+    assert options.pop("sigma") == config.SIGMA  # the config's own: m of control motion
+    assert options == keyword_defaults(cls)  # a mapping default compares equal to its dict
+    # and the object a default config builds is the class's default object
+    cfg = compose_cfg(["+task=pih", f"optimizer={name}"])
+    dmp = config.policy_dmp(cfg)
+    built = make_optimizer(cfg, dmp)
+    plain = cls(built.mean, built.sigma, elitist=True) if name == "pibb" else cls(built.mean, 0.1)
+    for key in keyword_defaults(cls):
+        assert getattr(built, key) == getattr(plain, key), key
+
+
+def test_the_policy_schema_is_the_dmps():
+    schema = schema_defaults(config.PolicyConfig)
+    own = {k: schema.pop(k) for k in ("n_basis", "duration", "dt")}  # no DMP default
+    assert schema == keyword_defaults(DMP)  # alpha, width
+    dmp = config.policy_dmp(OmegaConf.structured(config.Config))
+    ref = DMP(4, own["n_basis"], own["duration"], own["dt"])
+    for key in ("n_dims", "n_basis", "duration", "dt", "alpha", "width"):
+        assert getattr(dmp, key) == getattr(ref, key)
+    np.testing.assert_array_equal(dmp.mode_peaks(), ref.mode_peaks())
+
+
+def test_the_scene_cost_eval_camera_and_world_schemas_give_their_classes_defaults():
+    cfg = OmegaConf.structured(config.Config)
+    cfg.task = OmegaConf.merge(config.TaskConfig, {"name": "pih"})
+    assert config.scene_params(cfg) == SceneParams()
+    assert config.cost_params(cfg) == CostParams(mu=SceneParams.mu)
+    assert config.criteria(cfg) == SuccessCriteria()
+    assert config.pose_uncertainty(cfg) == PoseUncertainty()
+    assert config.world_ranges(cfg) == WorldRanges()
+    # field by field: every dataclass field is a key with the class's default
+    for schema, cls in (
+        (config.WorldConfig, WorldRanges),
+        (config.UncertaintyConfig, PoseUncertainty),
+        (config.EvalConfig, SuccessCriteria),
+    ):
+        values = schema_defaults(schema)
+        for f in dataclasses.fields(cls):
+            assert values[f.name] == f.default, (schema.__name__, f.name)
+    task = {**schema_defaults(config.TaskConfig), **schema_defaults(config.PhysicsConfig)}
+    for f in dataclasses.fields(SceneParams):
+        assert task[f.name] == f.default, f.name
+
+
+GROUP_SCHEMAS = {
+    "physics": config.PhysicsConfig,
+    "method": config.MethodConfig,
+    "budget": config.BudgetConfig,
+    "policy": config.PolicyConfig,
+    "cost": config.CostConfig,
+    "uncertainty": config.UncertaintyConfig,
+    "eval": config.EvalConfig,
+    "world": config.WorldConfig,
+}
+SNAPSHOTS = {"physics/uncalibrated.yaml"}
+"""Options that pin earlier values by value (the scene before the calibration study), so that a
+later change of a default does not move them: they may repeat today's defaults."""
+
+
+def group_files():
+    for group in (*GROUP_SCHEMAS, "optimizer"):
+        for path in sorted((CONF_DIR / group).glob("*.yaml")):
+            yield f"{group}/{path.name}"
+
+
+@pytest.mark.parametrize("name", list(group_files()))
+def test_group_files_hold_only_what_differs_from_their_schema(name):
+    group, stem = name.split("/")[0], name.split("/")[1].removesuffix(".yaml")
+    text = (CONF_DIR / name).read_text()
+    assert text.startswith("#"), "a comment says what the option is and where its defaults live"
+    data = yaml.safe_load(text) or {}
+    data.pop("defaults", None)
+    if name in SNAPSHOTS:
+        return
+    if group == "optimizer":
+        schema = schema_defaults(config.OPTIMIZER_SCHEMAS[stem])
+    else:
+        schema = schema_defaults(GROUP_SCHEMAS[group])
+    same = [k for k, v in data.items() if schema[k] == v]
+    assert not same, f"{name} repeats its schema's defaults: {same}"
+
+
+def test_the_main_config_sets_only_groups_and_hydra():
+    data = yaml.safe_load((CONF_DIR / "config.yaml").read_text())
+    assert set(data) == {"defaults", "hydra"}  # seed and study: Config's defaults
+
+
+OPTION_VALUES = {
+    "pibb": {
+        "popsize": 7,
+        "eliteness": 3.0,
+        "covariance_decay": 0.5,
+        "adapt_covariance": True,
+        "adaptation_rate": 0.3,
+        "sigma_floor": 1e-4,
+        "elitist": False,  # pibb.yaml sets it true
+        "reuse": 2,
+    },
+    "cmaes": {"popsize": 7, "options": {"CMA_elitist": True, "tolx": 1e-6}},
+}
+
+
+@pytest.mark.parametrize("name", sorted(optim.OPTIMIZERS))
+def test_every_optimizer_option_is_settable_from_the_config(name):
+    values = OPTION_VALUES[name]
+    assert set(values) == set(keyword_defaults(optim.OPTIMIZERS[name]))  # all of them
+    overrides = []
+    for key, value in values.items():  # a dict option's keys are added (+), not overridden
+        items = value.items() if isinstance(value, dict) else [(None, value)]
+        overrides += [
+            f"+optimizer.{key}.{k}={v}" if k else f"optimizer.{key}={v}" for k, v in items
+        ]
+    cfg = compose_cfg(["+task=pih", f"optimizer={name}", *overrides])
+    validate(cfg)
+    opt = make_optimizer(cfg, config.policy_dmp(cfg))
+    for key, value in values.items():
+        assert getattr(opt, key) == value, key
+
+
+@pytest.mark.parametrize(
+    ("override", "build"),
+    [
+        ("optimizer.reuse=14", lambda: optim.PIBB(np.zeros(32), 0.005, reuse=14)),
+        ("optimizer.eliteness=-2", lambda: optim.PIBB(np.zeros(32), 0.005, eliteness=-2.0)),
+        ("optimizer.popsize=1", lambda: optim.PIBB(np.zeros(32), 0.005, popsize=1)),
+        ("policy.n_basis=0", lambda: DMP(4, 0, 2.0, 0.01)),
+        ("policy.dt=-0.01", lambda: DMP(4, 8, 2.0, -0.01)),
+    ],
+)
+def test_a_value_is_checked_by_its_class_and_named_by_its_key(override, build):
+    """The config does not repeat a class's check: its message is the class's own, under the
+    key's group."""
+    with pytest.raises(ParamError) as own:
+        build()
+    with pytest.raises(ConfigError) as err:
+        validate(compose_cfg(["+task=pih", override]))
+    assert str(err.value) == f"{override.split('.')[0]}.{own.value}"
+
+
+def test_non_finite_values_stop_the_app_in_one_line(capsys):
+    for override in ("task.mu_hole=inf", "optimizer.adaptation_rate=nan"):
+        with pytest.raises(SystemExit) as exit_:
+            app.main(["+task=pih", override])
+        assert exit_.value.code == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        key = override.split("=")[0]
+        assert len(lines) == 1 and lines[0].startswith(f"mcexp: error: {key}=")
+        assert "must be a finite number (not nan or inf)" in lines[0]
+
+
+def batch_bytes(traj) -> int:
+    """The memory a trajectory's arrays hold: each underlying buffer once (views share it)."""
+    roots = {}
+    for value in vars(traj).values():
+        while isinstance(value, np.ndarray) and value.base is not None:
+            value = value.base
+        if isinstance(value, np.ndarray):
+            roots[id(value)] = value.nbytes
+    return sum(roots.values())
+
+
+def smoke_arrays(cfg, params) -> dict[str, int]:
+    p = cfg.policy
+    steps = round(p.duration / p.dt) * round(p.dt / params.timestep)
+    arrays = memory.largest_arrays(
+        popsize=cfg.optimizer.popsize,
+        scenarios=cfg.method.scenarios,
+        trials=cfg.eval.trials,
+        steps=steps,
+        weights=4 * p.n_basis,
+        duration=p.duration,
+    )
+    return {a.name: a.nbytes for a in arrays}
+
+
+def test_the_memory_estimate_counts_the_arrays_of_a_real_job():
+    """Against the ``nbytes`` of a tiny job's real batches: the training estimate (two
+    updates' rollouts) is within [0.95, 1.1] of two real batches, the test estimate (the
+    policy and the straight insertion, with what the judgement derives) within [0.9, 1.25]."""
+    from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+    from mcexp.experiment.job import build
+    from mcexp.experiment.objective import Objective
+    from mcexp.sim.rollout import Simulator
+
+    cfg = compose_cfg(["+task=pih", "+experiment=smoke"])
+    params = validate(cfg)
+    setup = build(cfg, params)
+    estimate = smoke_arrays(cfg, params)
+    with Simulator(setup.scene, nthread=1) as sim:
+        train = Objective(sim, setup.dmp, setup.poses, setup.goal, params=setup.cost)
+        r = cfg.optimizer.popsize
+        one_update = batch_bytes(train.evaluate(np.zeros((r + 1, *setup.dmp.shape))).trajectories)
+        poses = trial_poses([0, 0], config.pose_uncertainty(cfg), params, cfg.eval.trials)
+        test = Objective(sim, setup.dmp, poses, setup.goal, params=setup.cost)
+        trials = batch_bytes(evaluate_trials(test, np.zeros(setup.dmp.shape))[1])
+    assert 0.95 <= estimate["training rollouts"] / (2 * one_update) <= 1.1
+    assert 0.9 <= estimate["test rollouts"] / (2 * trials) <= 1.25
+
+
+@pytest.mark.parametrize("task", ["pih", "mmpih", "thin"])
+def test_the_rollout_record_sizes_are_the_compiled_scenes(task):
+    import mujoco
+
+    from mcexp.sim.scene import build_scene
+
+    model = build_scene(task).model
+    state = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    assert memory.ROLLOUT_FLOATS == {
+        "state": state,
+        "sensordata": model.nsensordata,
+        "controls": model.nu,
+    }
+
+
+def test_a_job_larger_than_the_memory_is_refused_in_one_line(monkeypatch):
+    cfg = compose_cfg(["+task=pih", "+experiment=smoke"])
+    params = validate(cfg)
+    est = smoke_arrays(cfg, params)
+    need = max(
+        est["training rollouts"] + est["policy samples"], est["test rollouts"] + est["video frames"]
+    )
+    config.check_memory(cfg, params, available=need)  # just fits
+    with pytest.raises(ConfigError) as err:
+        config.check_memory(cfg, params, available=need - 1)
+    message = str(err.value)
+    assert "\n" not in message and "optimizer.popsize=4, method.scenarios=2" in message
+    assert "training rollouts" in message and "accepted: smaller values" in message
+    # through validate and the app, with the machine's memory figure made small
+    monkeypatch.setattr(config, "available_memory", lambda: 10 * 2**20)
+    with pytest.raises(ConfigError) as err:
+        precheck(["+task=pih"])
+    message = str(err.value)
+    assert message.startswith("optimizer.popsize=15, method.scenarios=20, policy.duration=2.0:")
+    assert "more than the 0.00977 GiB available" in message
+    precheck(["+task=pih", "+experiment=smoke"])  # a small job still fits
+
+
+def test_the_available_memory_is_read_from_the_system(tmp_path):
+    free = memory.available_memory()
+    total = next(
+        int(line.split()[1]) * 1024
+        for line in open("/proc/meminfo")
+        if line.startswith("MemTotal:")
+    )
+    assert free is not None and 0 < free <= total
+    (tmp_path / "memory.max").write_text("1000\n")
+    (tmp_path / "memory.current").write_text("400\n")
+    assert memory._cgroup_left(tmp_path) == 600
+    (tmp_path / "memory.max").write_text("max\n")
+    assert memory._cgroup_left(tmp_path) is None
+    assert memory._cgroup_left(tmp_path / "absent") is None
