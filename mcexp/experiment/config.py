@@ -5,14 +5,21 @@ Groups and their public keys (documented contract): ``task`` (the scene: ``task.
 ``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric
 field of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
 ``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
-(``_target_`` the class, ``optimizer.popsize`` = R, ``optimizer.sigma`` and the class's own
-options), ``budget`` (``budget.updates``, ``budget.tol``, ``budget.patience``,
-``budget.shrunk``), ``policy`` (DMP basis count, duration, dt), ``cost`` (α1…α5, ``d0``,
-``l0``, ``k_t``, ``k_r``), ``uncertainty``
+(``_target_`` the class, ``optimizer.popsize`` = R, ``optimizer.sigma`` and every other
+keyword option of the class), ``budget`` (``budget.updates``, ``budget.tol``,
+``budget.patience``, ``budget.shrunk``), ``policy`` (DMP basis count, duration, dt, and the
+DMP's ``alpha`` and ``width``), ``cost`` (α1…α5, ``d0``, ``l0``, ``k_t``, ``k_r``), ``uncertainty``
 (``uncertainty.sigma_xy`` in m, ``uncertainty.sigma_theta_deg``, ``uncertainty.frame`` and
 ``uncertainty.pivot_depth``: :mod:`mcexp.core.uncertainty`), ``eval`` (``eval.trials``,
 ``eval.seed``, success thresholds), ``world`` (the test world: ``world.name`` sim or proxy and
 the proxy's ranges, :mod:`mcexp.core.world`), and the top-level ``seed``.
+
+Each default is declared once.  Where a group's keys are a class's parameters, its schema is
+made from the class: ``task`` and ``physics`` from SceneParams' fields, ``optimizer`` from the
+optimiser's ``__init__`` signature, ``policy``'s ``alpha`` and ``width`` from the DMP's,
+``uncertainty``, ``world`` and ``eval``'s thresholds from PoseUncertainty, WorldRanges and
+SuccessCriteria, ``cost`` from CostParams' defaults; the YAML files in ``conf/`` hold only
+what differs from their schema.  Each value is checked once (:func:`validate`).
 """
 
 from __future__ import annotations
@@ -269,6 +276,14 @@ def policy_dmp(cfg: DictConfig) -> DMP:
         raise ConfigError(f"policy.{err}") from None
 
 
+@functools.lru_cache(maxsize=64)
+def _checked_policy(policy: tuple) -> tuple[float, float, int]:
+    """``(dt, duration, K·P)`` of the DMP the policy's ``(key, value)`` pairs make, once per
+    policy (the DMP integrates its modes when built: a sweep's jobs share one policy)."""
+    dmp = policy_dmp(OmegaConf.create({"policy": dict(policy)}))
+    return dmp.dt, dmp.duration, dmp.n_weights
+
+
 def cost_params(cfg: DictConfig) -> CostParams:
     """Eq. J_i's parameters of ``cfg.cost`` (and ``task.mu``); bad values raise ConfigError."""
     c = cfg.cost
@@ -344,15 +359,15 @@ def validate(cfg: DictConfig) -> SceneParams:
     _check_own_keys(cfg)
     scene = scene_params(cfg)
     check_memory(cfg, scene)
-    dmp = policy_dmp(cfg)
-    ratio = dmp.dt / scene.timestep
+    dt, duration, n_weights = _checked_policy(tuple(OmegaConf.to_container(cfg.policy).items()))
+    ratio = dt / scene.timestep
     _need(
         abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
         "policy.dt",
         cfg.policy.dt,
         f"a whole multiple of physics.timestep={scene.timestep}",
     )
-    _check_optimizer(cfg, dmp.n_weights)
+    _check_optimizer(cfg, n_weights)
     pose_uncertainty(cfg)
     world = world_ranges(cfg)
     _need(
@@ -363,10 +378,10 @@ def validate(cfg: DictConfig) -> SceneParams:
         "ranges, and world=sim has none",
     )
     _need(
-        world.latency < dmp.duration,
+        world.latency < duration,
         "world.latency",
         world.latency,
-        f"shorter than the policy's duration ({dmp.duration} s)",
+        f"shorter than the policy's duration ({duration} s)",
     )
     if cfg.eval.mu is not None:  # the test world: the scene with the pads' friction eval.mu
         try:
