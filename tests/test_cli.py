@@ -94,6 +94,25 @@ def test_the_app_refuses_an_unwritable_output_folder(key, blocked):
         precheck(argv)
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["task.mu_hole=inf"], "task.mu_hole=inf: must be a finite number (not nan or inf)"),
+        (["optimizer.popsize=100000000"], "optimizer.popsize=100000000, method.scenarios=20, "),
+        (["optimizer.adaptation_rate=2"], "optimizer.adaptation_rate=2.0: must be in (0, 1]"),
+    ],
+)
+def test_mcexp_run_refuses_what_cannot_run_before_simulating(args, message, capsys, monkeypatch):
+    """Values the checks once let through (an unstable simulation, a MemoryError traceback)
+    stop ``mcexp run`` with one line and exit status 2."""
+    monkeypatch.setattr("sys.argv", ["mcexp"])
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["run", "+task=pih", *args])
+    assert exit_.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"mcexp: error: {message}")
+
+
 @pytest.mark.parametrize("name", sorted(COMMANDS))
 def test_each_mcexp_command_lists_its_arguments(name, capsys):
     """``mcexp NAME --help`` is the module's own parser, named after the subcommand."""

@@ -3,6 +3,7 @@ the machine's memory cannot hold is refused before anything is simulated."""
 
 import dataclasses
 import inspect
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -197,10 +198,13 @@ def test_non_finite_values_stop_the_app_in_one_line(capsys):
         assert "must be a finite number (not nan or inf)" in lines[0]
 
 
-def batch_bytes(traj) -> int:
-    """The memory a trajectory's arrays hold: each underlying buffer once (views share it)."""
+def batch_bytes(traj, names=None) -> int:
+    """The memory a trajectory's arrays hold (``names`` alone, if given): each underlying
+    buffer once (views share it)."""
     roots = {}
-    for value in vars(traj).values():
+    for name, value in vars(traj).items():
+        if names is not None and name not in names:
+            continue
         while isinstance(value, np.ndarray) and value.base is not None:
             value = value.base
         if isinstance(value, np.ndarray):
@@ -208,24 +212,24 @@ def batch_bytes(traj) -> int:
     return sum(roots.values())
 
 
-def smoke_arrays(cfg, params) -> dict[str, int]:
+def estimated(cfg, params) -> dict[str, int]:
     p = cfg.policy
-    steps = round(p.duration / p.dt) * round(p.dt / params.timestep)
     arrays = memory.largest_arrays(
         popsize=cfg.optimizer.popsize,
-        scenarios=cfg.method.scenarios,
+        scenarios=1 if cfg.method.name == "base" else cfg.method.scenarios,
         trials=cfg.eval.trials,
-        steps=steps,
+        steps=round(p.duration / p.dt) * round(p.dt / params.timestep),
         weights=4 * p.n_basis,
         duration=p.duration,
+        proxy=cfg.world.name == "proxy",
     )
-    return {a.name: a.nbytes for a in arrays}
+    return {a.name: a.nbytes for a in arrays} | {"peak": memory.peak_bytes(arrays)}
 
 
-def test_the_memory_estimate_counts_the_arrays_of_a_real_job():
-    """Against the ``nbytes`` of a tiny job's real batches: the training estimate (two
-    updates' rollouts) is within [0.95, 1.1] of two real batches, the test estimate (the
-    policy and the straight insertion, with what the judgement derives) within [0.9, 1.25]."""
+def test_the_counted_records_are_a_real_jobs_arrays():
+    """A tiny job's real batches, by ``nbytes``: a training batch holds ROLLOUT_FLOATS
+    numbers per rollout and step (within 1 %: the per-rollout flags and poses aside), a judged
+    test batch DERIVED_FLOATS more (within 10 %)."""
     from mcexp.experiment.evaluate import evaluate_trials, trial_poses
     from mcexp.experiment.job import build
     from mcexp.experiment.objective import Objective
@@ -234,16 +238,55 @@ def test_the_memory_estimate_counts_the_arrays_of_a_real_job():
     cfg = compose_cfg(["+task=pih", "+experiment=smoke"])
     params = validate(cfg)
     setup = build(cfg, params)
-    estimate = smoke_arrays(cfg, params)
     with Simulator(setup.scene, nthread=1) as sim:
         train = Objective(sim, setup.dmp, setup.poses, setup.goal, params=setup.cost)
         r = cfg.optimizer.popsize
-        one_update = batch_bytes(train.evaluate(np.zeros((r + 1, *setup.dmp.shape))).trajectories)
+        batch = train.evaluate(np.zeros((r + 1, *setup.dmp.shape))).trajectories
         poses = trial_poses([0, 0], config.pose_uncertainty(cfg), params, cfg.eval.trials)
         test = Objective(sim, setup.dmp, poses, setup.goal, params=setup.cost)
-        trials = batch_bytes(evaluate_trials(test, np.zeros(setup.dmp.shape))[1])
-    assert 0.95 <= estimate["training rollouts"] / (2 * one_update) <= 1.1
-    assert 0.9 <= estimate["test rollouts"] / (2 * trials) <= 1.25
+        judged = evaluate_trials(test, np.zeros(setup.dmp.shape))[1]
+    rollouts, steps = batch.state.shape[:2]
+    record = rollouts * steps * sum(memory.ROLLOUT_FLOATS.values()) * 8
+    assert rollouts == (r + 1) * cfg.method.scenarios
+    assert 0.99 <= record / batch_bytes(batch) <= 1.0
+    kept = {"state", "sensordata", "controls", "time", "fixture", "diverged"}
+    derived = batch_bytes(judged) - batch_bytes(judged, kept)
+    per_step = derived / (judged.state.shape[0] * judged.state.shape[1] * 8)
+    assert memory.DERIVED_FLOATS == pytest.approx(per_step, rel=0.1)
+
+
+def test_the_estimate_is_the_peak_of_a_real_jobs_arrays():
+    """The estimate of each phase against the peak of what a real job's allocations hold
+    (``tracemalloc``, which sees NumPy's and MuJoCo's arrays): within [0.85, 1.15]."""
+    import tracemalloc
+
+    from mcexp.experiment.job import build, make_optimizer, test_policy
+    from mcexp.experiment.objective import Objective
+    from mcexp.experiment.train import TrainState, train
+    from mcexp.sim.rollout import Simulator
+
+    sizes = ["optimizer.popsize=12", "method.scenarios=6", "policy.duration=0.8"]
+    cfg = compose_cfg(["+task=pih", *sizes, "eval.trials=60", "world=proxy"])
+    params = validate(cfg)
+    est = estimated(cfg, params)
+    setup = build(cfg, params)
+    with Simulator(setup.scene, nthread=1) as sim:
+        objective = Objective(sim, setup.dmp, setup.poses, setup.goal, params=setup.cost)
+        state = TrainState(make_optimizer(cfg, setup.dmp), np.random.default_rng(0))
+        tracemalloc.start()
+        try:
+            held = tracemalloc.get_traced_memory()[0]
+            train(objective, state, updates=2, progress=False)
+            training = tracemalloc.get_traced_memory()[1] - held
+            tracemalloc.reset_peak()
+            held = tracemalloc.get_traced_memory()[0]
+            theta = state.best_theta.reshape(setup.dmp.shape)
+            test_policy(cfg, setup, sim, theta, Path("."), 1)
+            testing = tracemalloc.get_traced_memory()[1] - held
+        finally:
+            tracemalloc.stop()
+    assert 0.85 <= (est["training rollouts"] + est["policy samples"]) / training <= 1.15
+    assert 0.85 <= (est["test rollouts"] + est["video frames"]) / testing <= 1.15
 
 
 @pytest.mark.parametrize("task", ["pih", "mmpih", "thin"])
@@ -264,10 +307,7 @@ def test_the_rollout_record_sizes_are_the_compiled_scenes(task):
 def test_a_job_larger_than_the_memory_is_refused_in_one_line(monkeypatch):
     cfg = compose_cfg(["+task=pih", "+experiment=smoke"])
     params = validate(cfg)
-    est = smoke_arrays(cfg, params)
-    need = max(
-        est["training rollouts"] + est["policy samples"], est["test rollouts"] + est["video frames"]
-    )
+    need = estimated(cfg, params)["peak"]
     config.check_memory(cfg, params, available=need)  # just fits
     with pytest.raises(ConfigError) as err:
         config.check_memory(cfg, params, available=need - 1)

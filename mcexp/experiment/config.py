@@ -468,6 +468,7 @@ def check_memory(cfg: DictConfig, scene: SceneParams, available: int | None = No
         steps=steps,
         weights=N_CONTROLS * p.n_basis,
         duration=p.duration,
+        proxy=cfg.world.name == "proxy",
     )
     need = peak_bytes(arrays)
     available = available_memory() if available is None else available

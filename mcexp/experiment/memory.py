@@ -5,15 +5,18 @@ A training update simulates ``(R + 1) × S`` rollouts (its samples and the mean,
 scenario) in one batch of ``n`` physics steps each (``policy.duration / policy.dt`` samples,
 each held ``policy.dt / physics.timestep`` steps), and every rollout records
 :data:`ROLLOUT_FLOATS` numbers per step (:class:`mcexp.sim.rollout.Trajectories`); the previous
-update's trajectories are still held while the next batch is simulated, so two batches are
-counted.  The test trials are one batch of ``eval.trials`` rollouts, twice (the policy and the
-straight insertion, evaluated one after the other), with what the success judgement derives
-from them at the physics rate (:data:`DERIVED_FLOATS`).  The policy samples are
-``(R + 1) × K·P`` weights, repeated once per scenario for the cost; the video frames are the
-test trials' states at :data:`~mcexp.experiment.jobfolder.FPS` frames a second (float32).
+update's trajectories are still held while the next batch is simulated, so two records are
+counted, with :data:`TRAINING_TEMPORARIES` more per step (the controls' magnitude check, the
+cost's terms).  The test trials are one batch of ``eval.trials`` rollouts, twice (the policy
+and the straight insertion, evaluated one after the other), each with what the success
+judgement keeps (:data:`DERIVED_FLOATS`), and :data:`TEST_TEMPORARIES` more while it judges.
+The policy samples are ``(R + 1) × K·P`` weights, repeated once per scenario for the cost; the
+video frames are the test trials' states at :data:`~mcexp.experiment.jobfolder.FPS` frames a
+second (float32).
 
-:func:`largest_arrays` counts them (the tests check the rollout count against the ``nbytes`` of
-a real batch); :func:`available_memory` reads what the machine can give.
+:func:`largest_arrays` counts them.  The tests check the records against the ``nbytes`` of a
+real job's batches, and the whole count against the peak of the memory a real job's arrays
+take (``tracemalloc``): the temporaries are that measurement's.
 """
 
 from __future__ import annotations
@@ -26,7 +29,10 @@ from mcexp.experiment.jobfolder import FPS
 
 __all__ = [
     "DERIVED_FLOATS",
+    "PROXY_FLOATS",
     "ROLLOUT_FLOATS",
+    "TEST_TEMPORARIES",
+    "TRAINING_TEMPORARIES",
     "Arrays",
     "available_memory",
     "gib",
@@ -40,10 +46,20 @@ ROLLOUT_FLOATS = {"state": 19, "sensordata": 12, "controls": 4}
 sensor data (each pad's contact force and torque) and the four controls; the same in every
 task (a test checks them against the compiled scenes)."""
 
-DERIVED_FLOATS = 20
-"""Numbers per test rollout and physics step that evaluation derives from a trajectory: the
-model's contact points (4), the pads' contact forces (6), their normal and tangential
-magnitudes (4), the slip and its temporaries (6)."""
+DERIVED_FLOATS = 18
+"""Numbers per test rollout and physics step that the success judgement derives from a
+trajectory and keeps (cached): the model's contact points (4), the pads' pivots (4) and
+contact forces (6), the normal force (2), the slip (2)."""
+
+TRAINING_TEMPORARIES = 12
+"""Numbers per training rollout and physics step held for a moment beside the two records."""
+
+TEST_TEMPORARIES = 32
+"""Numbers per test rollout and physics step held for a moment while a batch is judged."""
+
+PROXY_FLOATS = 16
+"""Numbers per test rollout and physics step more in the proxy world (``world=proxy``): its
+delayed and noisy copies of the controls, while the sim trials' record is still held."""
 
 _FLOAT = 8  # float64
 _FRAME_FLOAT = 4  # float32 (frames.npz)
@@ -61,28 +77,38 @@ class Arrays:
 
 
 def largest_arrays(
-    *, popsize: int, scenarios: int, trials: int, steps: int, weights: int, duration: float
+    *,
+    popsize: int,
+    scenarios: int,
+    trials: int,
+    steps: int,
+    weights: int,
+    duration: float,
+    proxy: bool = False,
 ) -> list[Arrays]:
     """The job's largest arrays, largest first.
 
     ``popsize`` R, ``scenarios`` S (1 for base), ``trials`` the test trials, ``steps`` the
-    physics steps of one rollout, ``weights`` K·P, ``duration`` the policy's (s).
+    physics steps of one rollout, ``weights`` K·P, ``duration`` the policy's (s), ``proxy``
+    whether the trials are tested in the proxy world too.
     """
     per_step = sum(ROLLOUT_FLOATS.values())
+    test_floats = 2 * (per_step + DERIVED_FLOATS) + TEST_TEMPORARIES + proxy * PROXY_FLOATS
     batch = (popsize + 1) * scenarios
     frames = int(duration * FPS) + 1
     found = [
         Arrays(
             "training rollouts",
-            2 * batch * steps * per_step * _FLOAT,
-            f"2 updates x {batch} rollouts ((R + 1) x S) x {steps} steps x {per_step} numbers",
+            batch * steps * (2 * per_step + TRAINING_TEMPORARIES) * _FLOAT,
+            f"{batch} rollouts ((R + 1) x S) x {steps} steps x "
+            f"{2 * per_step + TRAINING_TEMPORARIES} numbers",
             ("optimizer.popsize", "method.scenarios", "policy.duration"),
             "training",
         ),
         Arrays(
             "test rollouts",
-            2 * trials * steps * (per_step + DERIVED_FLOATS) * _FLOAT,
-            f"2 x {trials} trials x {steps} steps x {per_step + DERIVED_FLOATS} numbers",
+            trials * steps * test_floats * _FLOAT,
+            f"{trials} trials x {steps} steps x {test_floats} numbers",
             ("eval.trials", "policy.duration"),
             "test",
         ),
