@@ -188,14 +188,17 @@ def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
 
 
 def test_the_budget_files_are_the_studys_full_and_fast_rules():
-    import yaml
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
 
     from mcexp.experiment.app import CONF_DIR as conf
     from mcexp.studies.convergence import RULES
 
     rules = {r.name: r for r in RULES}
     for name in ("full", "fast"):
-        values = yaml.safe_load((conf / "budget" / f"{name}.yaml").read_text())
+        with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+            cfg = compose("config", overrides=["+task=pih", f"budget={name}"])
+        values = OmegaConf.to_container(cfg.budget)  # the file over its schema
         rule = rules[name]
         assert values == {
             "updates": rule.updates,
