@@ -104,7 +104,7 @@ GROUP_SCHEMAS = {
 }
 SNAPSHOTS = {"physics/uncalibrated.yaml"}
 """Options that pin earlier values by value (the scene before the calibration study), so that a
-later change of a default does not move them: they may repeat today's defaults."""
+later change of a default does not move them: they may repeat the current defaults."""
 
 
 def group_files():
