@@ -13,13 +13,7 @@ stages:
       - conf
     params:
       - conf/task/pih.yaml:
-      - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
-      - conf/budget/fast.yaml:
-      - conf/policy/dmp.yaml:
-      - conf/cost/paper.yaml:
-      - conf/uncertainty/camera.yaml:
-      - conf/eval/default.yaml:
     outs:
       - results/pih
   mmpih:
@@ -33,11 +27,7 @@ stages:
       - conf
     params:
       - conf/task/mmpih.yaml:
-      - conf/physics/calibrated.yaml:
       - conf/optimizer/pibb.yaml:
-      - conf/budget/fast.yaml:
-      - conf/policy/dmp.yaml:
-      - conf/cost/paper.yaml:
     outs:
       - results/mmpih
   # The same Table I under the entrance frame (a rotation error tilts the bore about its own
