@@ -11,7 +11,7 @@ import sys
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("mcexp.experiment.app", "train and test: the Hydra app (python -m mcexp)"),
-    "report": ("mcexp.analysis.report", "tables, figures and report.md of finished sweeps"),
+    "report": ("mcexp.analysis.report.cli", "tables, figures and report.md of finished sweeps"),
     "compare": ("mcexp.analysis.compare", "what changed between two sweeps of the same jobs"),
     "replay": ("mcexp.experiment.replay", "re-simulate a job's trial: video and outcome check"),
     "maps": ("mcexp.studies.maps", "success maps over the hole's offset"),

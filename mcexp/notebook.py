@@ -254,7 +254,7 @@ def convergence() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
 
 def coverage(jobs: pd.DataFrame) -> str:
     """What a Table I page shows of the paper's rows: which (task, chamfer) rows have both
-    methods among ``jobs`` (the report's :func:`~mcexp.analysis.report.collect`), with how
+    methods among ``jobs`` (the report's :func:`~mcexp.analysis.report.collect.collect`), with how
     many seeds, and which rows are missing."""
     from mcexp.core.paper import TABLE1_ROWS
 

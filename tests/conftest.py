@@ -107,7 +107,7 @@ def tiny_results(tmp_path_factory):
     )
     table1 = [s for s in EXPERIMENTS if not s.endswith("_uncalibrated")]
     run(
-        "mcexp.analysis.report",
+        "mcexp.analysis.report.cli",
         [f"{root}/results/{s}" for s in table1]
         + ["--maps", f"{root}/results/maps", "--transfer", f"{root}/results/transfer"]
         + ["--calibration", f"{root}/results/calibration", "--uncalibrated"]

@@ -42,7 +42,7 @@ def refused(capsys, module: str, argv: list[str]) -> str:
 @pytest.mark.parametrize(
     "module",
     [
-        "mcexp.analysis.report",
+        "mcexp.analysis.report.cli",
         "mcexp.studies.maps",
         "mcexp.studies.transfer",
         "mcexp.studies.fidelity",

@@ -1,8 +1,8 @@
 """Two sweeps of the same jobs compared job by job and trial by trial."""
 
 import pytest
+from report_helpers import outcomes, write_job
 from scipy.stats import binomtest
-from test_report import outcomes, write_job
 
 from mcexp.analysis.compare import compare, main, summary
 

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from mcexp.analysis.report import mcnemar
+from mcexp.analysis.stats import mcnemar
 from mcexp.sim.scene import TASKS, build_scene
 from mcexp.studies import sensitivity
 from mcexp.studies.probe import straight_insertion

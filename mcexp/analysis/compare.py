@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mcexp.analysis.report import collect
+from mcexp.analysis.report.collect import collect
 from mcexp.analysis.stats import mcnemar, paired_discordant
 from mcexp.experiment.jobfolder import check_out, read_trials, write_csv
 
@@ -30,7 +30,7 @@ _ROW = ("task", "chamfer_ratio", "method")
 
 
 def pair(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """``(pairs, unpaired)``: :func:`~mcexp.analysis.report.collect` tables of two sweeps
+    """``(pairs, unpaired)``: :func:`~mcexp.analysis.report.collect.collect` tables of two sweeps
     joined on :data:`KEY` (columns suffixed ``_a`` and ``_b``), and the jobs only one has."""
     for side, df in (("A", a), ("B", b)):
         twice = df[df.duplicated(list(KEY), keep=False)]

@@ -363,8 +363,8 @@ def _spread_ties(values: np.ndarray, step: float) -> np.ndarray:
 
 def table1_seeds(table: pd.DataFrame, title: str = ""):
     """Table I over training seeds, one group per row of ``table`` (:func:`mcexp.analysis.report.
-    table1`): each seed's successes (points, ties side by side), the pooled count per seed with its
-    Wilson 95 % interval (bar), the paper's count (star), base and robust side by side, and
+    tables.table1`): each seed's successes (points, ties side by side), the pooled count per seed
+    with its Wilson 95 % interval (bar), the paper's count (star), base and robust side by side, and
     McNemar's p of robust against base above each group."""
     n_rows = len(table)
     fig, ax = plt.subplots(figsize=(max(6.0, 1.7 * n_rows + 1.5), 4.2))

@@ -204,8 +204,8 @@ def _verdict(ok: bool | None) -> str:
 
 def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[dict]:
     """The paper's four observations (Section V-D) judged on Table I ``t1``
-    (:func:`~mcexp.analysis.report.table1`) and, for the third, the proxy world's table
-    (:func:`~mcexp.analysis.report.proxy_table`).  Each: ``claim``, ``measured``, ``test``,
+    (:func:`~mcexp.analysis.report.tables.table1`) and, for the third, the proxy world's table
+    (:func:`~mcexp.analysis.report.tables.proxy_table`).  Each: ``claim``, ``measured``, ``test``,
     ``p``, ``verdict``."""
     out = []
     rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}

@@ -1,5 +1,6 @@
 """The statistics that the report, the comparisons and the predictions share: Wilson
-intervals, the exact McNemar test and the pairing of two policies' trials on their index."""
+intervals, the exact McNemar test, and the pairing of two policies' trials on their index
+(one seed, or pooled over training seeds)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,15 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
-__all__ = ["ALPHA", "PHYSICS", "as_bool", "mcnemar", "paired_discordant", "wilson"]
+__all__ = [
+    "ALPHA",
+    "PHYSICS",
+    "as_bool",
+    "mcnemar",
+    "paired_discordant",
+    "pooled_discordant",
+    "wilson",
+]
 
 PHYSICS = (
     "pad1_mu_factor",
@@ -77,3 +86,24 @@ def paired_discordant(
                 break
     ok_b, ok_r = as_bool(pairs["success_base"]), as_bool(pairs["success_robust"])
     return int((ok_r & ~ok_b).sum()), int((ok_b & ~ok_r).sum()), len(pairs)
+
+
+def pooled_discordant(
+    first: dict, second: dict, names: tuple[str, str] = ("base", "robust")
+) -> dict:
+    """Discordant pairs of ``second`` against ``first`` pooled over the seeds both have
+    (each a dict seed → trials table, paired on ``trial`` by :func:`paired_discordant`):
+    ``paired_seeds``, ``paired_trials``, ``b`` where the second succeeds and the first
+    fails, ``c`` the reverse (both NaN without a seed in common), and the exact McNemar
+    ``p`` of the pooled counts (NaN without a seed in common)."""
+    seeds = sorted(set(first) & set(second))
+    row = {"paired_seeds": len(seeds), "paired_trials": 0, "b": 0, "c": 0}
+    if not seeds:
+        row.update(b=math.nan, c=math.nan)
+    for seed in seeds:
+        b, c, pairs = paired_discordant(first[seed], second[seed], names=names)
+        row["b"] += b
+        row["c"] += c
+        row["paired_trials"] += pairs
+    row["p"] = mcnemar(row["b"], row["c"]) if seeds else math.nan
+    return row

@@ -1,0 +1,35 @@
+"""The printed Table I (:mod:`mcexp.analysis.report.views`): per seed, pooled and paired
+cells, and the LaTeX.
+
+Every expectation is computed here independently (closed forms, hand-made trial outcomes),
+not copied from the code under test.
+"""
+
+import pytest
+from report_helpers import (
+    CELL_B,
+    CELL_C,
+    mcnemar_closed_form,
+    wilson_closed_form,
+    write_cell,
+)
+
+from mcexp.analysis.report.collect import collect
+from mcexp.analysis.report.tables import (
+    table1,
+)
+from mcexp.analysis.report.views import table1_views
+
+
+def test_views_print_per_seed_pooled_and_paired_cells(tmp_path):
+    write_cell(tmp_path)
+    view, tex = table1_views(table1(collect([tmp_path])))
+    row = view.iloc[0]
+    assert row["Base DMP (ours), per seed: median [min–max]"] == "10 [5–12]"
+    lo, hi = wilson_closed_form(27, 60)
+    assert row["Base DMP (ours), pooled k/n [95% CI]"] == f"27/60 [{lo:.2f}, {hi:.2f}]"
+    assert row["Robust DMP (ours), per seed: median [min–max]"] == "18 [16–18]"
+    assert row["Robust − base discordant b:c"] == f"{CELL_B}:{CELL_C}"
+    assert float(row["McNemar p"]) == pytest.approx(mcnemar_closed_form(CELL_B, CELL_C), rel=0.05)
+    assert row["Base DMP (paper)"] == "12/20" and row["Robust DMP (paper)"] == "17/20"
+    assert "\\begin{tabular}" in tex and "10 [5--12]" in tex and "27/60" in tex
