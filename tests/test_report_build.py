@@ -8,20 +8,11 @@ not copied from the code under test.
 import json
 
 import pandas as pd
-from report_helpers import (
-    CELL,
-    CELL_B,
-    CELL_C,
-    outcomes,
-    write_cell,
-    write_job,
-)
+from report_helpers import CELL, CELL_B, CELL_C, outcomes, write_cell, write_job
 
 from mcexp.analysis import plots
 from mcexp.analysis.report.build import report, stage_times
-from mcexp.analysis.report.tables import (
-    PAPER_TABLE1,
-)
+from mcexp.analysis.report.tables import PAPER_TABLE1
 
 
 def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monkeypatch):

@@ -24,10 +24,7 @@ from report_helpers import (
 
 from mcexp.analysis import plots
 from mcexp.analysis.report.collect import collect
-from mcexp.analysis.report.tables import (
-    PAPER_TABLE1,
-    table1,
-)
+from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 
 
 def test_learning_curve_shows_best_so_far_and_says_flat():

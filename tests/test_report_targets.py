@@ -17,10 +17,7 @@ from report_helpers import (
 )
 
 from mcexp.analysis.report.collect import collect
-from mcexp.analysis.report.tables import (
-    proxy_table,
-    table1,
-)
+from mcexp.analysis.report.tables import proxy_table, table1
 from mcexp.analysis.report.targets import flat_jobs, gap_worst, proxy_targets, table1_targets
 
 

@@ -6,18 +6,10 @@ not copied from the code under test.
 """
 
 import pytest
-from report_helpers import (
-    CELL_B,
-    CELL_C,
-    mcnemar_closed_form,
-    wilson_closed_form,
-    write_cell,
-)
+from report_helpers import CELL_B, CELL_C, mcnemar_closed_form, wilson_closed_form, write_cell
 
 from mcexp.analysis.report.collect import collect
-from mcexp.analysis.report.tables import (
-    table1,
-)
+from mcexp.analysis.report.tables import table1
 from mcexp.analysis.report.views import table1_views
 
 
