@@ -29,7 +29,7 @@ import pandas as pd
 
 from mcexp.analysis import plots, predictions
 from mcexp.analysis.report.collect import collect, read_best, read_transfer
-from mcexp.analysis.report.figures import figures as job_figures
+from mcexp.analysis.report.figures import job_figures
 from mcexp.analysis.report.tables import (
     PAPER_REAL,
     PAPER_TABLE1,

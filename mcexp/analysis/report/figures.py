@@ -17,7 +17,7 @@ from mcexp.core.paper import FRICTION_CLAIM, METHODS, STABILITY_CLAIM, successes
 from mcexp.experiment.jobfolder import read_nominal, read_trials
 from mcexp.sim.params import TASKS
 
-__all__ = ["PATH_KEYS", "figures", "policy_figures"]
+__all__ = ["PATH_KEYS", "job_figures", "policy_figures"]
 
 PATH_KEYS = {"u": "controls", "z": "z", "pivots": "pivots"}
 """What :func:`mcexp.analysis.plots.trajectories` draws, from a job's nominal rollout."""
@@ -127,7 +127,7 @@ def _table1_rows(df: pd.DataFrame, figs: Path, maps: Path | None) -> list[Path]:
     return made
 
 
-def figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
+def job_figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
     """Every figure of the jobs ``df`` under ``out/figures`` (success maps from the folder
     ``maps`` written by ``mcexp maps``); the files written."""
     figs = out / "figures"

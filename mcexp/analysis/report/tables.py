@@ -155,15 +155,13 @@ def _paired(base: pd.DataFrame, robust: pd.DataFrame) -> dict:
             "paired_trials": 0 if not seeds else math.nan,
             **unknown,
         }
-    trials = {
-        seed: [read_trials(m.loc[m["seed"] == seed, "path"].iloc[0]) for m in (base, robust)]
-        for seed in seeds
-    }
-    pooled = pooled_discordant(
-        {s: t[0] for s, t in trials.items()}, {s: t[1] for s, t in trials.items()}
+    first, second = (
+        {s: read_trials(m.loc[m["seed"] == s, "path"].iloc[0]) for s in seeds}
+        for m in (base, robust)
     )
-    p = pooled.pop("p")
-    return {**pooled, "mcnemar_p": p}
+    pooled = pooled_discordant(first, second)
+    pooled["mcnemar_p"] = pooled.pop("p")
+    return pooled
 
 
 def friction_table(df: pd.DataFrame) -> pd.DataFrame:
