@@ -35,7 +35,8 @@ def collect(paths) -> pd.DataFrame:
     rows = []
     for job in find_jobs(paths):
         m, cfg = read_metrics(job), read_config(job)
-        row = {k: v for k, v in m.to_json().items() if v is not None and not isinstance(v, dict)}
+        doc = dict(sorted(m.to_json().items()))  # the order of the keys in metrics.json
+        row = {k: v for k, v in doc.items() if v is not None and not isinstance(v, dict)}
         row.update({f"final_{k}": v for k, v in (m.training.final_cost or {}).items()})
         row["alpha4"] = float(cfg.cost.alpha[3])
         row["uncertainty"] = str(cfg.uncertainty.name)
