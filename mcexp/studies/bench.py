@@ -171,6 +171,166 @@ def table1_against_before(
     return float(rollouts["fast"] * s_per_rollout / (rollouts[full] * s_per_rollout_before))
 
 
+R_MAIN = 15
+"""Samples per update, R, in every batch the bench times."""
+
+
+def _throughput(sim, dmp, goal, poses, rng, *, quick: bool, repeat: int, nthread: int) -> dict:
+    """(a) raw ``mujoco.rollout``, (b) the project's batch evaluation and (c) the sequential
+    reference on the same R × S controls (S = 4 scenarios with ``quick``, else 20): steps/s
+    from the best times, and the ratios b/a and b/c paired per round."""
+    s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts
+    obj = Objective(sim, dmp, poses[:s_main], goal)
+    theta = rng.normal(scale=0.002, size=(R_MAIN, 4, 10))
+    controls = np.repeat(obj.controls(theta), s_main, axis=0)
+    batch_poses = np.tile(obj.poses, (R_MAIN, 1))
+    models = [sim._model_for(p) for p in batch_poses]
+    steps = controls.shape[0] * controls.shape[1]
+    pool = mujoco.rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+    data = [mujoco.MjData(sim.scene.model) for _ in range(nthread)]
+
+    def raw():
+        pool.rollout(
+            models,
+            data,
+            sim.initial_state[None],
+            controls,
+            initial_warmstart=sim.initial_warmstart[None],
+        )
+
+    n_seq = 4 if quick else 10
+    times = _rounds(
+        raw,
+        lambda: obj.evaluate(theta),
+        lambda: _sequential(sim, controls[:n_seq], batch_poses[:n_seq]),
+        repeat=repeat,
+    )
+    raw_s, project_s, seq_s = times.min(axis=0)
+    pool.close()
+    return {
+        "rollouts": controls.shape[0],
+        "steps": controls.shape[1],
+        "raw_steps_per_s": steps / raw_s,
+        "project_steps_per_s": steps / project_s,
+        "sequential_steps_per_s": n_seq * controls.shape[1] / seq_s,
+        # per round, in steps/s: b/a = t_a / t_b; b/c = (t_c / n_seq) / (t_b / batch)
+        "b_over_a_paired": paired_ratio(times, 0, 1),
+        "b_over_c_paired": paired_ratio(times, 2, 1) * controls.shape[0] / n_seq,
+    }
+
+
+def _growth(sim, dmp, goal, poses, rng, sizes, *, steps: int, repeat: int) -> dict[int, float]:
+    """Steps/s of (b), the batch evaluation, per batch size R × S for each of ``sizes``."""
+    growth = {}
+    for b in sizes:
+        o = Objective(sim, dmp, poses[: max(b // R_MAIN, 1)], goal)
+        th = rng.normal(scale=0.002, size=(R_MAIN, 4, 10))
+        (t,) = _best(lambda o=o, th=th: o.evaluate(th), repeat=max(1, repeat - 1))
+        growth[R_MAIN * o.poses.shape[0]] = R_MAIN * o.poses.shape[0] * steps / t
+    return growth
+
+
+def _updates(sim, dmp, goal, poses, *, repeat: int, duration: float, policy_dt: float):
+    """One PI-BB update on ``poses`` at the default step against one at
+    :data:`BASELINE_STEP`: their best times and paired ratio, and the default step's
+    objective (its training advanced by the updates timed)."""
+    update, objective = _one_update(sim, dmp, poses, goal)
+    old = build_scene(sim.scene.params.with_(timestep=BASELINE_STEP))
+    with Simulator(old, nthread=sim.nthread) as old_sim:
+        old_dmp = DMP(4, 10, duration, policy_dt)
+        update_old, _ = _one_update(old_sim, old_dmp, poses, goal)
+        update_times = _rounds(update, update_old, repeat=max(1, repeat - 1))
+    update_s, update_old_s = update_times.min(axis=0)
+    timed = {
+        "update_s": update_s,
+        "update_baseline_s": update_old_s,
+        "update_ratio": update_s / update_old_s,
+        "update_ratio_paired": paired_ratio(update_times, 0, 1),
+    }
+    return timed, objective
+
+
+def _print_rates(result: dict, growth: dict[int, float]) -> None:
+    """The human-readable lines of (a)–(e), the growth and the update times."""
+    rollouts, steps, rate = result["rollouts"], result["steps"], result["project_steps_per_s"]
+    step_ms, repeat = result["timestep"] * 1e3, result["repeat"]
+    print(
+        f"scene pih, {steps} steps of {step_ms:g} ms, "
+        f"policy dt {result['policy_dt'] * 1e3:g} ms, {result['threads']} thread(s)"
+    )
+    print(
+        f"(a) raw mujoco.rollout, {rollouts} rollouts: {result['raw_steps_per_s']:12,.0f} steps/s"
+    )
+    print(f"(b) project batch evaluation:       {rate:12,.0f} steps/s")
+    print(f"(c) sequential mj_step in Python:   {result['sequential_steps_per_s']:12,.0f} steps/s")
+    print(
+        f"b/a = {result['b_over_a']:.3f}   b/c = {result['b_over_c']:.2f}   (best times;"
+        f" paired per round, median of {repeat}: b/a = {result['b_over_a_paired']:.3f},"
+        f" b/c = {result['b_over_c_paired']:.2f})"
+    )
+    print(
+        "growth of (b) with R x S: "
+        + ", ".join(f"{k}: {v:,.0f} steps/s ({k * steps / v:.2f} s)" for k, v in growth.items())
+    )
+    print(
+        f"one PI-BB update, R = 15, S = 20: {result['update_s']:.2f} s at {step_ms:g} ms, "
+        f"{result['update_baseline_s']:.2f} s at {BASELINE_STEP * 1e3:g} ms; ratio "
+        f"{result['update_ratio']:.3f} (paired per round: {result['update_ratio_paired']:.3f})"
+    )
+    print(f"steps simulated after their rollout was decided: {result['decided_after']:.1%}")
+    print(
+        f"(d) a policy on 20 trials in the proxy world: {result['proxy_eval_s']:.3f} s; "
+        f"(e) in sim: {result['sim_eval_s']:.3f} s; d/e = {result['proxy_over_sim']:.3f}"
+    )
+
+
+def _table1_time(convergence: str, result: dict) -> tuple[list[dict], float]:
+    """With a convergence table: the rollouts and minutes of Table I per stopping rule at the
+    measured update's seconds per rollout, printed, and :func:`table1_against_before`."""
+    s_per_rollout = result["update_s"] / (16 * 20)
+    s_per_rollout_before = result["update_baseline_s"] / (16 * 20)
+    table = table1_estimate(pd.read_csv(convergence), s_per_rollout)
+    against_before = table1_against_before(table, s_per_rollout, s_per_rollout_before)
+    print(
+        f"Table I at {s_per_rollout * 1e3:.1f} ms a rollout ({result['threads']} threads), "
+        "per rule:\n" + table.to_string(index=False, float_format=lambda v: f"{v:.1f}")
+    )
+    print(
+        f"Table I now (budget fast, {result['timestep'] * 1e3:g} ms) against before (budget "
+        f"full, {BASELINE_STEP * 1e3:g} ms), at this run's rates: {against_before:.3f}"
+    )
+    return table.to_dict("records"), against_before
+
+
+_KEYS = (
+    "raw_steps_per_s",
+    "project_steps_per_s",
+    "sequential_steps_per_s",
+    "update_s",
+    "update_baseline_s",
+    "update_ratio",
+    "update_ratio_paired",
+    "timestep",
+    "baseline_timestep",
+    "decided_after",
+    "s_per_rollout",
+    "table1",
+    "table1_against_before",
+    "threads",
+    "b_over_a",
+    "b_over_c",
+    "b_over_a_paired",
+    "b_over_c_paired",
+    "repeat",
+    "growth_steps_per_s",
+    "proxy_eval_s",
+    "sim_eval_s",
+    "proxy_over_sim",
+    "quick",
+)
+"""The keys of :func:`run`'s result, in the order of its JSON line."""
+
+
 def run(
     *,
     quick: bool = False,
@@ -180,144 +340,39 @@ def run(
     policy_dt: float = 0.01,
     convergence: str | None = None,
 ) -> dict:
+    """Time (a)–(e), the update and the growth (module docstring), print them and return
+    them as a dict (also printed as the last line, JSON)."""
     nthread = nthread or os.cpu_count() or 1
     scene = build_scene("pih")
     rng = np.random.default_rng(0)
+    sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
     with Simulator(scene, nthread=nthread) as sim:
         dmp = DMP(4, 10, duration, policy_dt)
         goal = scene.insertion_goal().ravel()
-        sizes = (15, 30, 60) if quick else (75, 150, 300, 600)
-        r_main = 15
-        s_main = 4 if quick else 20  # R x S = 60 or 300 rollouts
         poses = sample_hole_poses(rng, PoseUncertainty(), scene.params, max(sizes))
-
-        def objective(batch):
-            s = max(batch // r_main, 1)
-            return Objective(sim, dmp, poses[:s], goal)
-
-        obj = objective(r_main * s_main)
-        theta = rng.normal(scale=0.002, size=(r_main, 4, 10))
-        controls = np.repeat(obj.controls(theta), s_main, axis=0)
-        batch_poses = np.tile(obj.poses, (r_main, 1))
-        models = [sim._model_for(p) for p in batch_poses]
-        steps = controls.shape[0] * controls.shape[1]
-        pool = mujoco.rollout.Rollout(nthread=nthread if nthread > 1 else 0)
-        data = [mujoco.MjData(scene.model) for _ in range(nthread)]
-
-        def raw():
-            pool.rollout(
-                models,
-                data,
-                sim.initial_state[None],
-                controls,
-                initial_warmstart=sim.initial_warmstart[None],
-            )
-
-        n_seq = 4 if quick else 10
-        times = _rounds(
-            raw,
-            lambda: obj.evaluate(theta),
-            lambda: _sequential(sim, controls[:n_seq], batch_poses[:n_seq]),
-            repeat=repeat,
+        r = _throughput(sim, dmp, goal, poses, rng, quick=quick, repeat=repeat, nthread=nthread)
+        growth = _growth(sim, dmp, goal, poses, rng, sizes, steps=r["steps"], repeat=repeat)
+        timed, upd = _updates(
+            sim, dmp, goal, poses[:20], repeat=repeat, duration=duration, policy_dt=policy_dt
         )
-        raw_s, project_s, seq_s = times.min(axis=0)
-        # per round, in steps/s: b/a = t_a / t_b; b/c = (t_c / n_seq) / (t_b / batch)
-        paired_b_a = paired_ratio(times, 0, 1)
-        paired_b_c = paired_ratio(times, 2, 1) * controls.shape[0] / n_seq
-        pool.close()
-
-        growth = {}
-        for b in sizes:
-            o = objective(b)
-            th = rng.normal(scale=0.002, size=(r_main, 4, 10))
-            (t,) = _best(lambda o=o, th=th: o.evaluate(th), repeat=max(1, repeat - 1))
-            growth[r_main * o.poses.shape[0]] = r_main * o.poses.shape[0] * controls.shape[1] / t
-
-        update, upd = _one_update(sim, dmp, poses[:20], goal)
-        params = scene.params
-        old = build_scene(params.with_(timestep=BASELINE_STEP))
-        with Simulator(old, nthread=nthread) as old_sim:
-            old_dmp = DMP(4, 10, duration, policy_dt)
-            update_old, _ = _one_update(old_sim, old_dmp, poses[:20], goal)
-            update_times = _rounds(update, update_old, repeat=max(1, repeat - 1))
-            update_s, update_old_s = update_times.min(axis=0)
-            paired_update = paired_ratio(update_times, 0, 1)
+        r.update(timed)
         samples = upd.evaluate(
-            rng.normal(size=(r_main, 4, 10)) * exploration(dmp, 0.005).reshape(4, 10)
+            rng.normal(size=(R_MAIN, 4, 10)) * exploration(dmp, 0.005).reshape(4, 10)
         )
-        after = decided_after(sim, samples.trajectories)
-        proxy_s, sim_s = _proxy_against_sim(sim, dmp, goal, rng, repeat=repeat)
-
-    raw_rate, project_rate = steps / raw_s, steps / project_s
-    seq_rate = n_seq * controls.shape[1] / seq_s
-    print(
-        f"scene pih, {controls.shape[1]} steps of {scene.params.timestep * 1e3:g} ms, "
-        f"policy dt {policy_dt * 1e3:g} ms, {nthread} thread(s)"
-    )
-    print(f"(a) raw mujoco.rollout, {controls.shape[0]} rollouts: {raw_rate:12,.0f} steps/s")
-    print(f"(b) project batch evaluation:       {project_rate:12,.0f} steps/s")
-    print(f"(c) sequential mj_step in Python:   {seq_rate:12,.0f} steps/s")
-    print(
-        f"b/a = {project_rate / raw_rate:.3f}   b/c = {project_rate / seq_rate:.2f}   (best times;"
-        f" paired per round, median of {repeat}: b/a = {paired_b_a:.3f}, b/c = {paired_b_c:.2f})"
-    )
-    print(
-        "growth of (b) with R x S: "
-        + ", ".join(
-            f"{k}: {v:,.0f} steps/s ({k * controls.shape[1] / v:.2f} s)" for k, v in growth.items()
-        )
-    )
-    print(
-        f"one PI-BB update, R = 15, S = 20: {update_s:.2f} s at {params.timestep * 1e3:g} ms, "
-        f"{update_old_s:.2f} s at {BASELINE_STEP * 1e3:g} ms; ratio {update_s / update_old_s:.3f}"
-        f" (paired per round: {paired_update:.3f})"
-    )
-    print(f"steps simulated after their rollout was decided: {after:.1%}")
-    print(
-        f"(d) a policy on 20 trials in the proxy world: {proxy_s:.3f} s; (e) in sim: "
-        f"{sim_s:.3f} s; d/e = {proxy_s / sim_s:.3f}"
-    )
-    s_per_rollout = update_s / (16 * 20)
-    s_per_rollout_before = update_old_s / (16 * 20)
-    estimate = against_before = None
+        r["decided_after"] = decided_after(sim, samples.trajectories)
+        r["proxy_eval_s"], r["sim_eval_s"] = _proxy_against_sim(sim, dmp, goal, rng, repeat=repeat)
+    r.update(timestep=scene.params.timestep, baseline_timestep=BASELINE_STEP, threads=nthread)
+    r.update(repeat=repeat, quick=quick, policy_dt=policy_dt)
+    r["b_over_a"] = r["project_steps_per_s"] / r["raw_steps_per_s"]
+    r["b_over_c"] = r["project_steps_per_s"] / r["sequential_steps_per_s"]
+    r["proxy_over_sim"] = r["proxy_eval_s"] / r["sim_eval_s"]
+    r["growth_steps_per_s"] = {str(k): v for k, v in growth.items()}
+    _print_rates(r, growth)
+    r["s_per_rollout"] = r["update_s"] / (16 * 20)
+    r["table1"] = r["table1_against_before"] = None
     if convergence is not None:
-        table = table1_estimate(pd.read_csv(convergence), s_per_rollout)
-        estimate = table.to_dict("records")
-        against_before = table1_against_before(table, s_per_rollout, s_per_rollout_before)
-        print(
-            f"Table I at {s_per_rollout * 1e3:.1f} ms a rollout ({nthread} threads), per rule:\n"
-            + table.to_string(index=False, float_format=lambda v: f"{v:.1f}")
-        )
-        print(
-            f"Table I now (budget fast, {params.timestep * 1e3:g} ms) against before (budget "
-            f"full, {BASELINE_STEP * 1e3:g} ms), at this run's rates: {against_before:.3f}"
-        )
-    result = {
-        "raw_steps_per_s": raw_rate,
-        "project_steps_per_s": project_rate,
-        "sequential_steps_per_s": seq_rate,
-        "update_s": update_s,
-        "update_baseline_s": update_old_s,
-        "update_ratio": update_s / update_old_s,
-        "update_ratio_paired": paired_update,
-        "timestep": params.timestep,
-        "baseline_timestep": BASELINE_STEP,
-        "decided_after": after,
-        "s_per_rollout": s_per_rollout,
-        "table1": estimate,
-        "table1_against_before": against_before,
-        "threads": nthread,
-        "b_over_a": project_rate / raw_rate,
-        "b_over_c": project_rate / seq_rate,
-        "b_over_a_paired": paired_b_a,
-        "b_over_c_paired": paired_b_c,
-        "repeat": repeat,
-        "growth_steps_per_s": {str(k): v for k, v in growth.items()},
-        "proxy_eval_s": proxy_s,
-        "sim_eval_s": sim_s,
-        "proxy_over_sim": proxy_s / sim_s,
-        "quick": quick,
-    }
+        r["table1"], r["table1_against_before"] = _table1_time(convergence, r)
+    result = {key: r[key] for key in _KEYS}
     print(json.dumps(result))
     return result
 
