@@ -157,6 +157,68 @@ class _Tester:
         return self._cache[k, proxy]
 
 
+def _checked_tester(job: Path, curve: pd.DataFrame, threads: int | None) -> _Tester:
+    """The job's :class:`_Tester`, once its incumbents are checked: one per update of
+    ``curve``, the last one the job's policy."""
+    tester = _Tester(job, threads)
+    if tester.incumbents.shape[0] != len(curve):
+        raise ValueError(f"{job}: {tester.incumbents.shape[0]} incumbents for {len(curve)} updates")
+    if not np.array_equal(tester.incumbents[-1], tester.theta.ravel()):
+        raise ValueError(f"{job}: the last incumbent is not the job's policy")
+    return tester
+
+
+def _job_columns(name: str, metrics: dict, curve: pd.DataFrame) -> dict:
+    """The columns a job's rows share: which job it is, the update (and rollouts) after
+    which its mean and incumbent costs settle, and the rollouts it ran."""
+    spent = curve["rollouts"].to_numpy()  # after each update
+    mean_settles, best_settles = (settle_update(curve[c]) for c in ("mean_total", "best_total"))
+    return {
+        "job": name,
+        "study": metrics["study"],
+        "task": metrics["task"],
+        "method": metrics["method"],
+        "optimizer": metrics["optimizer"],
+        "chamfer_ratio": metrics["chamfer_ratio"],
+        "seed": metrics["seed"],
+        "job_updates": len(curve),
+        "mean_settles_at": mean_settles,
+        "best_settles_at": best_settles,
+        "mean_settles_rollouts": int(spent[mean_settles - 1]),
+        "best_settles_rollouts": int(spent[best_settles - 1]),
+        "job_rollouts": int(spent[-1]),
+    }
+
+
+def _rule_columns(tester: _Tester, sim: Simulator, curve, records, rule, full, full_proxy) -> dict:
+    """One stopping rule's columns: the update it stops after (``records``: the curve's rows),
+    its rollouts and cost there, and the incumbent's successes there against the job's own
+    (``full``, ``full_proxy``) in sim and in the proxy world."""
+    spent = curve["rollouts"].to_numpy()
+    k = stop_update(records, rule)
+    exact = k is not None or len(curve) >= rule.updates
+    k = len(curve) if k is None else k
+    success = tester.success(sim, k)
+    proxy = tester.success(sim, k, proxy=True)
+    return {
+        "rule": rule.name,
+        "updates": k,
+        "rollouts": int(spent[k - 1]) if k else 0,
+        "exact": bool(exact),
+        "best_cost": float(curve["best_total"].iloc[k - 1]),
+        "job_best_cost": float(curve["best_total"].iloc[-1]),
+        "success": int(success.sum()),
+        "job_success": int(full.sum()),
+        "gained": int((success & ~full).sum()),
+        "lost": int((~success & full).sum()),
+        "trials": len(success),
+        "success_proxy": int(proxy.sum()),
+        "job_success_proxy": int(full_proxy.sum()),
+        "gained_proxy": int((proxy & ~full_proxy).sum()),
+        "lost_proxy": int((~proxy & full_proxy).sum()),
+    }
+
+
 def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(per_job_rule, curves)``: one row per (job, rule), and every job's curve."""
     rows, curves = [], []
@@ -165,63 +227,18 @@ def study(paths, rules=RULES, threads: int | None = None) -> tuple[pd.DataFrame,
         metrics = read_metrics(job)
         name = f"{job.parent.name}/{job.name}"
         curves.append(curve.assign(job=name))
-        tester = _Tester(job, threads)
-        if tester.incumbents.shape[0] != len(curve):
-            raise ValueError(
-                f"{job}: {tester.incumbents.shape[0]} incumbents for {len(curve)} updates"
-            )
-        if not np.array_equal(tester.incumbents[-1], tester.theta.ravel()):
-            raise ValueError(f"{job}: the last incumbent is not the job's policy")
+        tester = _checked_tester(job, curve, threads)
         recorded = read_trials(job)["success"].to_numpy(dtype=bool)
-        spent = curve["rollouts"].to_numpy()  # after each update
-        mean_settles, best_settles = (settle_update(curve[c]) for c in ("mean_total", "best_total"))
+        base = _job_columns(name, metrics, curve)
         records = curve.to_dict("records")
         with Simulator(tester.scene, nthread=threads) as sim:
             full = tester.success(sim, len(curve))
             full_proxy = tester.success(sim, len(curve), proxy=True)
             if not np.array_equal(full, recorded):
                 raise ValueError(f"{job}: its policy no longer succeeds on the recorded trials")
-            base = {
-                "job": name,
-                "study": metrics["study"],
-                "task": metrics["task"],
-                "method": metrics["method"],
-                "optimizer": metrics["optimizer"],
-                "chamfer_ratio": metrics["chamfer_ratio"],
-                "seed": metrics["seed"],
-                "job_updates": len(curve),
-                "mean_settles_at": mean_settles,
-                "best_settles_at": best_settles,
-                "mean_settles_rollouts": int(spent[mean_settles - 1]),
-                "best_settles_rollouts": int(spent[best_settles - 1]),
-                "job_rollouts": int(spent[-1]),
-            }
             for rule in rules:
-                k = stop_update(records, rule)
-                exact = k is not None or len(curve) >= rule.updates
-                k = len(curve) if k is None else k
-                success = tester.success(sim, k)
-                proxy = tester.success(sim, k, proxy=True)
-                rows.append(
-                    {
-                        **base,
-                        "rule": rule.name,
-                        "updates": k,
-                        "rollouts": int(spent[k - 1]) if k else 0,
-                        "exact": bool(exact),
-                        "best_cost": float(curve["best_total"].iloc[k - 1]),
-                        "job_best_cost": float(curve["best_total"].iloc[-1]),
-                        "success": int(success.sum()),
-                        "job_success": int(full.sum()),
-                        "gained": int((success & ~full).sum()),
-                        "lost": int((~success & full).sum()),
-                        "trials": len(success),
-                        "success_proxy": int(proxy.sum()),
-                        "job_success_proxy": int(full_proxy.sum()),
-                        "gained_proxy": int((proxy & ~full_proxy).sum()),
-                        "lost_proxy": int((~proxy & full_proxy).sum()),
-                    }
-                )
+                columns = _rule_columns(tester, sim, curve, records, rule, full, full_proxy)
+                rows.append({**base, **columns})
     return pd.DataFrame(rows), pd.concat(curves, ignore_index=True) if curves else pd.DataFrame()
 
 
