@@ -368,7 +368,7 @@ def figures(
     return written
 
 
-def main(argv: list[str] | None = None) -> None:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcexp calibration", description=__doc__.split("\n")[2])
     parser.add_argument("--out", default="results/calibration", help="output folder")
     parser.add_argument("--grid", default=str(GRID_FILE), help="the declared grid (YAML)")
@@ -380,8 +380,12 @@ def main(argv: list[str] | None = None) -> None:
         "--trained", nargs="+", metavar="SWEEP", help="also check these sweeps' base jobs"
     )
     parser.add_argument("set", nargs="*", help="grid overrides, KEY=VALUE (OmegaConf dot-list)")
-    args = parser.parse_args(argv)
-    check_out("mcexp calibration", args.out)
+    return parser
+
+
+def _grid(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Grid:
+    """The grid the command line asks for: the declared one with its overrides (and
+    ``--trials``); with ``--quick``, each quantity's first and last value and 6 trials."""
     sets = list(args.set)
     if args.trials is not None:
         sets.append(f"trials={args.trials}")
@@ -399,8 +403,13 @@ def main(argv: list[str] | None = None) -> None:
             grid.seed,
             args.trials or 6,
         )
-    out = Path(args.out)
-    started = time.perf_counter()
+    return grid
+
+
+def _fit(grid: Grid, out: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    """Run the grid, write ``cells.csv`` and ``profiles.csv`` under ``out``; return the cells,
+    the profiles and the best cell among those that keep the open quantities at their
+    uncalibrated values, with what was pinned and the grid's declared reasons."""
     df = run_grid(grid)
     write_csv(out / "cells.csv", df, float_format="%.6g")
     prof = profiles(df, grid)
@@ -415,6 +424,17 @@ def main(argv: list[str] | None = None) -> None:
     }
     best["fixed_reasons"] = {k: r for k, (_, r) in grid.fixed.items()}
     best["order"] = [q.name for q in grid.quantities]
+    return df, prof, best
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    check_out("mcexp calibration", args.out)
+    grid = _grid(args, parser)
+    out = Path(args.out)
+    started = time.perf_counter()
+    df, prof, best = _fit(grid, out)
     if args.trained:
         jobs = trained_check(args.trained, grid)
         write_csv(out / "trained.csv", jobs)
