@@ -202,84 +202,98 @@ def _verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("holds" if ok else "does NOT hold")
 
 
+def _trend_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 1, base falls as the chamfer shrinks: a trend test over the pih rows."""
+    pih = t1[t1["task"] == "pih"].sort_values("chamfer_ratio")
+    if len(pih) < 2:
+        return None
+    z, p = trend_test(pih["base_k"], pih["base_n"], pih["chamfer_ratio"])
+    ok = bool(z > 0 and p < ALPHA) if not math.isnan(z) else False
+    return {
+        "claim": "base falls as the chamfer shrinks (pih)",
+        "measured": ", ".join(
+            f"{r:g}: {k}/{n}"
+            for r, k, n in zip(
+                pih["chamfer_ratio"][::-1],
+                pih["base_k"][::-1],
+                pih["base_n"][::-1],
+                strict=True,
+            )
+        ),
+        "test": f"Cochran–Armitage trend over the chamfer ratio, one-sided, z = {z:.2f}",
+        "p": p,
+        "verdict": _verdict(ok),
+    }
+
+
+def _mmpih_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 2, mmpih at least as hard as pih at chamfer ratio 0.128 (base): Fisher."""
+    rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}
+    a, b = rows.get(("pih", 0.128)), rows.get(("mmpih", 0.128))
+    if a is None or b is None:
+        return None
+    table = [[b.base_k, b.base_n - b.base_k], [a.base_k, a.base_n - a.base_k]]
+    p = float(fisher_exact(table, alternative="greater")[1])
+    return {
+        "claim": "multiple peg-in-hole at least as hard as peg-in-hole at 0.128 (base)",
+        "measured": f"mmpih {b.base_k}/{b.base_n}, pih {a.base_k}/{a.base_n}",
+        "test": "Fisher's exact, one-sided: is mmpih's base rate higher than pih's?",
+        "p": p,
+        "verdict": _verdict(not p < ALPHA),
+    }
+
+
+def _proxy_observation(proxy: pd.DataFrame | None) -> dict | None:
+    """Observation 3, base drops from sim to the proxy world while robust holds: Fisher on
+    the counts pooled over rows and seeds."""
+    if proxy is None or proxy.empty or "base_sim_k" not in proxy:
+        return None
+    kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
+    kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
+    n = int(proxy["base_sim_n"].sum())
+    p_base = float(fisher_exact([[kb, n - kb], [kbp, n - kbp]], alternative="greater")[1])
+    p_robust = float(fisher_exact([[kr, n - kr], [krp, n - krp]], alternative="greater")[1])
+    return {
+        "claim": "base drops from sim to the real world (proxy) while robust holds",
+        "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
+        "test": "Fisher's exact, one-sided, sim against proxy pooled over rows and "
+        f"seeds: base's drop p = {p_base:.2g}, robust's p = {p_robust:.2g}",
+        "p": p_base,
+        "verdict": _verdict(bool(p_base < ALPHA and not p_robust < ALPHA)),
+    }
+
+
+def _robust_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 4, robust at least as good as base on every row: McNemar per row."""
+    if not len(t1):
+        return None
+    ge = [
+        (f"{r.task} {r.chamfer_ratio:g}", int(r.robust_k), int(r.base_k), float(r.mcnemar_p))
+        for r in t1.itertuples()
+    ]
+    worse = [g for g in ge if g[1] < g[2] and g[3] < ALPHA]
+    return {
+        "claim": "robust at least as good as base on every row",
+        "measured": "; ".join(f"{row} {r} vs {b}" for row, r, b, _ in ge),
+        "test": "per row, exact McNemar on the paired trials (robust significantly "
+        "worse counts against)",
+        "p": min((g[3] for g in ge), default=math.nan),
+        "verdict": _verdict(all(r >= b for _, r, b, _ in ge) and not worse),
+    }
+
+
 def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[dict]:
     """The paper's four observations (Section V-D) judged on Table I ``t1``
     (:func:`~mcexp.analysis.report.table1`) and, for the third, the proxy world's table
     (:func:`~mcexp.analysis.report.proxy_table`).  Each: ``claim``, ``measured``, ``test``,
-    ``p``, ``verdict``."""
-    out = []
-    rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}
-    # 1. base falls as the chamfer shrinks (pih rows, a trend test)
-    pih = t1[t1["task"] == "pih"].sort_values("chamfer_ratio")
-    if len(pih) >= 2:
-        z, p = trend_test(pih["base_k"], pih["base_n"], pih["chamfer_ratio"])
-        ok = bool(z > 0 and p < ALPHA) if not math.isnan(z) else False
-        out.append(
-            {
-                "claim": "base falls as the chamfer shrinks (pih)",
-                "measured": ", ".join(
-                    f"{r:g}: {k}/{n}"
-                    for r, k, n in zip(
-                        pih["chamfer_ratio"][::-1],
-                        pih["base_k"][::-1],
-                        pih["base_n"][::-1],
-                        strict=True,
-                    )
-                ),
-                "test": f"Cochran–Armitage trend over the chamfer ratio, one-sided, z = {z:.2f}",
-                "p": p,
-                "verdict": _verdict(ok),
-            }
-        )
-    # 2. mmpih at least as hard as pih at 0.128 (base)
-    a, b = rows.get(("pih", 0.128)), rows.get(("mmpih", 0.128))
-    if a is not None and b is not None:
-        table = [[b.base_k, b.base_n - b.base_k], [a.base_k, a.base_n - a.base_k]]
-        p = float(fisher_exact(table, alternative="greater")[1])
-        out.append(
-            {
-                "claim": "multiple peg-in-hole at least as hard as peg-in-hole at 0.128 (base)",
-                "measured": f"mmpih {b.base_k}/{b.base_n}, pih {a.base_k}/{a.base_n}",
-                "test": "Fisher's exact, one-sided: is mmpih's base rate higher than pih's?",
-                "p": p,
-                "verdict": _verdict(not p < ALPHA),
-            }
-        )
-    # 3. base drops from sim to the proxy world while robust holds
-    if proxy is not None and not proxy.empty and "base_sim_k" in proxy:
-        kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
-        kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
-        n = int(proxy["base_sim_n"].sum())
-        p_base = float(fisher_exact([[kb, n - kb], [kbp, n - kbp]], alternative="greater")[1])
-        p_robust = float(fisher_exact([[kr, n - kr], [krp, n - krp]], alternative="greater")[1])
-        out.append(
-            {
-                "claim": "base drops from sim to the real world (proxy) while robust holds",
-                "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
-                "test": "Fisher's exact, one-sided, sim against proxy pooled over rows and "
-                f"seeds: base's drop p = {p_base:.2g}, robust's p = {p_robust:.2g}",
-                "p": p_base,
-                "verdict": _verdict(bool(p_base < ALPHA and not p_robust < ALPHA)),
-            }
-        )
-    # 4. robust ≥ base on every row
-    if len(t1):
-        ge = [
-            (f"{r.task} {r.chamfer_ratio:g}", int(r.robust_k), int(r.base_k), float(r.mcnemar_p))
-            for r in t1.itertuples()
-        ]
-        worse = [g for g in ge if g[1] < g[2] and g[3] < ALPHA]
-        out.append(
-            {
-                "claim": "robust at least as good as base on every row",
-                "measured": "; ".join(f"{row} {r} vs {b}" for row, r, b, _ in ge),
-                "test": "per row, exact McNemar on the paired trials (robust significantly "
-                "worse counts against)",
-                "p": min((g[3] for g in ge), default=math.nan),
-                "verdict": _verdict(all(r >= b for _, r, b, _ in ge) and not worse),
-            }
-        )
-    return out
+    ``p``, ``verdict``; an observation its rows cannot judge is left out."""
+    judged = (
+        _trend_observation(t1),
+        _mmpih_observation(t1),
+        _proxy_observation(proxy),
+        _robust_observation(t1),
+    )
+    return [o for o in judged if o is not None]
 
 
 # -------------------------------------------------------------------------------- friction
