@@ -177,3 +177,36 @@ def test_stability_test_pairs_dmp_st_with_dmp_unst(tmp_path):
     assert (out["DMP_st"], out["DMP_unst"], out["b"], out["c"]) == (6, 1, 5, 0)
     assert out["p"] == pytest.approx(2 / 2**5) and out["holds"]
     assert out["crossed_unst"] == pytest.approx(0.4)
+
+
+def test_section_writes_each_judgement_it_has_jobs_for():
+    from mcexp.analysis.predictions_section import section
+    from mcexp.core.paper import TABLE1
+
+    # base counts three times the paper's of 60 trials: the rates are the paper's, deviance 0
+    t1 = _t1([(t, r, 3 * base, 60, 55, 60, 1e-4) for (t, r), (base, _) in TABLE1.items()])
+    no_jobs = pd.DataFrame(columns=["study", "task", "chamfer_ratio", "method", "path", "alpha4"])
+    calibration = {
+        "values": {"mu_hole": 0.5, "peg_length": 0.6},
+        "order": ["peg_length", "mu_hole"],
+        "cells": 8,
+        "trials": 2,
+        "deviance": 5.1,
+        "pinned": {"peg_length": (0.5, 0.6), "mu_hole": None},
+    }
+    lines, tables = section(no_jobs, t1, None, calibration)
+    assert lines[0] == "## Calibration and predictions"
+    assert "(8 grid cells, 2 pose trials of its own seed per row)" in lines[2]
+    assert "chose peg_length = 0.6, mu_hole = 0.5: deviance 5.10" in lines[2]
+    assert lines[2].endswith("Pinned by the data: peg_length 0.5–0.6; mu_hole open.")
+    fit = next(line for line in lines if "Table I's base rows" in line)
+    assert fit.startswith("- met:") and "deviance 0.00 <= 11.07" in fit
+    assert "pih 0.385 36/60 vs 12/20, p = 1" in fit
+    # no proxy table: the third observation is left out, the other three judged
+    observed = [line for line in lines if line.startswith("- holds:") and "p = " in line]
+    assert len(observed) == 3 and len(tables["observations"]) == 3
+    assert list(tables) == ["base_fit", "observations"]
+    assert tables["base_fit"]["base"].tolist() == [3 * base for base, _ in TABLE1.values()]
+    assert not any(line.startswith("###") and "Friction" in line for line in lines)
+    # without Table I and a calibration only the heading is left
+    assert section(no_jobs, t1.iloc[:0]) == (["## Calibration and predictions", ""], {})

@@ -3,8 +3,8 @@
 The calibration study (:mod:`mcexp.studies.calibration`) fits the scene's unstated quantities
 to the paper's five simulated base counts and nothing else.  What the report then says of the
 robust rows, of the paper's four observations, of the friction study and of the policies'
-strategy is a prediction of that one calibration.  This module holds those judgements; the
-report (:mod:`mcexp.analysis.report`) writes them.
+strategy is a prediction of that one calibration.  This module holds those judgements;
+:mod:`mcexp.analysis.predictions_section` writes them as the report's section.
 
 - :func:`straight_table`: the untrained straight insertion (Θ = 0) on each Table I row's own
   held-out trials (``trials.csv``'s ``straight_success``), beside the trained base DMP, with the
@@ -42,7 +42,6 @@ __all__ = [
     "fisher_p",
     "friction_tests",
     "observations",
-    "section",
     "stability_test",
     "straight_table",
     "strategy_table",
@@ -457,7 +456,7 @@ def cost_table(df: pd.DataFrame) -> pd.DataFrame:
     return _in_paper_order(pd.DataFrame(out))
 
 
-# ------------------------------------------------------------------------- report section
+# ------------------------------------------------------------------- the base rows, held out
 
 
 def base_fit(t1: pd.DataFrame) -> dict:
@@ -485,146 +484,3 @@ def base_fit(t1: pd.DataFrame) -> dict:
         "deviance": dev,
         "met": bool(complete and dev <= CHI2_5DF_95 and all(r["fisher_p"] >= 0.05 for r in rows)),
     }
-
-
-def _fmt_p(p: float) -> str:
-    return "n/a" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.2g}"
-
-
-def section(
-    df: pd.DataFrame,
-    t1: pd.DataFrame,
-    proxy: pd.DataFrame | None = None,
-    calibration: dict | None = None,
-    before: pd.DataFrame | None = None,
-) -> tuple[list[str], dict[str, pd.DataFrame]]:
-    """The report's lines on the calibration and the predictions, and the tables to write
-    (name → table): the base fit, the straight insertion, the observations, the friction
-    tests and the strategy before (``before``: jobs of the uncalibrated scene) and after."""
-    lines, tables = ["## Calibration and predictions", ""], {}
-    if calibration:
-        order = calibration.get("order", list(calibration["values"]))
-        values = ", ".join(f"{k} = {calibration['values'][k]:g}" for k in order)
-        lines += [
-            f"The calibration study ({calibration['cells']} grid cells, "
-            f"{calibration['trials']} pose trials of its own seed per row) chose {values}: "
-            f"deviance {calibration['deviance']:.2f} of the paper's five base counts under the "
-            "straight insertion (χ² 95 %, 5 df: 11.07). Pinned by the data: "
-            + "; ".join(
-                f"{k} {'open' if v is None else f'{v[0]:g}–{v[1]:g}'}"
-                for k, v in calibration.get("pinned", {}).items()
-            )
-            + ".",
-            "",
-        ]
-        trained = calibration.get("trained_base")
-        if trained and not math.isnan(trained.get("deviance", math.nan)):
-            lines += [
-                "The trained base DMPs on the calibration's poses: deviance "
-                f"{trained['deviance']:.2f} ("
-                + "; ".join(
-                    f"{r['task']} {r['chamfer_ratio']:g} {r['successes']}/{r['trials']}"
-                    for r in trained["rows"]
-                )
-                + ").",
-                "",
-            ]
-    if len(t1):
-        fit = base_fit(t1)
-        tables["base_fit"] = pd.DataFrame(fit["rows"])
-        lines += [
-            f"- {'met' if fit['met'] else 'NOT met'}: Table I's base rows (held-out trials) "
-            f"consistent with the paper, every Fisher p >= 0.05 and deviance "
-            f"{fit['deviance']:.2f} <= 11.07 ("
-            + "; ".join(
-                f"{r['row']} {r['base']}/{r['trials']} vs {r['paper']}/20, p = {r['fisher_p']:.2g}"
-                for r in fit["rows"]
-            )
-            + ")",
-            "",
-        ]
-    straight = straight_table(df)
-    if not straight.empty:
-        tables["straight"] = straight
-        lines += ["### Base beside the untrained straight insertion", ""]
-        lines += [
-            f"- {r.task} {r.chamfer_ratio:g}: straight {r.straight}/{r.trials}, base "
-            f"{r.base}/{r.trials} (training won {r.b}, lost {r.c}, p = {_fmt_p(r.p)}; "
-            f"{100 * r.decided_by_training:+.0f} points of the rate decided by training)"
-            for r in straight.itertuples()
-        ]
-        lines.append("")
-    obs = observations(t1, proxy) if len(t1) else []
-    if obs:
-        tables["observations"] = pd.DataFrame(obs)
-        lines += ["### The paper's observations, as predictions", ""]
-        lines += [
-            f"- {o['verdict']}: {o['claim']}: {o['measured']} ({o['test']}, p = {_fmt_p(o['p'])})"
-            for o in obs
-        ]
-        lines.append("")
-    friction = friction_tests(df)
-    if friction:
-        tables["friction_tests"] = pd.DataFrame(friction["cells"])
-        lines += ["### Friction study, tested", ""]
-        for world in (0.05, 0.6):
-            sq = friction.get(f"squeeze_world_{world:g}")
-            if sq:
-                lines.append(
-                    f"- {'holds' if sq['holds'] else 'does NOT hold'}: DMP_0.05 squeezes harder "
-                    f"than DMP_0.6 (world μ = {world:g}): {sq['DMP_0.05']:.1f} N against "
-                    f"{sq['DMP_0.6']:.1f} N, paired Wilcoxon p = {_fmt_p(sq['p'])}"
-                )
-        cross = friction.get("cross_low")
-        if cross:
-            lines.append(
-                f"- {'holds' if cross['holds'] else 'does NOT hold'}: DMP_0.6 fails on the "
-                f"low-friction surface where DMP_0.05 succeeds: at μ = 0.05 DMP_0.6 "
-                f"{cross['DMP_0.6']}/{cross['trials']} against DMP_0.05 "
-                f"{cross['DMP_0.05']}/{cross['trials']} (b:c {cross['b']}:{cross['c']}, exact "
-                f"McNemar p = {_fmt_p(cross['p'])})"
-            )
-        lines.append("")
-    stab = stability_test(df)
-    if stab:
-        crosses = stab["crossed_unst"] > stab["crossed_st"]
-        lines += [
-            "### Stability study, tested",
-            "",
-            f"- {'holds' if crosses else 'does NOT hold'}: without the stability cost the "
-            f"controls cross: DMP_unst for {100 * stab['crossed_unst']:.1f} % of the time, "
-            f"DMP_st for {100 * stab['crossed_st']:.1f} %",
-            f"- {'holds' if stab['holds'] else 'does NOT hold'}: ... and at least as many "
-            f"insertions succeed with it: DMP_st {stab['DMP_st']}/{stab['trials']}, DMP_unst "
-            f"{stab['DMP_unst']}/{stab['trials']} (b:c {stab['b']}:{stab['c']}, exact McNemar "
-            f"p = {_fmt_p(stab['p'])})",
-            "",
-        ]
-    costs = cost_table(df)
-    if not costs.empty and costs["robust_J"].notna().any():
-        tables["cost"] = costs
-        lines += ["### What the cost prefers (J, Eq. J_i)", ""]
-        lines += [
-            f"- {r.task} {r.chamfer_ratio:g}: a trial that inserts costs {r.success_J:.0f}, one "
-            f"that fails {r.failure_J:.0f}; the paper's robust count would cost "
-            f"{r.paper_robust_J:.0f} on average; the robust trainings returned {r.robust_J:.0f} "
-            f"from the straight insertion's {r.straight_J:.0f}"
-            for r in costs.itertuples()
-        ]
-        lines.append("")
-    after = strategy_table(df)
-    if not after.empty:
-        frames = [after.assign(scene="calibrated")]
-        if before is not None and not before.empty:
-            frames.append(strategy_table(before).assign(scene="uncalibrated"))
-        strategy = pd.concat(frames, ignore_index=True)
-        tables["strategy"] = strategy
-        lines += ["### What the policies do (largest rotation, tilt on meeting the fixture)", ""]
-        lines += [
-            f"- {r.scene}, {r.task} {r.chamfer_ratio:g} {r.method}: rotates up to "
-            f"{r.max_rotation_deg:.0f}°, meets the fixture tilted {r.entry_tilt_deg:.1f}° "
-            f"({'corner first' if r.corner_first is True else 'square'})"
-            for r in strategy.itertuples()
-        ]
-        lines.append("")
-    return lines, tables

@@ -1308,9 +1308,9 @@ def report(
 
 
 def _calibration_outputs(df, t1, pt, calibration, uncalibrated, out: Path, written) -> list[str]:
-    """The calibration and the predictions (:mod:`mcexp.analysis.predictions`): files under
-    ``out/predictions`` and report.md lines."""
-    from mcexp.analysis import predictions
+    """The calibration and the predictions (:mod:`mcexp.analysis.predictions_section`): files
+    under ``out/predictions`` and report.md lines."""
+    from mcexp.analysis import predictions_section
 
     best = None
     if calibration is not None:
@@ -1319,7 +1319,7 @@ def _calibration_outputs(df, t1, pt, calibration, uncalibrated, out: Path, writt
             raise ValueError(f"no best.json in {calibration}: run mcexp calibration")
         best = json.loads(path.read_text())
     before = collect(uncalibrated) if uncalibrated else None
-    lines, tables = predictions.section(df, t1, pt, best, before)
+    lines, tables = predictions_section.section(df, t1, pt, best, before)
     for name, table in tables.items():
         write_csv(out / "predictions" / f"{name}.csv", table)
     written["predictions"] = len(tables)
