@@ -153,7 +153,7 @@ def test_table1_against_before_is_the_ratio_of_the_two_settings_times():
 
 
 def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
-    from mcexp.analysis import plots
+    from mcexp.analysis.plots import training
 
     jobs = pd.DataFrame(
         {
@@ -173,7 +173,7 @@ def test_rollout_curves_plot_each_robust_job_with_its_settling_point():
             for j in jobs["job"]
         ]
     )
-    fig = plots.rollout_curves(curves, jobs)
+    fig = training.rollout_curves(curves, jobs)
     pih, mmpih = fig.axes
     # two robust pih jobs, a curve and a dot each; the base job is left out
     assert len(pih.lines) == 4 and len(mmpih.lines) == 2

@@ -17,7 +17,8 @@ import pytest
 from matplotlib.collections import PathCollection
 from scipy.stats import binomtest
 
-from mcexp.analysis import plots, report
+from mcexp.analysis import report
+from mcexp.analysis.plots import mechanics, reality_gap, sensitivity, success, training
 from mcexp.analysis.report import (
     PAPER_REAL,
     PAPER_TABLE1,
@@ -398,14 +399,14 @@ def test_learning_curve_shows_best_so_far_and_says_flat():
             "mean_terminal": [1.0, 1.0, 1.0],
         }
     )
-    fig = plots.learning_curve(curve, "pih/job", flat=True)
+    fig = training.learning_curve(curve, "pih/job", flat=True)
     ax = fig.axes[0]
     lines = {line.get_label(): line for line in ax.get_lines()}
     assert list(lines["total (best so far)"].get_ydata()) == [5.0, 5.0, 4.0]
     assert list(lines["total (mean policy)"].get_ydata()) == [5.0, 6.0, 4.0]
     assert "FLAT" in ax.get_title()
     plt.close(fig)
-    fig = plots.learning_curve(curve, "pih/job")
+    fig = training.learning_curve(curve, "pih/job")
     assert "FLAT" not in fig.axes[0].get_title()
     plt.close(fig)
 
@@ -413,7 +414,7 @@ def test_learning_curve_shows_best_so_far_and_says_flat():
 def test_seeds_figure_draws_every_seed_and_the_paper(tmp_path):
     write_cell(tmp_path)
     t1 = table1(collect([tmp_path]))
-    fig = plots.table1_seeds(t1, "title")
+    fig = success.table1_seeds(t1, "title")
     ax = fig.axes[0]
     points = [c.get_offsets() for c in ax.collections if isinstance(c, PathCollection)]
     ys = sorted(float(y) for pts in points for y in np.asarray(pts)[:, 1])
@@ -436,14 +437,14 @@ def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monk
         write_job(results, "pih_entrance", method=method, success=outcomes(k), frame="entrance")
     # seed order on disk must not decide which policy the scatters show
     scattered, papers = {}, {}
-    real = plots.success_scatter
+    real = success.success_scatter
 
     def spy(trials, what, paper):
         scattered.update(trials)
         papers[what] = paper
         return real(trials, what, paper)
 
-    monkeypatch.setattr(report.plots, "success_scatter", spy)
+    monkeypatch.setattr(success, "success_scatter", spy)
     out = tmp_path / "report"
     written = report.report([results], out)
     assert written["table1_rows"] == 2 and written["table1_entrance_rows"] == 1
@@ -888,14 +889,14 @@ def test_gap_table_pools_the_change_over_seeds(tmp_path):
 
 
 def test_gap_labels_carry_units():
-    assert plots.gap_label("kc", -0.2) == "k_c −20 %"
-    assert plots.gap_label("pad_mu", 0.3) == "pad μ +30 %"
-    assert plots.gap_label("latency", 0.02) == "latency 20 ms"
-    assert plots.gap_label("camera_bias_xy", 5e-4) == "camera bias x +0.5 mm"
-    assert plots.gap_label("camera_bias_theta_deg", -1.0) == "camera bias θ −1°"
-    assert plots.gap_label("grasp_offset", -1e-3) == "grasp offset −1 mm"
-    assert plots.gap_label("setpoint_noise", 1e-4) == "set-point noise σ 0.1 mm"
-    assert plots.gap_label("kc", math.nan, "low") == "k_c low"
+    assert reality_gap.gap_label("kc", -0.2) == "k_c −20 %"
+    assert reality_gap.gap_label("pad_mu", 0.3) == "pad μ +30 %"
+    assert reality_gap.gap_label("latency", 0.02) == "latency 20 ms"
+    assert reality_gap.gap_label("camera_bias_xy", 5e-4) == "camera bias x +0.5 mm"
+    assert reality_gap.gap_label("camera_bias_theta_deg", -1.0) == "camera bias θ −1°"
+    assert reality_gap.gap_label("grasp_offset", -1e-3) == "grasp offset −1 mm"
+    assert reality_gap.gap_label("setpoint_noise", 1e-4) == "set-point noise σ 0.1 mm"
+    assert reality_gap.gap_label("kc", math.nan, "low") == "k_c low"
 
 
 def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
@@ -907,7 +908,7 @@ def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
         study="friction", success=0
     )
     path = tmp_path / "gaps.png"
-    fig = plots.gap_bars(pd.concat([gaps, friction]), path, rows=list(PAPER_TABLE1))
+    fig = reality_gap.gap_bars(pd.concat([gaps, friction]), path, rows=list(PAPER_TABLE1))
     assert path.stat().st_size > 20_000
     axes = np.asarray(fig.axes).reshape(2, 3)  # rows pih 0.385, pih 0.128; three methods
     assert axes[0, 0].get_title().startswith("pih 0.385 base: sim 33/60")
@@ -924,7 +925,7 @@ def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
     assert ax.get_xlim()[0] < 0 < ax.get_xlim()[1]
     plt.close(fig)
     # the paper's real-world count beside the rows and methods that have one
-    fig = plots.gap_bars(gaps, rows=list(PAPER_TABLE1), real={("pih", 0.128): (2, 18)})
+    fig = reality_gap.gap_bars(gaps, rows=list(PAPER_TABLE1), real={("pih", 0.128): (2, 18)})
     axes = np.asarray(fig.axes).reshape(2, 3)
     assert axes[1, 0].get_title().endswith("\nthe paper's real world: 2/20")
     assert axes[1, 1].get_title().endswith("\nthe paper's real world: 18/20")
@@ -1021,9 +1022,9 @@ def test_crossing_is_the_least_separation_of_the_controls_along_the_grasp_axis()
     u[:, 1, 0] = [0.005, 0.002, -0.001, -0.0025]
     u[:, :, 1] = 0.3  # a shift along the other axis changes nothing
     # (u1 - u2)·(c1 - c2)/|c1 - c2| = -(u1x - u2x): +10, +4, -2, -5 mm
-    assert plots.crossing_mm(u, pivots) == pytest.approx(-5.0)
-    assert plots.crossing_mm(u[:2], pivots[:2]) == pytest.approx(4.0)
-    fig = plots.trajectories(
+    assert mechanics.crossing_mm(u, pivots) == pytest.approx(-5.0)
+    assert mechanics.crossing_mm(u[:2], pivots[:2]) == pytest.approx(4.0)
+    fig = mechanics.trajectories(
         {"a": {"u": u, "z": np.zeros((n, 3)), "pivots": pivots}}, paper="the paper: x"
     )
     ax = fig.axes[0]
@@ -1036,7 +1037,7 @@ def test_squeeze_forces_name_each_pad_with_its_mean_force():
     t = np.linspace(0, 1, 5)
     force = np.stack([np.full(5, 2.0), np.arange(5.0)], axis=1)  # means 2 and 2
     force[:, 1] *= 3  # means 2 and 6
-    fig = plots.squeeze_forces({"DMP": (t, force)}, paper="paper says")
+    fig = mechanics.squeeze_forces({"DMP": (t, force)}, paper="paper says")
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert labels == ["DMP, pad 1 (mean 2 N)", "DMP, pad 2 (mean 6 N)"]
     assert fig.axes[0].get_title().endswith("paper says")
@@ -1048,7 +1049,7 @@ def test_learning_curves_give_each_term_one_colour_whichever_terms_are_drawn():
     two = one.assign(mean_terminal=[0.5, 0.5])
     colours = []
     for curve in (one, two):
-        fig = plots.learning_curve(curve, "x")
+        fig = training.learning_curve(curve, "x")
         lines = {line.get_label(): line.get_color() for line in fig.axes[0].get_lines()}
         colours.append(lines["squeeze"])
         assert fig.axes[0].get_title() == "Learning curve: x"
@@ -1069,7 +1070,7 @@ def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
     )
     from mcexp.studies.sensitivity import paper_base
 
-    fig = plots.sensitivity_heatmap(df, paper=paper_base("pih"))
+    fig = sensitivity.sensitivity_heatmap(df, paper=paper_base("pih"))
     titles = [ax.get_title() for ax in fig.axes[:2]]
     base = {r: k[0] for (t, r), k in PAPER_TABLE1.items() if t == "pih"}
     assert titles == [

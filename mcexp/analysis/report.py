@@ -33,6 +33,7 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from mcexp.analysis import plots
+from mcexp.analysis.plots import mechanics, reality_gap, success, training
 from mcexp.analysis.stats import ALPHA, as_bool, mcnemar, paired_discordant, wilson
 from mcexp.core.paper import FRICTION_CLAIM, STABILITY_CLAIM, TABLE1, TABLE1_REAL, successes
 from mcexp.core.paper import METHODS as PAPER_METHODS
@@ -471,7 +472,7 @@ def gap_table(gaps: pd.DataFrame) -> pd.DataFrame:
     successes against the same trials in sim (success − sim_success, summed over seeds)."""
     if gaps is None or gaps.empty:
         return pd.DataFrame()
-    pooled = plots.pool_gaps(gaps)
+    pooled = reality_gap.pool_gaps(gaps)
     labels = list(dict.fromkeys(pooled["label"]))
     rows = []
     for _, pol in _policy_rows(pooled).iterrows():
@@ -1012,12 +1013,12 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
         curve = pd.read_csv(Path(row["path"]) / "curve.csv")
         stem = figs / "curves" / _stem(f"{row['sweep']}__{row['job']}")
         made += plots.save(
-            plots.learning_curve(curve, _job_title(row), flat=bool(row["flat_curve"])),
+            training.learning_curve(curve, _job_title(row), flat=bool(row["flat_curve"])),
             stem,
         )
     pih = TASKS["pih"]
     made += plots.save(
-        plots.friction_region(
+        mechanics.friction_region(
             [0.6, 0.05], r=pih.r, half_width=pih.grasp / 2, half_height=pih.grasp_height / 2
         ),
         figs / "friction_region",
@@ -1044,7 +1045,7 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
             if successes(task, ratio, m) is not None
         }
         made += plots.save(
-            plots.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),
+            success.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),
             figs / f"trials_{task}_{ratio:g}",
         )
         if maps is not None:
@@ -1055,14 +1056,14 @@ def _figures(df: pd.DataFrame, out: Path, maps: Path | None) -> list[str]:
                     grids[f"{m}, seed {job['seed']}"] = pd.read_csv(csv)
             if grids:
                 made += plots.save(
-                    plots.success_map(grids, f"{task}, chamfer ratio {ratio:g}"),
+                    success.success_map(grids, f"{task}, chamfer ratio {ratio:g}"),
                     figs / f"map_{task}_{ratio:g}",
                 )
     return [str(p) for p in made]
 
 
 PATH_KEYS = {"u": "controls", "z": "z", "pivots": "pivots"}
-"""What :func:`mcexp.analysis.plots.trajectories` draws, from a job's nominal rollout."""
+"""What :func:`mcexp.analysis.plots.mechanics.trajectories` draws, from a job's nominal rollout."""
 
 
 def _policy_figures(jobs: pd.DataFrame, label, stem: Path, claims: dict[str, str]) -> list[Path]:
@@ -1079,10 +1080,10 @@ def _policy_figures(jobs: pd.DataFrame, label, stem: Path, claims: dict[str, str
         forces[label(row)] = (nominal["time"], nominal["normal_force"])
         paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(
-        plots.squeeze_forces(forces, paper=claims.get("squeeze", "")),
+        mechanics.squeeze_forces(forces, paper=claims.get("squeeze", "")),
         stem.with_name(stem.name + "_squeeze"),
     ) + plots.save(
-        plots.trajectories(paths, paper=claims.get("trajectories", "")),
+        mechanics.trajectories(paths, paper=claims.get("trajectories", "")),
         stem.with_name(stem.name + "_trajectories"),
     )
 
@@ -1228,7 +1229,7 @@ def _gap_outputs(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
         view[label] = [_change(v) for v in view[label]]
     _write(out / "gaps.md", _markdown(view))
     figures = plots.save(
-        plots.gap_bars(mine, rows=list(PAPER_TABLE1), real=PAPER_REAL), out / "gaps"
+        reality_gap.gap_bars(mine, rows=list(PAPER_TABLE1), real=PAPER_REAL), out / "gaps"
     )
     lines += [GAPS_NOTE, "", "The two ranges that hurt each policy most (ties listed too):", ""]
     return figures, [*lines, *_gap_worst(mine), ""]
@@ -1263,7 +1264,7 @@ def report(
         lines += _table1_outputs(t1, out, "table1", HEADLINE)
         lines += _targets(t1)
         figures += plots.save(
-            plots.table1_seeds(t1, HEADLINE),
+            success.table1_seeds(t1, HEADLINE),
             out / "figures" / "table1_seeds",
         )
         written["table1_rows"] = len(t1)
@@ -1284,7 +1285,7 @@ def report(
         lines += _table1_outputs(entrance, out, "table1_entrance", ENTRANCE)
         lines += [ENTRANCE_NOTE, ""]
         figures += plots.save(
-            plots.table1_seeds(entrance, ENTRANCE),
+            success.table1_seeds(entrance, ENTRANCE),
             out / "figures" / "table1_seeds_entrance",
         )
         written["table1_entrance_rows"] = len(entrance)

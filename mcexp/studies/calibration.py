@@ -356,14 +356,15 @@ def figures(
     """The profiles (one panel per quantity) and the deviance surface over the first two
     quantities (least over the third), under ``folder``; ``source`` is stamped on each."""
     from mcexp.analysis import plots
+    from mcexp.analysis.plots import calibration
 
     folder = Path(folder)
-    fig = plots.stamp(plots.calibration_profiles(prof, grid), source)
+    fig = plots.stamp(calibration.calibration_profiles(prof, grid), source)
     written = plots.save(fig, folder / "profiles")
     if len(grid.quantities) >= 2:
         a, b = grid.quantities[0], grid.quantities[1]
         surface = df.groupby([a.name, b.name], as_index=False)["deviance"].min()
-        fig = plots.stamp(plots.calibration_surface(surface, a, b), source)
+        fig = plots.stamp(calibration.calibration_surface(surface, a, b), source)
         written += plots.save(fig, folder / "surface")
     return written
 

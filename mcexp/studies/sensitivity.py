@@ -321,11 +321,12 @@ def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
     """The probe's heat maps per task under ``folder``: rate over frame × σθ (σx scale 1),
     and over σx × σθ on the target frame; one panel per chamfer ratio."""
     from mcexp.analysis import plots
+    from mcexp.analysis.plots import sensitivity
 
     folder, written = Path(folder), []
     for task, sub in df.groupby("task", sort=False):
         base_xy = sub[sub["sigma_xy_scale"] == sub["sigma_xy_scale"].min()]
-        fig = plots.sensitivity_heatmap(
+        fig = sensitivity.sensitivity_heatmap(
             base_xy,
             x="sigma_theta_scale",
             y="lever_mm",
@@ -338,7 +339,7 @@ def heatmaps(df: pd.DataFrame, folder: str | Path) -> list[Path]:
         written += plots.save(fig, folder / f"probe_{task}_frame_theta")
         target = sub[sub["frame"] == "target"]
         if len(target):
-            fig = plots.sensitivity_heatmap(
+            fig = sensitivity.sensitivity_heatmap(
                 target,
                 x="sigma_theta_scale",
                 y="sigma_xy_scale",

@@ -1,0 +1,56 @@
+"""Every figure of the report, as PNG and SVG, with units, legends and the paper's symbols.
+
+One module per family of figures: :mod:`.training` (learning curves), :mod:`.mechanics` (the
+friction region, squeeze forces, control paths), :mod:`.success` (held-out trials, success
+maps, Table I per seed), :mod:`.sensitivity` (the probe's heat maps), :mod:`.reality_gap`
+(the proxy's ranges one at a time) and :mod:`.calibration` (deviance profiles and surface).
+Their functions take plain data (arrays, DataFrames, trajectories) and return a matplotlib
+Figure; this package's :func:`save` writes it and :func:`stamp` says what made it.  Importing
+any of them sets the figures' common style.  Nothing here simulates or reads job folders.
+The backend is left to matplotlib (a file backend on a headless machine, inline in a
+notebook).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+__all__ = ["save", "signed", "stamp"]
+
+plt.rcParams.update(
+    {
+        "figure.dpi": 110,
+        "savefig.dpi": 150,
+        "font.size": 10,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "svg.hashsalt": "mcexp",
+    }
+)
+
+
+def save(fig, stem: str | Path) -> list[Path]:
+    """Write ``stem.png`` and ``stem.svg``; close the figure."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.parent / f"{stem.name}.png", stem.parent / f"{stem.name}.svg"]
+    for path in paths:
+        fig.savefig(
+            path, bbox_inches="tight", metadata={"Date": None} if path.suffix == ".svg" else None
+        )
+    plt.close(fig)
+    return paths
+
+
+def stamp(fig, text: str):
+    """Write ``text`` (what made the figure: its command, commit and machine) small along the
+    figure's bottom edge; returns the figure."""
+    fig.text(0.01, -0.02, text, fontsize=6.5, color="0.35", ha="left", va="top")
+    return fig
+
+
+def signed(text: str) -> str:
+    """``text`` with each hyphen as a typographic minus sign (−), for signed numbers."""
+    return text.replace("-", "\u2212")
