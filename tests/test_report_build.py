@@ -10,7 +10,7 @@ import json
 import pandas as pd
 from report_helpers import CELL, CELL_B, CELL_C, outcomes, write_cell, write_job
 
-from mcexp.analysis import plots
+from mcexp.analysis.plots import success
 from mcexp.analysis.report.build import report, stage_times
 from mcexp.analysis.report.tables import PAPER_TABLE1
 
@@ -26,14 +26,14 @@ def test_report_writes_both_tables_the_seeds_figure_and_the_times(tmp_path, monk
         write_job(results, "pih_entrance", method=method, success=outcomes(k), frame="entrance")
     # seed order on disk must not decide which policy the scatters show
     scattered, papers = {}, {}
-    real = plots.success_scatter
+    real = success.success_scatter
 
     def spy(trials, what, paper):
         scattered.update(trials)
         papers[what] = paper
         return real(trials, what, paper)
 
-    monkeypatch.setattr(plots, "success_scatter", spy)
+    monkeypatch.setattr(success, "success_scatter", spy)
     out = tmp_path / "report"
     written = report([results], out)
     assert written["table1_rows"] == 2 and written["table1_entrance_rows"] == 1

@@ -22,7 +22,7 @@ from report_helpers import (
     write_proxy_jobs,
 )
 
-from mcexp.analysis import plots
+from mcexp.analysis.plots import mechanics, reality_gap, sensitivity, success, training
 from mcexp.analysis.report.collect import collect
 from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 
@@ -36,14 +36,14 @@ def test_learning_curve_shows_best_so_far_and_says_flat():
             "mean_terminal": [1.0, 1.0, 1.0],
         }
     )
-    fig = plots.learning_curve(curve, "pih/job", flat=True)
+    fig = training.learning_curve(curve, "pih/job", flat=True)
     ax = fig.axes[0]
     lines = {line.get_label(): line for line in ax.get_lines()}
     assert list(lines["total (best so far)"].get_ydata()) == [5.0, 5.0, 4.0]
     assert list(lines["total (mean policy)"].get_ydata()) == [5.0, 6.0, 4.0]
     assert "FLAT" in ax.get_title()
     plt.close(fig)
-    fig = plots.learning_curve(curve, "pih/job")
+    fig = training.learning_curve(curve, "pih/job")
     assert "FLAT" not in fig.axes[0].get_title()
     plt.close(fig)
 
@@ -51,7 +51,7 @@ def test_learning_curve_shows_best_so_far_and_says_flat():
 def test_seeds_figure_draws_every_seed_and_the_paper(tmp_path):
     write_cell(tmp_path)
     t1 = table1(collect([tmp_path]))
-    fig = plots.table1_seeds(t1, "title")
+    fig = success.table1_seeds(t1, "title")
     ax = fig.axes[0]
     points = [c.get_offsets() for c in ax.collections if isinstance(c, PathCollection)]
     ys = sorted(float(y) for pts in points for y in np.asarray(pts)[:, 1])
@@ -64,14 +64,14 @@ def test_seeds_figure_draws_every_seed_and_the_paper(tmp_path):
 
 
 def test_gap_labels_carry_units():
-    assert plots.gap_label("kc", -0.2) == "k_c −20 %"
-    assert plots.gap_label("pad_mu", 0.3) == "pad μ +30 %"
-    assert plots.gap_label("latency", 0.02) == "latency 20 ms"
-    assert plots.gap_label("camera_bias_xy", 5e-4) == "camera bias x +0.5 mm"
-    assert plots.gap_label("camera_bias_theta_deg", -1.0) == "camera bias θ −1°"
-    assert plots.gap_label("grasp_offset", -1e-3) == "grasp offset −1 mm"
-    assert plots.gap_label("setpoint_noise", 1e-4) == "set-point noise σ 0.1 mm"
-    assert plots.gap_label("kc", math.nan, "low") == "k_c low"
+    assert reality_gap.gap_label("kc", -0.2) == "k_c −20 %"
+    assert reality_gap.gap_label("pad_mu", 0.3) == "pad μ +30 %"
+    assert reality_gap.gap_label("latency", 0.02) == "latency 20 ms"
+    assert reality_gap.gap_label("camera_bias_xy", 5e-4) == "camera bias x +0.5 mm"
+    assert reality_gap.gap_label("camera_bias_theta_deg", -1.0) == "camera bias θ −1°"
+    assert reality_gap.gap_label("grasp_offset", -1e-3) == "grasp offset −1 mm"
+    assert reality_gap.gap_label("setpoint_noise", 1e-4) == "set-point noise σ 0.1 mm"
+    assert reality_gap.gap_label("kc", math.nan, "low") == "k_c low"
 
 
 def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
@@ -83,7 +83,7 @@ def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
         study="friction", success=0
     )
     path = tmp_path / "gaps.png"
-    fig = plots.gap_bars(pd.concat([gaps, friction]), path, rows=list(PAPER_TABLE1))
+    fig = reality_gap.gap_bars(pd.concat([gaps, friction]), path, rows=list(PAPER_TABLE1))
     assert path.stat().st_size > 20_000
     axes = np.asarray(fig.axes).reshape(2, 3)  # rows pih 0.385, pih 0.128; three methods
     assert axes[0, 0].get_title().startswith("pih 0.385 base: sim 33/60")
@@ -100,7 +100,7 @@ def test_gap_bars_draws_one_bar_per_range_and_level(tmp_path):
     assert ax.get_xlim()[0] < 0 < ax.get_xlim()[1]
     plt.close(fig)
     # the paper's real-world count beside the rows and methods that have one
-    fig = plots.gap_bars(gaps, rows=list(PAPER_TABLE1), real={("pih", 0.128): (2, 18)})
+    fig = reality_gap.gap_bars(gaps, rows=list(PAPER_TABLE1), real={("pih", 0.128): (2, 18)})
     axes = np.asarray(fig.axes).reshape(2, 3)
     assert axes[1, 0].get_title().endswith("\nthe paper's real world: 2/20")
     assert axes[1, 1].get_title().endswith("\nthe paper's real world: 18/20")
@@ -118,9 +118,9 @@ def test_crossing_is_the_least_separation_of_the_controls_along_the_grasp_axis()
     u[:, 1, 0] = [0.005, 0.002, -0.001, -0.0025]
     u[:, :, 1] = 0.3  # a shift along the other axis changes nothing
     # (u1 - u2)·(c1 - c2)/|c1 - c2| = -(u1x - u2x): +10, +4, -2, -5 mm
-    assert plots.crossing_mm(u, pivots) == pytest.approx(-5.0)
-    assert plots.crossing_mm(u[:2], pivots[:2]) == pytest.approx(4.0)
-    fig = plots.trajectories(
+    assert mechanics.crossing_mm(u, pivots) == pytest.approx(-5.0)
+    assert mechanics.crossing_mm(u[:2], pivots[:2]) == pytest.approx(4.0)
+    fig = mechanics.trajectories(
         {"a": {"u": u, "z": np.zeros((n, 3)), "pivots": pivots}}, paper="the paper: x"
     )
     ax = fig.axes[0]
@@ -133,7 +133,7 @@ def test_squeeze_forces_name_each_pad_with_its_mean_force():
     t = np.linspace(0, 1, 5)
     force = np.stack([np.full(5, 2.0), np.arange(5.0)], axis=1)  # means 2 and 2
     force[:, 1] *= 3  # means 2 and 6
-    fig = plots.squeeze_forces({"DMP": (t, force)}, paper="paper says")
+    fig = mechanics.squeeze_forces({"DMP": (t, force)}, paper="paper says")
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert labels == ["DMP, pad 1 (mean 2 N)", "DMP, pad 2 (mean 6 N)"]
     assert fig.axes[0].get_title().endswith("paper says")
@@ -145,7 +145,7 @@ def test_learning_curves_give_each_term_one_colour_whichever_terms_are_drawn():
     two = one.assign(mean_terminal=[0.5, 0.5])
     colours = []
     for curve in (one, two):
-        fig = plots.learning_curve(curve, "x")
+        fig = training.learning_curve(curve, "x")
         lines = {line.get_label(): line.get_color() for line in fig.axes[0].get_lines()}
         colours.append(lines["squeeze"])
         assert fig.axes[0].get_title() == "Learning curve: x"
@@ -166,7 +166,7 @@ def test_a_sensitivity_panel_carries_the_papers_number_for_its_row():
     )
     from mcexp.studies.sensitivity import paper_base
 
-    fig = plots.sensitivity_heatmap(df, paper=paper_base("pih"))
+    fig = sensitivity.sensitivity_heatmap(df, paper=paper_base("pih"))
     titles = [ax.get_title() for ax in fig.axes[:2]]
     base = {r: k[0] for (t, r), k in PAPER_TABLE1.items() if t == "pih"}
     assert titles == [

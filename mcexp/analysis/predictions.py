@@ -3,8 +3,8 @@
 The calibration study (:mod:`mcexp.studies.calibration`) fits the scene's unstated quantities
 to the paper's five simulated base counts and nothing else.  What the report then says of the
 robust rows, of the paper's four observations, of the friction study and of the policies'
-strategy is a prediction of that one calibration.  This module holds those judgements; the
-report (:mod:`mcexp.analysis.report`) writes them.
+strategy is a prediction of that one calibration.  This module holds those judgements;
+:mod:`mcexp.analysis.predictions_section` writes them as the report's section.
 
 - :func:`straight_table`: the untrained straight insertion (Θ = 0) on each Table I row's own
   held-out trials (``trials.csv``'s ``straight_success``), beside the trained base DMP, with the
@@ -42,7 +42,6 @@ __all__ = [
     "fisher_p",
     "friction_tests",
     "observations",
-    "section",
     "stability_test",
     "straight_table",
     "strategy_table",
@@ -202,84 +201,98 @@ def _verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("holds" if ok else "does NOT hold")
 
 
+def _trend_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 1, base falls as the chamfer shrinks: a trend test over the pih rows."""
+    pih = t1[t1["task"] == "pih"].sort_values("chamfer_ratio")
+    if len(pih) < 2:
+        return None
+    z, p = trend_test(pih["base_k"], pih["base_n"], pih["chamfer_ratio"])
+    ok = bool(z > 0 and p < ALPHA) if not math.isnan(z) else False
+    return {
+        "claim": "base falls as the chamfer shrinks (pih)",
+        "measured": ", ".join(
+            f"{r:g}: {k}/{n}"
+            for r, k, n in zip(
+                pih["chamfer_ratio"][::-1],
+                pih["base_k"][::-1],
+                pih["base_n"][::-1],
+                strict=True,
+            )
+        ),
+        "test": f"Cochran–Armitage trend over the chamfer ratio, one-sided, z = {z:.2f}",
+        "p": p,
+        "verdict": _verdict(ok),
+    }
+
+
+def _mmpih_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 2, mmpih at least as hard as pih at chamfer ratio 0.128 (base): Fisher."""
+    rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}
+    a, b = rows.get(("pih", 0.128)), rows.get(("mmpih", 0.128))
+    if a is None or b is None:
+        return None
+    table = [[b.base_k, b.base_n - b.base_k], [a.base_k, a.base_n - a.base_k]]
+    p = float(fisher_exact(table, alternative="greater")[1])
+    return {
+        "claim": "multiple peg-in-hole at least as hard as peg-in-hole at 0.128 (base)",
+        "measured": f"mmpih {b.base_k}/{b.base_n}, pih {a.base_k}/{a.base_n}",
+        "test": "Fisher's exact, one-sided: is mmpih's base rate higher than pih's?",
+        "p": p,
+        "verdict": _verdict(not p < ALPHA),
+    }
+
+
+def _proxy_observation(proxy: pd.DataFrame | None) -> dict | None:
+    """Observation 3, base drops from sim to the proxy world while robust holds: Fisher on
+    the counts pooled over rows and seeds."""
+    if proxy is None or proxy.empty or "base_sim_k" not in proxy:
+        return None
+    kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
+    kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
+    n = int(proxy["base_sim_n"].sum())
+    p_base = float(fisher_exact([[kb, n - kb], [kbp, n - kbp]], alternative="greater")[1])
+    p_robust = float(fisher_exact([[kr, n - kr], [krp, n - krp]], alternative="greater")[1])
+    return {
+        "claim": "base drops from sim to the real world (proxy) while robust holds",
+        "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
+        "test": "Fisher's exact, one-sided, sim against proxy pooled over rows and "
+        f"seeds: base's drop p = {p_base:.2g}, robust's p = {p_robust:.2g}",
+        "p": p_base,
+        "verdict": _verdict(bool(p_base < ALPHA and not p_robust < ALPHA)),
+    }
+
+
+def _robust_observation(t1: pd.DataFrame) -> dict | None:
+    """Observation 4, robust at least as good as base on every row: McNemar per row."""
+    if not len(t1):
+        return None
+    ge = [
+        (f"{r.task} {r.chamfer_ratio:g}", int(r.robust_k), int(r.base_k), float(r.mcnemar_p))
+        for r in t1.itertuples()
+    ]
+    worse = [g for g in ge if g[1] < g[2] and g[3] < ALPHA]
+    return {
+        "claim": "robust at least as good as base on every row",
+        "measured": "; ".join(f"{row} {r} vs {b}" for row, r, b, _ in ge),
+        "test": "per row, exact McNemar on the paired trials (robust significantly "
+        "worse counts against)",
+        "p": min((g[3] for g in ge), default=math.nan),
+        "verdict": _verdict(all(r >= b for _, r, b, _ in ge) and not worse),
+    }
+
+
 def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[dict]:
     """The paper's four observations (Section V-D) judged on Table I ``t1``
     (:func:`~mcexp.analysis.report.tables.table1`) and, for the third, the proxy world's table
     (:func:`~mcexp.analysis.report.tables.proxy_table`).  Each: ``claim``, ``measured``, ``test``,
-    ``p``, ``verdict``."""
-    out = []
-    rows = {(r.task, round(float(r.chamfer_ratio), 3)): r for r in t1.itertuples()}
-    # 1. base falls as the chamfer shrinks (pih rows, a trend test)
-    pih = t1[t1["task"] == "pih"].sort_values("chamfer_ratio")
-    if len(pih) >= 2:
-        z, p = trend_test(pih["base_k"], pih["base_n"], pih["chamfer_ratio"])
-        ok = bool(z > 0 and p < ALPHA) if not math.isnan(z) else False
-        out.append(
-            {
-                "claim": "base falls as the chamfer shrinks (pih)",
-                "measured": ", ".join(
-                    f"{r:g}: {k}/{n}"
-                    for r, k, n in zip(
-                        pih["chamfer_ratio"][::-1],
-                        pih["base_k"][::-1],
-                        pih["base_n"][::-1],
-                        strict=True,
-                    )
-                ),
-                "test": f"Cochran–Armitage trend over the chamfer ratio, one-sided, z = {z:.2f}",
-                "p": p,
-                "verdict": _verdict(ok),
-            }
-        )
-    # 2. mmpih at least as hard as pih at 0.128 (base)
-    a, b = rows.get(("pih", 0.128)), rows.get(("mmpih", 0.128))
-    if a is not None and b is not None:
-        table = [[b.base_k, b.base_n - b.base_k], [a.base_k, a.base_n - a.base_k]]
-        p = float(fisher_exact(table, alternative="greater")[1])
-        out.append(
-            {
-                "claim": "multiple peg-in-hole at least as hard as peg-in-hole at 0.128 (base)",
-                "measured": f"mmpih {b.base_k}/{b.base_n}, pih {a.base_k}/{a.base_n}",
-                "test": "Fisher's exact, one-sided: is mmpih's base rate higher than pih's?",
-                "p": p,
-                "verdict": _verdict(not p < ALPHA),
-            }
-        )
-    # 3. base drops from sim to the proxy world while robust holds
-    if proxy is not None and not proxy.empty and "base_sim_k" in proxy:
-        kb, kbp = int(proxy["base_sim_k"].sum()), int(proxy["base_proxy_k"].sum())
-        kr, krp = int(proxy["robust_sim_k"].sum()), int(proxy["robust_proxy_k"].sum())
-        n = int(proxy["base_sim_n"].sum())
-        p_base = float(fisher_exact([[kb, n - kb], [kbp, n - kbp]], alternative="greater")[1])
-        p_robust = float(fisher_exact([[kr, n - kr], [krp, n - krp]], alternative="greater")[1])
-        out.append(
-            {
-                "claim": "base drops from sim to the real world (proxy) while robust holds",
-                "measured": f"base {kb} → {kbp} of {n}, robust {kr} → {krp}",
-                "test": "Fisher's exact, one-sided, sim against proxy pooled over rows and "
-                f"seeds: base's drop p = {p_base:.2g}, robust's p = {p_robust:.2g}",
-                "p": p_base,
-                "verdict": _verdict(bool(p_base < ALPHA and not p_robust < ALPHA)),
-            }
-        )
-    # 4. robust ≥ base on every row
-    if len(t1):
-        ge = [
-            (f"{r.task} {r.chamfer_ratio:g}", int(r.robust_k), int(r.base_k), float(r.mcnemar_p))
-            for r in t1.itertuples()
-        ]
-        worse = [g for g in ge if g[1] < g[2] and g[3] < ALPHA]
-        out.append(
-            {
-                "claim": "robust at least as good as base on every row",
-                "measured": "; ".join(f"{row} {r} vs {b}" for row, r, b, _ in ge),
-                "test": "per row, exact McNemar on the paired trials (robust significantly "
-                "worse counts against)",
-                "p": min((g[3] for g in ge), default=math.nan),
-                "verdict": _verdict(all(r >= b for _, r, b, _ in ge) and not worse),
-            }
-        )
-    return out
+    ``p``, ``verdict``; an observation its rows cannot judge is left out."""
+    judged = (
+        _trend_observation(t1),
+        _mmpih_observation(t1),
+        _proxy_observation(proxy),
+        _robust_observation(t1),
+    )
+    return [o for o in judged if o is not None]
 
 
 # -------------------------------------------------------------------------------- friction
@@ -443,7 +456,7 @@ def cost_table(df: pd.DataFrame) -> pd.DataFrame:
     return _in_paper_order(pd.DataFrame(out))
 
 
-# ------------------------------------------------------------------------- report section
+# ------------------------------------------------------------------- the base rows, held out
 
 
 def base_fit(t1: pd.DataFrame) -> dict:
@@ -471,146 +484,3 @@ def base_fit(t1: pd.DataFrame) -> dict:
         "deviance": dev,
         "met": bool(complete and dev <= CHI2_5DF_95 and all(r["fisher_p"] >= 0.05 for r in rows)),
     }
-
-
-def _fmt_p(p: float) -> str:
-    return "n/a" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.2g}"
-
-
-def section(
-    df: pd.DataFrame,
-    t1: pd.DataFrame,
-    proxy: pd.DataFrame | None = None,
-    calibration: dict | None = None,
-    before: pd.DataFrame | None = None,
-) -> tuple[list[str], dict[str, pd.DataFrame]]:
-    """The report's lines on the calibration and the predictions, and the tables to write
-    (name → table): the base fit, the straight insertion, the observations, the friction
-    tests and the strategy before (``before``: jobs of the uncalibrated scene) and after."""
-    lines, tables = ["## Calibration and predictions", ""], {}
-    if calibration:
-        order = calibration.get("order", list(calibration["values"]))
-        values = ", ".join(f"{k} = {calibration['values'][k]:g}" for k in order)
-        lines += [
-            f"The calibration study ({calibration['cells']} grid cells, "
-            f"{calibration['trials']} pose trials of its own seed per row) chose {values}: "
-            f"deviance {calibration['deviance']:.2f} of the paper's five base counts under the "
-            "straight insertion (χ² 95 %, 5 df: 11.07). Pinned by the data: "
-            + "; ".join(
-                f"{k} {'open' if v is None else f'{v[0]:g}–{v[1]:g}'}"
-                for k, v in calibration.get("pinned", {}).items()
-            )
-            + ".",
-            "",
-        ]
-        trained = calibration.get("trained_base")
-        if trained and not math.isnan(trained.get("deviance", math.nan)):
-            lines += [
-                "The trained base DMPs on the calibration's poses: deviance "
-                f"{trained['deviance']:.2f} ("
-                + "; ".join(
-                    f"{r['task']} {r['chamfer_ratio']:g} {r['successes']}/{r['trials']}"
-                    for r in trained["rows"]
-                )
-                + ").",
-                "",
-            ]
-    if len(t1):
-        fit = base_fit(t1)
-        tables["base_fit"] = pd.DataFrame(fit["rows"])
-        lines += [
-            f"- {'met' if fit['met'] else 'NOT met'}: Table I's base rows (held-out trials) "
-            f"consistent with the paper, every Fisher p >= 0.05 and deviance "
-            f"{fit['deviance']:.2f} <= 11.07 ("
-            + "; ".join(
-                f"{r['row']} {r['base']}/{r['trials']} vs {r['paper']}/20, p = {r['fisher_p']:.2g}"
-                for r in fit["rows"]
-            )
-            + ")",
-            "",
-        ]
-    straight = straight_table(df)
-    if not straight.empty:
-        tables["straight"] = straight
-        lines += ["### Base beside the untrained straight insertion", ""]
-        lines += [
-            f"- {r.task} {r.chamfer_ratio:g}: straight {r.straight}/{r.trials}, base "
-            f"{r.base}/{r.trials} (training won {r.b}, lost {r.c}, p = {_fmt_p(r.p)}; "
-            f"{100 * r.decided_by_training:+.0f} points of the rate decided by training)"
-            for r in straight.itertuples()
-        ]
-        lines.append("")
-    obs = observations(t1, proxy) if len(t1) else []
-    if obs:
-        tables["observations"] = pd.DataFrame(obs)
-        lines += ["### The paper's observations, as predictions", ""]
-        lines += [
-            f"- {o['verdict']}: {o['claim']}: {o['measured']} ({o['test']}, p = {_fmt_p(o['p'])})"
-            for o in obs
-        ]
-        lines.append("")
-    friction = friction_tests(df)
-    if friction:
-        tables["friction_tests"] = pd.DataFrame(friction["cells"])
-        lines += ["### Friction study, tested", ""]
-        for world in (0.05, 0.6):
-            sq = friction.get(f"squeeze_world_{world:g}")
-            if sq:
-                lines.append(
-                    f"- {'holds' if sq['holds'] else 'does NOT hold'}: DMP_0.05 squeezes harder "
-                    f"than DMP_0.6 (world μ = {world:g}): {sq['DMP_0.05']:.1f} N against "
-                    f"{sq['DMP_0.6']:.1f} N, paired Wilcoxon p = {_fmt_p(sq['p'])}"
-                )
-        cross = friction.get("cross_low")
-        if cross:
-            lines.append(
-                f"- {'holds' if cross['holds'] else 'does NOT hold'}: DMP_0.6 fails on the "
-                f"low-friction surface where DMP_0.05 succeeds: at μ = 0.05 DMP_0.6 "
-                f"{cross['DMP_0.6']}/{cross['trials']} against DMP_0.05 "
-                f"{cross['DMP_0.05']}/{cross['trials']} (b:c {cross['b']}:{cross['c']}, exact "
-                f"McNemar p = {_fmt_p(cross['p'])})"
-            )
-        lines.append("")
-    stab = stability_test(df)
-    if stab:
-        crosses = stab["crossed_unst"] > stab["crossed_st"]
-        lines += [
-            "### Stability study, tested",
-            "",
-            f"- {'holds' if crosses else 'does NOT hold'}: without the stability cost the "
-            f"controls cross: DMP_unst for {100 * stab['crossed_unst']:.1f} % of the time, "
-            f"DMP_st for {100 * stab['crossed_st']:.1f} %",
-            f"- {'holds' if stab['holds'] else 'does NOT hold'}: ... and at least as many "
-            f"insertions succeed with it: DMP_st {stab['DMP_st']}/{stab['trials']}, DMP_unst "
-            f"{stab['DMP_unst']}/{stab['trials']} (b:c {stab['b']}:{stab['c']}, exact McNemar "
-            f"p = {_fmt_p(stab['p'])})",
-            "",
-        ]
-    costs = cost_table(df)
-    if not costs.empty and costs["robust_J"].notna().any():
-        tables["cost"] = costs
-        lines += ["### What the cost prefers (J, Eq. J_i)", ""]
-        lines += [
-            f"- {r.task} {r.chamfer_ratio:g}: a trial that inserts costs {r.success_J:.0f}, one "
-            f"that fails {r.failure_J:.0f}; the paper's robust count would cost "
-            f"{r.paper_robust_J:.0f} on average; the robust trainings returned {r.robust_J:.0f} "
-            f"from the straight insertion's {r.straight_J:.0f}"
-            for r in costs.itertuples()
-        ]
-        lines.append("")
-    after = strategy_table(df)
-    if not after.empty:
-        frames = [after.assign(scene="calibrated")]
-        if before is not None and not before.empty:
-            frames.append(strategy_table(before).assign(scene="uncalibrated"))
-        strategy = pd.concat(frames, ignore_index=True)
-        tables["strategy"] = strategy
-        lines += ["### What the policies do (largest rotation, tilt on meeting the fixture)", ""]
-        lines += [
-            f"- {r.scene}, {r.task} {r.chamfer_ratio:g} {r.method}: rotates up to "
-            f"{r.max_rotation_deg:.0f}°, meets the fixture tilted {r.entry_tilt_deg:.1f}° "
-            f"({'corner first' if r.corner_first is True else 'square'})"
-            for r in strategy.itertuples()
-        ]
-        lines.append("")
-    return lines, tables

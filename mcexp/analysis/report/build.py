@@ -27,7 +27,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from mcexp.analysis import plots, predictions
+from mcexp.analysis import plots, predictions_section
+from mcexp.analysis.plots import reality_gap, success
 from mcexp.analysis.report.collect import collect, read_best, read_transfer
 from mcexp.analysis.report.figures import job_figures
 from mcexp.analysis.report.tables import (
@@ -201,18 +202,18 @@ def _gap_section(df: pd.DataFrame, gaps: pd.DataFrame | None, out: Path):
     write_csv(out / "gaps.csv", table)
     _write(out / "gaps.md", markdown(gap_view(table)))
     figures = plots.save(
-        plots.gap_bars(mine, rows=list(PAPER_TABLE1), real=PAPER_REAL), out / "gaps"
+        reality_gap.gap_bars(mine, rows=list(PAPER_TABLE1), real=PAPER_REAL), out / "gaps"
     )
     lines += [GAPS_NOTE, "", "The two ranges that hurt each policy most (ties listed too):", ""]
     return figures, [*lines, *gap_worst(mine), ""]
 
 
 def _calibration_section(df, t1, pt, calibration, uncalibrated, out: Path, written) -> list[str]:
-    """The calibration and the predictions (:mod:`mcexp.analysis.predictions`): files under
+    """The calibration and the predictions (:mod:`mcexp.analysis.predictions_section`): files under
     ``out/predictions`` and report.md lines."""
     best = read_best(calibration)
     before = collect(uncalibrated) if uncalibrated else None
-    lines, tables = predictions.section(df, t1, pt, best, before)
+    lines, tables = predictions_section.section(df, t1, pt, best, before)
     for name, table in tables.items():
         write_csv(out / "predictions" / f"{name}.csv", table)
     written["predictions"] = len(tables)
@@ -256,7 +257,7 @@ def _headline(t1: pd.DataFrame, out: Path, written: dict) -> tuple[list[str], li
     if t1.empty:
         return [f"## {HEADLINE}", "", "No Table I jobs with frame target among the inputs.", ""], []
     lines = [*_table1_section(t1, out, "table1", HEADLINE), *table1_targets(t1)]
-    made = plots.save(plots.table1_seeds(t1, HEADLINE), out / "figures" / "table1_seeds")
+    made = plots.save(success.table1_seeds(t1, HEADLINE), out / "figures" / "table1_seeds")
     written["table1_rows"] = len(t1)
     return lines, made
 
@@ -268,7 +269,7 @@ def _entrance(df: pd.DataFrame, out: Path, written: dict) -> tuple[list[str], li
         return [], []
     lines = [*_table1_section(entrance, out, "table1_entrance", ENTRANCE), ENTRANCE_NOTE, ""]
     made = plots.save(
-        plots.table1_seeds(entrance, ENTRANCE), out / "figures" / "table1_seeds_entrance"
+        success.table1_seeds(entrance, ENTRANCE), out / "figures" / "table1_seeds_entrance"
     )
     written["table1_entrance_rows"] = len(entrance)
     return lines, made

@@ -11,6 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from mcexp.analysis import plots
+from mcexp.analysis.plots import mechanics, success, training
 from mcexp.analysis.report.collect import with_defaults
 from mcexp.analysis.report.tables import table1_jobs
 from mcexp.core.paper import FRICTION_CLAIM, METHODS, STABILITY_CLAIM, successes
@@ -20,7 +21,7 @@ from mcexp.sim.params import TASKS
 __all__ = ["PATH_KEYS", "job_figures", "policy_figures"]
 
 PATH_KEYS = {"u": "controls", "z": "z", "pivots": "pivots"}
-"""What :func:`mcexp.analysis.plots.trajectories` draws, from a job's nominal rollout."""
+"""What :func:`mcexp.analysis.mechanics.trajectories` draws, from a job's nominal rollout."""
 
 
 def _first_seed(g: pd.DataFrame) -> dict[str, pd.Series]:
@@ -64,7 +65,7 @@ def _curves(df: pd.DataFrame, figs: Path) -> list[Path]:
     for _, row in df.iterrows():
         stem = figs / "curves" / _stem(f"{row['sweep']}__{row['job']}")
         made += plots.save(
-            plots.learning_curve(
+            training.learning_curve(
                 read_curve(row["path"]), _job_title(row), flat=bool(row["flat_curve"])
             ),
             stem,
@@ -76,7 +77,7 @@ def _studies(df: pd.DataFrame, figs: Path) -> list[Path]:
     """The friction-cone region, then the friction and the stability studies' policies."""
     pih = TASKS["pih"]
     made = plots.save(
-        plots.friction_region(
+        mechanics.friction_region(
             [0.6, 0.05], r=pih.r, half_width=pih.grasp / 2, half_height=pih.grasp_height / 2
         ),
         figs / "friction_region",
@@ -110,7 +111,7 @@ def _table1_rows(df: pd.DataFrame, figs: Path, maps: Path | None) -> list[Path]:
             if successes(task, ratio, m) is not None
         }
         made += plots.save(
-            plots.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),
+            success.success_scatter(trials, f"{task}, chamfer ratio {ratio:g}", counts),
             figs / f"trials_{task}_{ratio:g}",
         )
         if maps is not None:
@@ -121,7 +122,7 @@ def _table1_rows(df: pd.DataFrame, figs: Path, maps: Path | None) -> list[Path]:
                     grids[f"{m}, seed {job['seed']}"] = pd.read_csv(csv)
             if grids:
                 made += plots.save(
-                    plots.success_map(grids, f"{task}, chamfer ratio {ratio:g}"),
+                    success.success_map(grids, f"{task}, chamfer ratio {ratio:g}"),
                     figs / f"map_{task}_{ratio:g}",
                 )
     return made
@@ -146,9 +147,9 @@ def policy_figures(jobs: pd.DataFrame, label, stem: Path, claims: dict[str, str]
         forces[label(row)] = (nominal["time"], nominal["normal_force"])
         paths[label(row)] = {k: nominal[v] for k, v in PATH_KEYS.items()}
     return plots.save(
-        plots.squeeze_forces(forces, paper=claims.get("squeeze", "")),
+        mechanics.squeeze_forces(forces, paper=claims.get("squeeze", "")),
         stem.with_name(stem.name + "_squeeze"),
     ) + plots.save(
-        plots.trajectories(paths, paper=claims.get("trajectories", "")),
+        mechanics.trajectories(paths, paper=claims.get("trajectories", "")),
         stem.with_name(stem.name + "_trajectories"),
     )

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from mcexp.analysis import plots
+from mcexp.analysis.plots import reality_gap
 from mcexp.analysis.report.collect import job_label, with_defaults
 from mcexp.analysis.stats import as_bool, pooled_discordant, wilson
 from mcexp.core.paper import METHODS, TABLE1, TABLE1_REAL, successes
@@ -375,7 +375,7 @@ def gap_table(gaps: pd.DataFrame) -> pd.DataFrame:
     successes against the same trials in sim (success − sim_success, summed over seeds)."""
     if gaps is None or gaps.empty:
         return pd.DataFrame()
-    pooled = plots.pool_gaps(gaps)
+    pooled = reality_gap.pool_gaps(gaps)
     labels = list(dict.fromkeys(pooled["label"]))
     rows = []
     for _, pol in _policy_rows(pooled).iterrows():
