@@ -260,7 +260,7 @@ def test_the_estimate_is_the_peak_of_a_real_jobs_arrays():
     (``tracemalloc``, which sees NumPy's and MuJoCo's arrays): within [0.85, 1.15]."""
     import tracemalloc
 
-    from mcexp.experiment.job import build, make_optimizer, test_policy
+    from mcexp.experiment.job import build, evaluate_trained, make_optimizer
     from mcexp.experiment.objective import Objective
     from mcexp.experiment.train import TrainState, train
     from mcexp.sim.rollout import Simulator
@@ -281,7 +281,7 @@ def test_the_estimate_is_the_peak_of_a_real_jobs_arrays():
             tracemalloc.reset_peak()
             held = tracemalloc.get_traced_memory()[0]
             theta = state.best_theta.reshape(setup.dmp.shape)
-            test_policy(cfg, setup, sim, theta, Path("."), 1)
+            evaluate_trained(cfg, setup, sim, theta, Path("."), 1)
             testing = tracemalloc.get_traced_memory()[1] - held
         finally:
             tracemalloc.stop()

@@ -139,7 +139,7 @@ def peak_bytes(arrays: list[Arrays]) -> int:
 
 
 def available_memory() -> int | None:
-    """Bytes of memory available to this process now, or None where it cannot be read.
+    """Bytes of memory available to this process when called, or None where it cannot be read.
 
     ``MemAvailable`` of ``/proc/meminfo`` (free memory and what the page cache can give back),
     else the free pages (``os.sysconf``); at most what a cgroup (v2) memory limit leaves.
