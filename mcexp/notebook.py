@@ -18,6 +18,7 @@ import pandas as pd
 import yaml
 
 from mcexp.experiment.jobfolder import find_jobs, read_metrics
+from mcexp.experiment.provenance import made_by
 
 __all__ = [
     "SMALL",
@@ -30,6 +31,7 @@ __all__ = [
     "results_dir",
     "sensitivity_results",
     "shown",
+    "stamp_figures",
     "success_maps",
     "sweep",
     "transferred",
@@ -350,3 +352,38 @@ def sensitivity_results(stage: str = "sensitivity") -> dict[str, Path]:
     )
     found["trained"] = cache
     return found
+
+
+def stamp_figures(page: str) -> str:
+    """Stamp every figure the page ``page`` (e.g. ``notebooks/05_table1.md``) draws from here
+    on with what made it: the page, the results folder it reads, the commit and the machine
+    (:func:`mcexp.experiment.provenance.made_by`). Inside IPython the stamp is written just
+    before the inline backend shows the cell's figures; returns the line (also printed)."""
+    line = made_by(f"{page} on {shown(results_dir())}")
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return line
+    shell = get_ipython()
+    if shell is not None:
+        callbacks = shell.events.callbacks["post_execute"]
+        callbacks[:] = [c for c in callbacks if not getattr(c, "_mcexp_stamp", False)]
+        stamp = _stamper(line)
+        callbacks.insert(0, stamp)  # before the inline backend's flush shows and closes them
+    print(f"figures on this page: {line}")
+    return line
+
+
+def _stamper(line: str):
+    """A callback that stamps every open matplotlib figure with ``line`` (once each)."""
+
+    def stamp_open_figures(*_args) -> None:
+        import matplotlib.pyplot as plt
+
+        from mcexp.analysis import plots
+
+        for number in plt.get_fignums():
+            plots.stamp(plt.figure(number), line)
+
+    stamp_open_figures._mcexp_stamp = True
+    return stamp_open_figures

@@ -5,6 +5,8 @@ Every expectation is computed here independently (closed forms, hand-made trial 
 not copied from the code under test.
 """
 
+import shlex
+
 import pandas as pd
 import pytest
 from report_helpers import (
@@ -17,8 +19,10 @@ from report_helpers import (
 )
 
 import mcexp.analysis.report.figures as report_figures
+from mcexp.analysis import plots
 from mcexp.analysis.report.cli import main
 from mcexp.analysis.report.collect import collect
+from mcexp.experiment.provenance import made_by
 
 
 def test_report_cli_with_transfer_writes_the_proxy_sections(tmp_path, monkeypatch, capsys):
@@ -28,9 +32,22 @@ def test_report_cli_with_transfer_writes_the_proxy_sections(tmp_path, monkeypatc
     df = collect([results])
     write_transfer(tmp_path / "transfer", df, friction_outcome)
     monkeypatch.setattr(report_figures, "policy_figures", lambda *a, **k: [])  # no MuJoCo here
+    stamps = []
+    real_stamp = plots.stamp
+
+    def spy(fig, text):
+        stamps.append(text)
+        return real_stamp(fig, text)
+
+    monkeypatch.setattr(plots, "stamp", spy)
     out = tmp_path / "report"
-    main([str(results), "--transfer", str(tmp_path / "transfer"), "--out", str(out)])
+    argv = [str(results), "--transfer", str(tmp_path / "transfer"), "--out", str(out)]
+    main(argv)
     assert "proxy_rows: 2" in capsys.readouterr().out
+    # every figure names the command that made it, the commit and the machine
+    pngs = list(out.rglob("*.png"))
+    assert pngs and len(stamps) == len(pngs)
+    assert set(stamps) == {made_by(shlex.join(["mcexp", "report", *argv]))}
     text = (out / "report.md").read_text()
     assert "## Table I in the proxy world" in text
     assert "pad friction ±30 %, each arm's impedance stiffness k_c ±20 %" in text

@@ -456,7 +456,7 @@ def _check_optimizer(cfg: DictConfig, n_weights: int) -> None:
 
 def check_memory(cfg: DictConfig, scene: SceneParams, available: int | None = None) -> None:
     """Refuse, naming the keys, a job whose largest arrays (:mod:`mcexp.experiment.memory`)
-    need more than the memory ``available`` (default: what the machine has free when it is called)."""
+    need more than the memory ``available`` (default: what the machine has free at the call)."""
     p, o = cfg.policy, cfg.optimizer
     if not (p.dt > 0 and p.duration > 0 and p.n_basis >= 1):
         return  # the DMP refuses these, naming the key

@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import subprocess
 import time
 from dataclasses import dataclass
 from importlib import metadata
@@ -53,6 +52,7 @@ from mcexp.experiment.jobfolder import (
     write_config,
 )
 from mcexp.experiment.objective import Objective
+from mcexp.experiment.provenance import git_commit
 from mcexp.experiment.result import (
     Evaluation,
     Identity,
@@ -129,21 +129,6 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
-
-
-def _git_commit() -> str | None:
-    root = Path(__file__).resolve().parents[2]
-    try:
-        proc = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return proc.stdout.strip() or None
 
 
 PROXY_STREAM = 1
@@ -415,7 +400,7 @@ def job_metrics(cfg, setup: Setup, state, objective, theta, rows, proxy_rows, in
         ),
         evaluation=_evaluation(rows, proxy_rows),
         training=_training(cfg, state, objective, theta, tested),
-        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=_git_commit()),
+        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=git_commit()),
     )
 
 

@@ -50,6 +50,7 @@ from mcexp.core.uncertainty import PoseUncertainty
 from mcexp.experiment import checkpoint
 from mcexp.experiment.evaluate import trial_poses
 from mcexp.experiment.jobfolder import check_out, find_jobs, read_metrics, write_csv
+from mcexp.experiment.provenance import made_by
 from mcexp.experiment.replay import load_job, simulate_job
 from mcexp.sim.params import UNCALIBRATED
 from mcexp.sim.rollout import Simulator
@@ -65,7 +66,6 @@ __all__ = [
     "load_grid",
     "pinned",
     "profiles",
-    "provenance",
     "row_label",
     "run_grid",
     "trained_check",
@@ -331,25 +331,6 @@ def trained_summary(jobs: pd.DataFrame) -> dict:
 # ------------------------------------------------------------------------------ figures, I/O
 
 
-def provenance(command: str) -> str:
-    """What made a figure: ``command``, the git commit and the machine (cores, architecture)."""
-    import os
-    import platform
-    import subprocess
-
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            cwd=GRID_FILE.parent,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    return f"{command} · commit {commit} · {os.cpu_count()}-core {platform.machine()} machine"
-
-
 def figures(
     df: pd.DataFrame, prof: pd.DataFrame, grid: Grid, folder: str | Path, source: str = ""
 ) -> list[Path]:
@@ -444,7 +425,7 @@ def main(argv: list[str] | None = None) -> None:
     best["cells"] = len(df)
     checkpoint.save_json(out / "best.json", best)
     command = "mcexp calibration " + " ".join(argv if argv is not None else sys.argv[1:])
-    figures(df, prof, grid, out / "figures", provenance(command.strip()))
+    figures(df, prof, grid, out / "figures", made_by(command.strip()))
     values = ", ".join(f"{k}={v:g}" for k, v in best["values"].items())
     print(
         f"{len(df)} cells x {grid.trials} trials per row in {best['wall_s']:.1f} s; "

@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import shlex
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +48,7 @@ from mcexp.experiment.jobfolder import (
     read_trials,
     write_csv,
 )
+from mcexp.experiment.provenance import made_by
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import REASONS
@@ -421,7 +424,11 @@ def main(argv: list[str] | None = None) -> None:
         write_csv(out / "trained.csv", table, float_format="%.6g")
         print(table.to_string(index=False))
         return
-    run_probe(out, quick=args.quick, trials=args.trials, seeds=args.seeds)
+    from mcexp.analysis import plots
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    with plots.stamping(made_by(shlex.join(["mcexp", "sensitivity", *argv]))):
+        run_probe(out, quick=args.quick, trials=args.trials, seeds=args.seeds)
 
 
 if __name__ == "__main__":

@@ -13,11 +13,16 @@ notebook).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-__all__ = ["save", "signed", "stamp"]
+__all__ = ["save", "signed", "stamp", "stamping"]
+
+_SOURCES: list[str] = []
+"""The lines :func:`stamping` holds, innermost last."""
 
 plt.rcParams.update(
     {
@@ -31,8 +36,22 @@ plt.rcParams.update(
 )
 
 
+@contextmanager
+def stamping(text: str) -> Iterator[None]:
+    """Inside the block, :func:`save` stamps every figure with ``text`` (what made it: see
+    :func:`mcexp.experiment.provenance.made_by`) before writing it."""
+    _SOURCES.append(text)
+    try:
+        yield
+    finally:
+        _SOURCES.pop()
+
+
 def save(fig, stem: str | Path) -> list[Path]:
-    """Write ``stem.png`` and ``stem.svg``; close the figure."""
+    """Write ``stem.png`` and ``stem.svg`` (stamped inside :func:`stamping`); close the
+    figure."""
+    if _SOURCES:
+        stamp(fig, _SOURCES[-1])
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.parent / f"{stem.name}.png", stem.parent / f"{stem.name}.svg"]
@@ -46,8 +65,10 @@ def save(fig, stem: str | Path) -> list[Path]:
 
 def stamp(fig, text: str):
     """Write ``text`` (what made the figure: its command, commit and machine) small along the
-    figure's bottom edge; returns the figure."""
-    fig.text(0.01, -0.02, text, fontsize=6.5, color="0.35", ha="left", va="top")
+    figure's bottom edge, once; returns the figure."""
+    if not any(getattr(t, "_mcexp_stamp", False) for t in fig.texts):
+        fig.text(0.01, -0.02, text, fontsize=6.5, color="0.35", ha="left", va="top")
+        fig.texts[-1]._mcexp_stamp = True
     return fig
 
 

@@ -7,9 +7,13 @@ job folders under the sweeps, and ``report.md``, written into ``--out``.
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 
+from mcexp.analysis import plots
 from mcexp.analysis.report.build import report
 from mcexp.experiment.jobfolder import check_out
+from mcexp.experiment.provenance import made_by
 
 __all__ = ["main", "parser"]
 
@@ -46,14 +50,16 @@ def main(argv: list[str] | None = None) -> None:
     """Parse ``argv``, check ``--out`` before any work, write the report; a bad input exits
     with status 2 and one line."""
     p = parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = p.parse_args(argv)
-    check_out("mcexp.analysis.report", args.out)
-    try:
-        written = report(
-            args.paths, args.out, args.maps, args.transfer, args.calibration, args.uncalibrated
-        )
+    check_out("mcexp report", args.out)
+    try:  # every figure names this command, the commit and the machine
+        with plots.stamping(made_by(shlex.join(["mcexp", "report", *argv]))):
+            written = report(
+                args.paths, args.out, args.maps, args.transfer, args.calibration, args.uncalibrated
+            )
     except ValueError as err:
-        p.exit(2, f"mcexp.analysis.report: error: {err}\n")
+        p.exit(2, f"mcexp report: error: {err}\n")
     print(", ".join(f"{k}: {v}" for k, v in written.items()) + f" -> {args.out}")
 
 
