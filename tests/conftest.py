@@ -1,11 +1,18 @@
+import contextlib
+import io
+import logging
+import os
 import shlex
 import subprocess
 import sys
+import traceback
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
 import yaml
+from filelock import FileLock
 
 import mcexp  # noqa: F401  (chooses the offscreen GL backend before mujoco is imported)
 
@@ -30,7 +37,8 @@ EXPERIMENTS = (
     "pih_uncalibrated",
     "mmpih_uncalibrated",
 )
-TRANSFERRED = ("pih", "mmpih", "pih_dr", "mmpih_dr", "friction")
+NO_MUJOCO = "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
+"""Python that makes MuJoCo and dm_control unimportable in a fresh interpreter."""
 
 
 @pytest.fixture
@@ -51,81 +59,187 @@ def random_layout(rng, n_contacts, kind):
     return points, k
 
 
-def run(module, args, cwd, env=None):
+@contextlib.contextmanager
+def _restored_logging():
+    """Logging as it was, whatever a Hydra run in between configured (root handlers, their
+    formatters, levels): the handlers Hydra added are closed."""
+    root, ours = logging.getLogger(), logging.getLogger("mcexp")
+    handlers = list(root.handlers)
+    formats = [h.formatter for h in handlers]
+    levels = (root.level, ours.level)
+    try:
+        yield
+    finally:
+        for handler in root.handlers:
+            if handler not in handlers:
+                handler.close()
+        root.handlers[:] = handlers
+        for handler, fmt in zip(handlers, formats, strict=True):
+            handler.setFormatter(fmt)
+        root.setLevel(levels[0])
+        ours.setLevel(levels[1])
+
+
+def mcexp_app(argv: list[str]) -> str:
+    """``python -m mcexp ARGV`` in this process, with the basic launcher (every job here, one
+    after another): the precheck, the sweep's callbacks, its log and the job folders as a
+    subprocess makes them.  Returns what it printed and logged (Hydra's console log goes to
+    stdout)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from mcexp.experiment import app
+
+    text = io.StringIO()
+    with (
+        _restored_logging(),
+        mock.patch.dict(os.environ),
+        mock.patch.object(sys, "argv", ["mcexp"]),
+        contextlib.redirect_stdout(text),
+    ):
+        try:
+            app.main([*argv, "hydra/launcher=basic"])
+        except SystemExit as err:
+            message = f"mcexp {shlex.join(argv)}: exit {err.code}\n{text.getvalue()[-3000:]}"
+            raise AssertionError(message) from None
+        finally:
+            GlobalHydra.instance().clear()
+    return text.getvalue()
+
+
+def mcexp_command(argv: list[str]) -> str:
+    """``mcexp ARGV`` (the console script's subcommand) in this process; returns its output."""
+    from mcexp import cli
+
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        try:
+            cli.main(argv)
+        except SystemExit as err:
+            if err.code:
+                message = f"mcexp {shlex.join(argv)}: exit {err.code}\n{text.getvalue()[-3000:]}"
+                raise AssertionError(message) from None
+    return text.getvalue()
+
+
+def _session_base(tmp_path_factory) -> Path:
+    """This test session's temporary folder, shared by its pytest-xdist workers (a fresh
+    one per session)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def once_per_session(tmp_path_factory, name: str, build) -> None:
+    """``build()`` once per test session: under pytest-xdist the first worker to ask runs it
+    and the others wait on a file lock, then use what it made (pytest-xdist's documented
+    recipe); a failure is reported to every worker that asks."""
+    base = _session_base(tmp_path_factory)
+    done, failed = base / f"{name}.built", base / f"{name}.failed"
+    with FileLock(str(base / f"{name}.lock")):
+        if failed.exists():
+            pytest.fail(f"building {name} failed in another worker:\n{failed.read_text()}")
+        if not done.exists():
+            try:
+                build()
+            except BaseException:
+                failed.write_text(traceback.format_exc()[-4000:])
+                raise
+            done.touch()
+
+
+def stage_commands(stage: str, root: Path) -> list[list[str]]:
+    """The commands of a dvc stage, as words, writing under ``root`` instead of the project."""
+    cmd = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"][stage]["cmd"]
+    return [
+        [w.replace("results/", f"{root}/results/") for w in shlex.split(line)]
+        for line in ([cmd] if isinstance(cmd, str) else cmd)
+    ]
+
+
+SMALL = {
+    "maps": ["--grid", "3"],
+    "fidelity": ["--random", "1", "--trials", "2"],
+    "calibration": ["--quick", "--trials", "2"],
+    "sensitivity": ["--quick", "--trials", "2"],
+}
+"""The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
+
+
+def run_stage(stage: str, root: Path) -> None:
+    """A dvc stage at a tiny size in this process: its sweeps through :func:`mcexp_app` with
+    :data:`TINY`, its study commands through :func:`mcexp_command` with :data:`SMALL`."""
+    for words in stage_commands(stage, root):
+        if words[:3] == ["python", "-m", "mcexp"]:
+            mcexp_app([*words[3:], *TINY])
+        else:
+            assert words[0] == "mcexp", words
+            mcexp_command([*words[1:], *SMALL.get(words[1], [])])
+
+
+def build_tiny_results(root: Path) -> None:
+    """Every dvc stage of the paper at a tiny size but the report (and the training study),
+    in this process: ``root/results``."""
+    studies = ("cmaes", "convergence", "sensitivity", "maps", "fidelity", "transfer", "calibration")
+    for stage in (*EXPERIMENTS, *studies):
+        run_stage(stage, root)
+
+
+def build_report(results: Path) -> None:
+    """The report of the tiny results' experiments into ``results/report``, run in a fresh
+    interpreter with MuJoCo and dm_control made unimportable: it reads files, nothing is
+    simulated again."""
+    table1 = [s for s in EXPERIMENTS if not s.endswith("_uncalibrated")]
+    args = (
+        [f"{results}/{s}" for s in table1]
+        + ["--maps", f"{results}/maps", "--transfer", f"{results}/transfer"]
+        + ["--calibration", f"{results}/calibration", "--uncalibrated"]
+        + [f"{results}/pih_uncalibrated", f"{results}/mmpih_uncalibrated"]
+        + ["--out", f"{results}/report"]
+    )
+    block = NO_MUJOCO + "from mcexp.cli import main; main(['report', *sys.argv[1:]])"
     proc = subprocess.run(
-        [sys.executable, "-m", module, *args],
-        cwd=cwd,
-        text=True,
-        env=env,
+        [sys.executable, "-c", block, *args],
+        cwd=results.parent,
         capture_output=True,
+        text=True,
         timeout=900,
         check=False,
     )
-    assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
-    return proc
+    assert proc.returncode == 0, proc.stderr[-3000:]
 
 
 @pytest.fixture(scope="session")
 def tiny_results(tmp_path_factory):
-    """Every dvc experiment stage at a tiny size, the maps and the report: ``results/``."""
-    root = tmp_path_factory.mktemp("paper")
-    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    for stage in EXPERIMENTS:
-        args = [
-            a.replace("results/", f"{root}/results/") for a in shlex.split(stages[stage]["cmd"])[3:]
-        ]
-        run("mcexp", [*args, *TINY], root)
-    run(
-        "mcexp.studies.maps",
-        [
-            f"{root}/results/pih",
-            f"{root}/results/mmpih",
-            "--out",
-            f"{root}/results/maps",
-            "--grid",
-            "3",
-        ],
-        root,
-    )
-    run(
-        "mcexp.studies.fidelity",
-        [f"{root}/results/pih", f"{root}/results/mmpih", "--random", "1", "--trials", "2"]
-        + ["--out", f"{root}/results/fidelity"],
-        root,
-    )
-    run(
-        "mcexp.studies.transfer",
-        [f"{root}/results/{s}" for s in TRANSFERRED]
-        + ["--gaps", "--out", f"{root}/results/transfer"],
-        root,
-    )
-    run(
-        "mcexp.studies.calibration",
-        ["--quick", "--trials", "2", "--out", f"{root}/results/calibration", "--trained"]
-        + [f"{root}/results/pih", f"{root}/results/mmpih"],
-        root,
-    )
-    table1 = [s for s in EXPERIMENTS if not s.endswith("_uncalibrated")]
-    run(
-        "mcexp.analysis.report",
-        [f"{root}/results/{s}" for s in table1]
-        + ["--maps", f"{root}/results/maps", "--transfer", f"{root}/results/transfer"]
-        + ["--calibration", f"{root}/results/calibration", "--uncalibrated"]
-        + [f"{root}/results/pih_uncalibrated", f"{root}/results/mmpih_uncalibrated"]
-        + ["--out", f"{root}/results/report"],
-        root,
-    )
+    """``results/`` of :func:`build_tiny_results`, built once per test session."""
+    root = _session_base(tmp_path_factory) / "paper"
+    once_per_session(tmp_path_factory, "paper", lambda: build_tiny_results(root))
     return root / "results"
 
 
-SLOW_FIXTURES = {"tiny_results", "basic_sweep", "built"}
-"""Fixtures that run subprocess sweeps or the book: a test using one is ``slow``."""
+@pytest.fixture(scope="session")
+def tiny_report(tiny_results, tmp_path_factory):
+    """``results/report`` of :func:`build_report`, built once per test session."""
+    once_per_session(tmp_path_factory, "report", lambda: build_report(tiny_results))
+    return tiny_results / "report"
+
+
+SLOW_FIXTURES = {"tiny_results", "tiny_report", "basic_sweep", "built"}
+"""Fixtures that run sweeps or the book: a test using one is ``slow``."""
+FIRST, LAST = {"built"}, {"tiny_report"}
+"""The suite's longest chain (the tiny results, then the book) starts first; the report's
+tests, which need the tiny results too, come last, when those are built."""
 
 
 def pytest_collection_modifyitems(items):
-    """Tier the suite: tests that run subprocesses (sweeps, kill-and-resume, launchers, the
-    tiny pipeline, the book) are ``slow``; ``pytest -m "not slow"`` runs the fast tier and
-    ``make test`` both."""
+    """Tier the suite: tests that run subprocesses or sweeps (kill-and-resume, launchers,
+    the tiny pipeline, the book) are ``slow``; ``pytest -m "not slow"`` runs the fast tier and
+    ``make test`` both.  Then order it for two or more workers (:data:`FIRST`, :data:`LAST`;
+    pytest-xdist's worksteal mode balances the rest)."""
     for item in items:
         if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
+
+    def rank(item):
+        names = set(getattr(item, "fixturenames", ()))
+        return 0 if FIRST & names else 2 if LAST & names else 1
+
+    items.sort(key=rank)  # stable: the order within each rank stays pytest's

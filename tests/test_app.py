@@ -1,6 +1,7 @@
 """The Hydra app: configs, a tiny sweep on every launcher, resumption, bad input."""
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -12,11 +13,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import mcexp_app, mcexp_command
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from mcexp.core.dmp import DMP
 from mcexp.experiment import checkpoint
+from mcexp.experiment import job as job_module
 from mcexp.experiment.app import CONF_DIR, precheck
 from mcexp.experiment.config import (
     ConfigError,
@@ -26,7 +29,8 @@ from mcexp.experiment.config import (
     scene_params,
     validate,
 )
-from mcexp.experiment.job import make_optimizer
+from mcexp.experiment.job import make_optimizer, run_job
+from mcexp.experiment.train import Interrupted, train
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import SceneParams, build_scene
 
@@ -170,8 +174,9 @@ SMOKE = [
 
 @pytest.fixture(scope="module")
 def basic_sweep(tmp_path_factory):
+    """The smoke sweep run in this process by the basic launcher (conftest.mcexp_app)."""
     root = tmp_path_factory.mktemp("basic")
-    mcexp([*SMOKE, "-m", f"hydra.sweep.dir={root / 'sweep'}", "hydra/launcher=basic"], root)
+    mcexp_app([*SMOKE, "-m", f"hydra.sweep.dir={root / 'sweep'}"])
     return root / "sweep"
 
 
@@ -220,11 +225,11 @@ def test_every_launcher_gives_the_same_numbers(basic_sweep, tmp_path, launcher):
 
 
 @pytest.mark.slow
-def test_rerun_skips_complete_jobs(basic_sweep, tmp_path):
+def test_rerun_skips_complete_jobs(basic_sweep):
     stamps = {p: p.stat().st_mtime_ns for p in basic_sweep.glob("*/metrics.json")}
-    proc = mcexp([*SMOKE, "-m", f"hydra.sweep.dir={basic_sweep}", "hydra/launcher=basic"], tmp_path)
+    out = mcexp_app([*SMOKE, "-m", f"hydra.sweep.dir={basic_sweep}"])
     assert {p: p.stat().st_mtime_ns for p in basic_sweep.glob("*/metrics.json")} == stamps
-    assert (proc.stdout + proc.stderr).count("complete: skipped") == 2
+    assert out.count("complete: skipped") == 2
 
 
 LONG = [
@@ -237,13 +242,57 @@ LONG = [
 ]
 
 
+def run_in_process(args: list[str], out: Path) -> dict:
+    """The job of ``python -m mcexp ARGS`` run in this process into ``out``: its
+    ``metrics.json`` less the volatile keys."""
+    run_job(compose_cfg(args), out)
+    return job_metrics_one(out)
+
+
+def stop_after(k: int):
+    """``train`` whose ``on_update`` (the job's checkpoint) is followed, after update ``k``,
+    by :class:`~mcexp.experiment.train.Interrupted`: a job killed right after that update's
+    checkpoint."""
+
+    def train_until(objective, state, *, on_update, **kwargs):
+        def save_then_stop(st):
+            on_update(st)
+            if st.updates_done == k:
+                raise Interrupted(k)
+
+        return train(objective, state, on_update=save_then_stop, **kwargs)
+
+    return train_until
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("reuse", [0, 2])
-def test_a_killed_job_resumes_to_the_same_numbers(tmp_path, reuse):
-    """Also with PI-BB reusing samples, whose kept samples and costs the checkpoint holds."""
-    args = [*LONG, f"optimizer.reuse={reuse}"]
-    ref = tmp_path / "ref"
-    mcexp([*args, f"hydra.run.dir={ref}"], tmp_path)
+def test_an_interrupted_job_resumes_to_the_same_numbers(tmp_path, reuse, monkeypatch, caplog):
+    """A job stopped after update 3 of 8 (in-process, through the training's ``on_update``)
+    resumes to the numbers of an uninterrupted one; also with PI-BB reusing samples, whose
+    kept samples and costs the checkpoint holds."""
+    args = ["+task=pih", "+experiment=smoke", "budget.updates=8", "budget.tol=0"]
+    args += ["method=robust", f"optimizer.reuse={reuse}"]
+    ref = run_in_process(args, tmp_path / "ref")
+    run = tmp_path / "run"
+    with monkeypatch.context() as patch:
+        patch.setattr(job_module, "train", stop_after(3))
+        with pytest.raises(Interrupted):
+            run_in_process(args, run)
+    assert len(checkpoint.load_json(run / "checkpoint.json")["extra"]["curve"]) == 3
+    assert not (run / "metrics.json").exists()
+    caplog.set_level(logging.INFO, logger="mcexp")
+    resumed = run_in_process(args, run)
+    assert "resuming after update 3" in caplog.text
+    assert resumed == ref and ref["updates"] == 8
+
+
+@pytest.mark.slow
+def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
+    """A real SIGKILL mid-training (PI-BB reusing samples), resumed by the app in a new
+    process: the numbers of an uninterrupted run (this process's)."""
+    args = [*LONG, "optimizer.reuse=2"]
+    ref = run_in_process(args, tmp_path / "ref")
     run = tmp_path / "run"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
@@ -269,7 +318,7 @@ def test_a_killed_job_resumes_to_the_same_numbers(tmp_path, reuse):
     assert not (run / "metrics.json").exists()
     again = mcexp([*args, f"hydra.run.dir={run}"], tmp_path)
     assert "resuming after update" in again.stdout + again.stderr
-    assert job_metrics_one(run) == job_metrics_one(ref)
+    assert job_metrics_one(run) == ref
 
 
 def job_metrics_one(job: Path) -> dict:
@@ -278,30 +327,22 @@ def job_metrics_one(job: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path):
+def test_corrupt_checkpoint_and_results_restart_cleanly(tmp_path, caplog):
     job = tmp_path / "job"
-    args = ["+task=pih", "+experiment=smoke", f"hydra.run.dir={job}"]
-    mcexp(args, tmp_path)
-    good = job_metrics_one(job)
+    args = ["+task=pih", "+experiment=smoke"]
+    good = run_in_process(args, job)
     (job / "metrics.json").write_text('{"task": "pi')  # a partial result
     (job / "checkpoint.npz").write_bytes(b"garbage")  # and a corrupt checkpoint
-    proc = mcexp(args, tmp_path)
-    assert "unusable checkpoint" in proc.stdout + proc.stderr
-    assert job_metrics_one(job) == good
+    caplog.set_level(logging.INFO, logger="mcexp")
+    again = run_in_process(args, job)
+    assert "unusable checkpoint" in caplog.text
+    assert again == good
 
 
 @pytest.mark.slow
 def test_replay_reproduces_the_trials_and_renders(basic_sweep):
     job = next(basic_sweep.glob("*method=robust*"))
-    proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.experiment.replay", str(job), "--trial", "1"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "2/2 trials end as recorded" in proc.stdout
+    assert "2/2 trials end as recorded" in mcexp_command(["replay", str(job), "--trial", "1"])
     assert (job / "replay_trial1.mp4").stat().st_size > 1000
 
 
@@ -383,17 +424,8 @@ def test_the_task_sweep_is_declared_in_the_task_config():
 def test_diverging_rollouts_are_penalised_counted_and_do_not_stop_training(tmp_path):
     job = tmp_path / "job"
     # exploration of 100 m: the pads are flung around and many rollouts diverge
-    mcexp(
-        [
-            "+task=pih",
-            "+experiment=smoke",
-            "optimizer.sigma=100",
-            "eval.video=true",
-            f"hydra.run.dir={job}",
-        ],
-        tmp_path,
-    )
-    metrics = json.loads((job / "metrics.json").read_text())
+    args = ["+task=pih", "+experiment=smoke", "optimizer.sigma=100", "eval.video=true"]
+    metrics = run_in_process(args, job)
     assert metrics["updates"] == 2 and metrics["diverged_rollouts"] > 0
     assert np.isfinite(metrics["final_cost"]["total"])
     assert (job / "trial0.mp4").stat().st_size > 1000

@@ -30,13 +30,15 @@ CHAPTERS = [
     "add_task",
 ]
 
-pytestmark = pytest.mark.skipif(
+needs_jupyter_book = pytest.mark.skipif(
     not JB.exists(), reason="jupyter-book is not installed (book extra)"
 )
 
 
 @pytest.fixture(scope="module")
 def built(tiny_results, tmp_path_factory):
+    """The book built on the tiny results, which hold every stage the notebooks read (each
+    page reads results, none runs a stand-in: those are checked on their own below)."""
     out = tmp_path_factory.mktemp("book")
     subprocess.run(
         ["make", "-s", "book/_static/mathjax/tex-chtml.js"], cwd=ROOT, check=True, timeout=300
@@ -66,6 +68,7 @@ def built(tiny_results, tmp_path_factory):
     return out / "_build" / "html", proc.stdout + proc.stderr
 
 
+@needs_jupyter_book
 def test_every_chapter_is_built_without_warnings(built):
     html, log = built
     for chapter in CHAPTERS:
@@ -85,6 +88,7 @@ def test_every_chapter_is_built_without_warnings(built):
     assert gap.count("<video") == 1 and ", proxy <b>" in gap and "is absent" not in gap
 
 
+@needs_jupyter_book
 def test_the_book_needs_no_network(built):
     html, _ = built
     assert (html / "_static" / "mathjax" / "tex-chtml.js").exists()
@@ -94,6 +98,7 @@ def test_the_book_needs_no_network(built):
         assert not remote, f"{page.name} loads {remote[:3]}"
 
 
+@needs_jupyter_book
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is absent (Debian package chromium)")
 def test_table1_page_renders_in_chromium_offline(built, tmp_path):
     html, _ = built
@@ -125,3 +130,55 @@ def test_table1_page_renders_in_chromium_offline(built, tmp_path):
     assert re.search(r"<img[^>]+src=\"data:image/png|<img[^>]+\.png", dom)  # a figure
     assert "mjx-container" in dom  # MathJax rendered the math ...
     assert "\\frac{\\hat p" not in re.sub(r"<script.*?</script>", "", dom, flags=re.S)  # no TeX
+
+
+def test_absent_stages_run_small_stand_ins_into_the_cache(tmp_path, monkeypatch, capsys):
+    """Where a stage's results are absent, the notebooks' helpers run it small into the
+    notebooks' cache and say so: here on an empty results folder, with the runs recorded
+    (not run) and each sweep checked by the app's precheck."""
+    from mcexp import notebook
+    from mcexp.experiment.app import precheck
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("MCEXP_RESULTS", str(tmp_path / "results"))
+    monkeypatch.setenv("MCEXP_NOTEBOOK_CACHE", str(cache))
+    ran = []
+
+    def record(args, **kwargs):
+        ran.append(args[2:] if args[0] == sys.executable else args)
+        if "mcexp.studies.convergence" in args:  # what the study writes, for the reader
+            out = Path(args[args.index("--out") + 1])
+            out.mkdir(parents=True)
+            for name in ("convergence", "curves", "summary"):
+                (out / f"{name}.csv").write_text("rule\nfast\n")
+        return subprocess.CompletedProcess(args, 0, "", "")
+
+    monkeypatch.setattr(notebook, "_stand_in", lambda args: record(args))
+    monkeypatch.setattr(notebook.subprocess, "run", record)
+    found = notebook.sensitivity_results()
+    assert found == {"probe": cache / "sensitivity", "trained": cache / "sensitivity"}
+    probe, *sweeps = ran
+    assert probe == ["mcexp.studies.sensitivity", "--out", str(cache / "sensitivity"), "--quick"]
+    for args, name in zip(sweeps, ("trained", "trained_theta"), strict=True):
+        assert args[0] == "mcexp" and set(notebook.SMALL) <= set(args)
+        assert f"hydra.sweep.dir={cache / 'sensitivity' / name}" in args
+    assert [precheck(args[1:]) for args in sweeps] == [6, 4]  # base, robust x frames or sigmas
+    ran.clear()
+    per_job, _, _ = notebook.convergence()
+    pih, study = ran
+    assert pih[:3] == ["mcexp", "+task=pih", "-m"] and pih[-1] == f"hydra.sweep.dir={cache / 'pih'}"
+    assert set(notebook.SMALL) <= set(pih) and precheck([a for a in pih[1:] if a != "-m"]) == 1
+    assert study == [
+        "mcexp.studies.convergence",
+        str(cache / "pih"),
+        "--out",
+        str(cache / "convergence"),
+    ]
+    assert list(per_job["rule"]) == ["fast"]
+    out = capsys.readouterr().out
+    assert (
+        "results/sensitivity/probe.csv is absent: ran the quick probe grid instead into "
+        "<cache>/sensitivity" in out
+    )
+    assert "results/pih is absent: ran a small configuration instead" in out
+    assert "results/convergence is absent: the study of the stand-in pih sweep" in out

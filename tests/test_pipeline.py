@@ -132,8 +132,8 @@ def test_table1_pairs_methods_and_puts_the_paper_beside():
     assert table.loc[0, "robust_lo"] == pytest.approx(wilson(19, 20)[0])
 
 
-def test_tiny_paper_writes_every_table(tiny_results):
-    report = tiny_results / "report"
+def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
+    report = tiny_report
     t1 = pd.read_csv(report / "table1.csv")
     assert len(t1) == 5 and set(t1["task"]) == {"pih", "mmpih"}
     assert {"base", "robust", "base_lo", "robust_hi", "paper_base", "paper_robust"} <= set(t1)
@@ -161,8 +161,8 @@ def test_tiny_paper_writes_every_table(tiny_results):
     assert maps_row.startswith(f"| maps | {SWEEPS['pih'] + SWEEPS['mmpih']} |")
 
 
-def test_tiny_paper_draws_every_figure(tiny_results):
-    figs = tiny_results / "report" / "figures"
+def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
+    figs = tiny_report / "figures"
     for name in (
         "friction_region",
         "friction_squeeze",
@@ -225,29 +225,14 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
     assert deps == read
 
 
-@pytest.mark.slow
-def test_the_report_reads_files_and_needs_no_mujoco(tiny_results, tmp_path):
-    """The report of the tiny results, built with MuJoCo and dm_control made unimportable:
-    every figure comes from the job folders (nominal.npz, trials, maps), nothing is
-    simulated again."""
+def test_the_report_reads_files_and_needs_no_mujoco(tiny_results, tiny_report):
+    """The tiny results' report was built in a fresh interpreter with MuJoCo and dm_control
+    made unimportable (conftest.build_report): every figure comes from the job folders
+    (nominal.npz, trials, maps), nothing is simulated again."""
     assert all(
         (job.parent / "nominal.npz").exists()
         for job in (tiny_results / "friction").glob("*/metrics.json")
     )
-    block = (
-        "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
-        "from mcexp.analysis.report import main; main(sys.argv[1:])"
-    )
-    args = [str(tiny_results / s) for s in ("pih", "mmpih", "friction", "stability")]
-    args += ["--maps", str(tiny_results / "maps"), "--transfer", str(tiny_results / "transfer")]
-    proc = subprocess.run(
-        [sys.executable, "-c", block, *args, "--out", str(tmp_path / "report")],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    figures = tmp_path / "report" / "figures"
+    figures = tiny_report / "figures"
     assert (figures / "friction_squeeze.png").exists()
     assert (figures / "stability_trajectories.png").exists()

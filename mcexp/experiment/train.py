@@ -32,7 +32,7 @@ from mcexp.core.costs import COMPONENTS
 if TYPE_CHECKING:  # the objective simulates; the training loop only calls it
     from mcexp.experiment.objective import Objective
 
-__all__ = ["FLAT", "SHRUNK", "TrainState", "converged", "improvement", "train"]
+__all__ = ["FLAT", "SHRUNK", "Interrupted", "TrainState", "converged", "improvement", "train"]
 
 FLAT = 0.05
 """A learning curve whose incumbent improves by less than this fraction of its start is flat."""
@@ -40,6 +40,12 @@ SHRUNK = 0.25
 """Convergence needs the exploration at most this fraction of its first update's."""
 
 log = logging.getLogger(__name__)
+
+
+class Interrupted(Exception):
+    """Raised by an ``on_update`` callback of :func:`train` to stop a training after an update
+    as if its process were killed there: :func:`train` lets it through, and a job run again
+    resumes from the checkpoint of that update."""
 
 
 @dataclass
@@ -101,9 +107,11 @@ def train(
 ) -> TrainState:
     """Run updates from ``state`` until convergence or ``updates``; returns the final state.
 
-    ``on_update`` is called after every update (checkpointing).  ``progress``: a tqdm bar
-    over updates showing the cost (default: when stderr is a terminal; otherwise a log line
-    every 10 updates).
+    ``on_update`` is called after every update (checkpointing).  An exception it raises ends
+    the training there, the state complete up to that update, as a kill after its checkpoint
+    would: :class:`Interrupted` is the one for that (how the tests stop a job after update
+    ``k`` in-process and resume it).  ``progress``: a tqdm bar over updates showing the cost
+    (default: when stderr is a terminal; otherwise a log line every 10 updates).
     """
     opt, shape = state.optimizer, objective.dmp.shape
     bar = progress if progress is not None else sys.stderr.isatty()
