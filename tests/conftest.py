@@ -106,6 +106,47 @@ def mcexp_app(argv: list[str]) -> str:
     return text.getvalue()
 
 
+def mcexp_sweep(argv: list[str]) -> list[Path]:
+    """The job folders of the sweep ``python -m mcexp ARGV`` (with ``-m``), each job composed
+    once and run here by :func:`~mcexp.experiment.job.run_job`: Hydra's basic sweeper's jobs
+    (the task's declared sweep crossed with the command line's), each into the folder the
+    app gives it, without the app's own files (``.hydra/``, ``app.log``, ``summary.csv``).
+    A third of :func:`mcexp_app`'s config compositions (test_app checks the two agree)."""
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import open_dict
+
+    from mcexp.experiment.app import CONF_DIR
+    from mcexp.experiment.job import run_job
+
+    assert "-m" in argv, argv
+    words = [a for a in argv if a != "-m"]
+    hydra_args = [a for a in words if a.startswith(("hydra.", "hydra/"))]
+    parser = OverridesParser.create()
+    task = parser.parse_overrides([a for a in words if a not in hydra_args])
+    first = [
+        f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}"
+        if o.is_sweep_override()
+        else o.input_line
+        for o in task
+    ]
+    folders = []
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=[*first, *hydra_args], return_hydra_config=True)
+        declared = [f"{k}={v}" for k, v in (cfg.hydra.sweeper.params or {}).items()]
+        overrides = parser.parse_overrides([*declared, *(o.input_line for o in task)])
+        (jobs,) = BasicSweeper.split_arguments(overrides, None)
+        for job in jobs:
+            cfg = compose("config", overrides=[*job, *hydra_args], return_hydra_config=True)
+            folder = Path(cfg.hydra.sweep.dir) / cfg.hydra.sweep.subdir
+            with open_dict(cfg):
+                del cfg["hydra"]  # what the app's task function gets
+            run_job(cfg, folder)
+            folders.append(folder)
+    return folders
+
+
 def mcexp_command(argv: list[str]) -> str:
     """``mcexp ARGV`` (the console script's subcommand) in this process; returns its output."""
     from mcexp import cli
@@ -165,11 +206,11 @@ SMALL = {
 
 
 def run_stage(stage: str, root: Path) -> None:
-    """A dvc stage at a tiny size in this process: its sweeps through :func:`mcexp_app` with
-    :data:`TINY`, its study commands through :func:`mcexp_command` with :data:`SMALL`."""
+    """A dvc stage at a tiny size in this process: its sweeps through :func:`mcexp_sweep`
+    with :data:`TINY`, its study commands through :func:`mcexp_command` with :data:`SMALL`."""
     for words in stage_commands(stage, root):
         if words[:3] == ["python", "-m", "mcexp"]:
-            mcexp_app([*words[3:], *TINY])
+            mcexp_sweep([*words[3:], *TINY])
         else:
             assert words[0] == "mcexp", words
             mcexp_command([*words[1:], *SMALL.get(words[1], [])])

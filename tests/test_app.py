@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from conftest import mcexp_app, mcexp_command
+from conftest import mcexp_app, mcexp_command, mcexp_sweep
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -21,6 +21,7 @@ from mcexp.core.dmp import DMP
 from mcexp.experiment import checkpoint
 from mcexp.experiment import job as job_module
 from mcexp.experiment.app import CONF_DIR, precheck
+from mcexp.experiment.app import main as app_main
 from mcexp.experiment.config import (
     ConfigError,
     cost_params,
@@ -200,6 +201,16 @@ def test_tiny_sweep_writes_complete_job_folders(basic_sweep):
     assert methods == ["base", "robust"]
     with np.load(next(basic_sweep.glob("*/policy.npz")), allow_pickle=False) as data:
         assert data["theta"].shape == (4, 3)
+
+
+def test_the_tests_sweep_runner_makes_the_apps_job_folders(basic_sweep, tmp_path):
+    """conftest.mcexp_sweep, which builds the tiny results, gives the app's folders, files
+    and numbers (the app's sweep in this process: basic_sweep)."""
+    mcexp_sweep([*SMOKE, "-m", f"hydra.sweep.dir={tmp_path}"])
+    assert job_metrics(tmp_path) == job_metrics(basic_sweep)
+    for job in job_metrics(basic_sweep):
+        for name in ("trials.csv", "curve.csv", "config.yaml"):
+            assert (tmp_path / job / name).read_bytes() == (basic_sweep / job / name).read_bytes()
 
 
 @pytest.mark.slow
@@ -400,16 +411,28 @@ def test_bad_input_is_named_in_one_line(args, message):
     assert "\n" not in str(err.value)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
-    "args", [["+task=pih", "task.mu=-0.1"], ["+task=pig", "-m"], ["+task=pih", "task.mu=abc"]]
+    ("args", "new_process"),
+    [
+        pytest.param(["+task=pih", "task.mu=-0.1"], True, marks=pytest.mark.slow),
+        (["+task=pig", "-m"], False),
+        (["+task=pih", "task.mu=abc"], False),
+    ],
 )
-def test_bad_input_exits_2_before_any_simulation(args, tmp_path):
-    proc = mcexp(args, tmp_path, check=False)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
+def test_bad_input_exits_2_before_any_simulation(args, new_process, tmp_path, monkeypatch, capsys):
+    """``python -m mcexp`` in a new process, or its ``main`` in this one."""
+    if new_process:
+        proc = mcexp(args, tmp_path, check=False)
+        status, err = proc.returncode, proc.stderr
+    else:
+        monkeypatch.chdir(tmp_path)
+        with pytest.raises(SystemExit) as exit_:
+            app_main(args)
+        status, err = exit_.value.code, capsys.readouterr().err
+    assert status == 2
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("mcexp: error: ")
-    assert "Traceback" not in proc.stderr and not (tmp_path / "outputs").exists()
+    assert "Traceback" not in err and not (tmp_path / "outputs").exists()
 
 
 def test_the_task_sweep_is_declared_in_the_task_config():

@@ -2,8 +2,6 @@
 
 import itertools
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -167,20 +165,15 @@ def test_quick_cli_writes_probe_csv_and_heatmaps(tmp_path):
         assert (tmp_path / "figures" / f"{name}.png").stat().st_size > 1000
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "args",
     [["--trials", "0"], ["--seeds", "-1"], ["--trials", "many"], ["--bogus"], ["extra"]],
 )
-def test_bad_cli_input_is_refused_in_one_line(args, tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.studies.sensitivity", "--out", str(tmp_path / "o"), *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "error" in lines[0], proc.stderr
+def test_bad_cli_input_is_refused_in_one_line(args, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        sensitivity.main(["--out", str(tmp_path / "o"), *args])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0], err
     assert not (tmp_path / "o").exists()  # refused before any simulation
