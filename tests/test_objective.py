@@ -2,8 +2,6 @@
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -70,37 +68,34 @@ def test_policy_rate_must_fit_the_physics(objective):
 
 
 @pytest.mark.slow
-def test_bench_quick_reports_its_figures():
-    proc = subprocess.run(
-        [sys.executable, "-m", "mcexp.studies.bench", "--quick", "--repeat", "1"],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=300,
-    )
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+def test_bench_quick_reports_its_figures(capsys):
+    from mcexp.studies import bench
+
+    bench.main(["--quick", "--repeat", "1"])
+    stdout = capsys.readouterr().out
+    result = json.loads(stdout.strip().splitlines()[-1])
     # the printed ratios are the ratios of the printed rates, and every figure is in the text
     raw, project, seq = (result[f"{k}_steps_per_s"] for k in ("raw", "project", "sequential"))
     assert result["b_over_a"] == pytest.approx(project / raw)
     assert result["b_over_c"] == pytest.approx(project / seq)
-    assert f"b/a = {project / raw:.3f}" in proc.stdout
-    assert f"b/c = {project / seq:.2f}" in proc.stdout
-    assert f"{raw:12,.0f} steps/s" in proc.stdout and f"{seq:12,.0f} steps/s" in proc.stdout
-    assert f"R = 15, S = 20: {result['update_s']:.2f} s at 2.5 ms" in proc.stdout
-    assert f"{result['update_baseline_s']:.2f} s at 2 ms" in proc.stdout
+    assert f"b/a = {project / raw:.3f}" in stdout
+    assert f"b/c = {project / seq:.2f}" in stdout
+    assert f"{raw:12,.0f} steps/s" in stdout and f"{seq:12,.0f} steps/s" in stdout
+    assert f"R = 15, S = 20: {result['update_s']:.2f} s at 2.5 ms" in stdout
+    assert f"{result['update_baseline_s']:.2f} s at 2 ms" in stdout
     assert result["update_ratio"] == pytest.approx(result["update_s"] / result["update_baseline_s"])
-    assert f"ratio {result['update_ratio']:.3f}" in proc.stdout
+    assert f"ratio {result['update_ratio']:.3f}" in stdout
     assert 0 <= result["decided_after"] <= 1
-    assert f"decided: {result['decided_after']:.1%}" in proc.stdout
+    assert f"decided: {result['decided_after']:.1%}" in stdout
     assert result["threads"] == os.cpu_count() and result["quick"] is True
     assert result["proxy_over_sim"] == pytest.approx(result["proxy_eval_s"] / result["sim_eval_s"])
-    assert f"d/e = {result['proxy_over_sim']:.3f}" in proc.stdout
+    assert f"d/e = {result['proxy_over_sim']:.3f}" in stdout
     # with one round, the paired ratios are the ratios of the best times
     assert result["repeat"] == 1
     assert result["b_over_a_paired"] == pytest.approx(result["b_over_a"])
     assert result["b_over_c_paired"] == pytest.approx(result["b_over_c"])
     assert result["update_ratio_paired"] == pytest.approx(result["update_ratio"])
-    assert f"median of 1: b/a = {result['b_over_a_paired']:.3f}" in proc.stdout
+    assert f"median of 1: b/a = {result['b_over_a_paired']:.3f}" in stdout
 
 
 def test_a_paired_ratio_is_the_median_of_each_rounds_ratio():
