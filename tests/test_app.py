@@ -3,6 +3,7 @@
 import json
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -299,9 +300,9 @@ def test_an_interrupted_job_resumes_to_the_same_numbers(tmp_path, reuse, monkeyp
 
 
 @pytest.mark.slow
-def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
-    """A real SIGKILL mid-training (PI-BB reusing samples), resumed by the app in a new
-    process: the numbers of an uninterrupted run (this process's)."""
+def test_a_killed_job_resumes_to_the_same_numbers(tmp_path, caplog):
+    """A real SIGKILL of ``python -m mcexp`` mid-training (PI-BB reusing samples): the job
+    resumes (in this process) to the numbers of an uninterrupted run."""
     args = [*LONG, "optimizer.reuse=2"]
     ref = run_in_process(args, tmp_path / "ref")
     run = tmp_path / "run"
@@ -327,9 +328,10 @@ def test_a_killed_job_resumes_to_the_same_numbers(tmp_path):
     proc.wait()
     assert 5 <= done < 25, f"could not catch the job mid-way (at update {done})"
     assert not (run / "metrics.json").exists()
-    again = mcexp([*args, f"hydra.run.dir={run}"], tmp_path)
-    assert "resuming after update" in again.stdout + again.stderr
-    assert job_metrics_one(run) == ref
+    caplog.set_level(logging.INFO, logger="mcexp")
+    assert run_in_process(args, run) == ref
+    resumed = re.search(r"resuming after update (\d+)", caplog.text)
+    assert resumed and done <= int(resumed.group(1)) < 25, caplog.text[-2000:]
 
 
 def job_metrics_one(job: Path) -> dict:

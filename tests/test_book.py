@@ -1,4 +1,5 @@
-"""The Jupyter Book: a warning-free offline build on the tiny results, checked in Chromium."""
+"""The Jupyter Book: a warning-free offline build on the tiny results, checked in Chromium;
+the notebooks' stand-ins for absent results."""
 
 import os
 import re
@@ -81,6 +82,11 @@ def test_every_chapter_is_built_without_warnings(built):
     # no page prints this machine's folders
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name
+    # the tiny results hold every stage the pages read: none runs a stand-in (the training
+    # study aside, which the book shows only where present)
+    for page in (html / "notebooks").glob("*.html"):
+        text = page.read_text().replace("results/training is absent", "")
+        assert "is absent" not in text, page.name
     calibration = (html / "notebooks" / "11_calibration.html").read_text()
     assert "results: results/calibration" in calibration and "is absent" not in calibration
     assert "Chosen: peg_length" in calibration and "observations, as predictions" in calibration
