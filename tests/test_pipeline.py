@@ -12,7 +12,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from mcexp.analysis.report import PAPER_TABLE1, _targets, table1, wilson
+from mcexp.analysis.report.tables import PAPER_TABLE1, table1
+from mcexp.analysis.report.targets import table1_targets
+from mcexp.analysis.stats import wilson
 from mcexp.experiment.app import precheck
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -184,16 +186,16 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
 
 def test_targets_are_judged_from_the_table():
     rows = synthetic_rows(lambda i, m: 15 - 3 * (i % 3) if m == "base" else 18)
-    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    text = "\n".join(table1_targets(table1(pd.DataFrame(rows))))
     assert "- met: robust median over seeds >= 16/20" in text
     # no trials.csv to pair: the McNemar test cannot be met
     assert "- NOT met: robust > base" in text and "p = n/a" in text
     assert "each task: yes" in text
     rows[0]["success"] = 2  # pih 0.385 base now below pih 0.256 base
-    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    text = "\n".join(table1_targets(table1(pd.DataFrame(rows))))
     assert "each task: no" in text and "pih no" in text
     rows[1]["success"] = 15  # pih 0.385 robust below 16/20
-    text = "\n".join(_targets(table1(pd.DataFrame(rows))))
+    text = "\n".join(table1_targets(table1(pd.DataFrame(rows))))
     assert "- NOT met: robust median over seeds >= 16/20" in text
 
 
