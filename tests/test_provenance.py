@@ -79,3 +79,14 @@ def test_a_book_page_stamps_its_figures_before_the_inline_backend_shows_them(
     for callback in list(shell.events.callbacks["post_execute"]):
         callback()
     assert shown == [[line], [line]]
+
+
+def test_the_stamp_sits_below_a_legend_under_the_axes():
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1], label="a line")
+    legend = fig.legend(loc="upper center", bbox_to_anchor=(0.5, -0.05))
+    plots.stamp(fig, "made by a test")
+    renderer = fig.canvas.get_renderer()
+    (stamp,) = [t for t in fig.texts if getattr(t, "_mcexp_stamp", False)]
+    assert stamp.get_window_extent(renderer).y1 <= legend.get_window_extent(renderer).y0
+    plt.close(fig)

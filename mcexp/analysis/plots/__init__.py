@@ -67,7 +67,9 @@ def stamp(fig, text: str):
     """Write ``text`` (what made the figure: its command, commit and machine) small along the
     figure's bottom edge, once; returns the figure."""
     if not any(getattr(t, "_mcexp_stamp", False) for t in fig.texts):
-        fig.text(0.01, -0.02, text, fontsize=6.5, color="0.35", ha="left", va="top")
+        # below everything already drawn (a legend under the axes included)
+        bottom = fig.get_tightbbox(fig.canvas.get_renderer()).y0 / fig.get_figheight()
+        fig.text(0.01, min(bottom, 0.0) - 0.02, text, fontsize=6.5, color="0.35", va="top")
         fig.texts[-1]._mcexp_stamp = True
     return fig
 
