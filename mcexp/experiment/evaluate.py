@@ -14,7 +14,21 @@ from mcexp.experiment.objective import Objective
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.success import SuccessCriteria, entry_tilt, grasp_mode, judge
 
-__all__ = ["evaluate_policy", "evaluate_trials", "trial_poses"]
+__all__ = [
+    "VALIDATION_SEED",
+    "VALIDATION_TRIALS",
+    "evaluate_policy",
+    "evaluate_trials",
+    "trial_poses",
+    "validation_poses",
+]
+
+VALIDATION_SEED = 7919
+"""The entropy of the validation poses that learning curves are measured on: not the test
+trials' (``eval.seed``) and not a training seed's, so a curve never looks at the held-out
+trials."""
+VALIDATION_TRIALS = 20
+"""How many validation poses a learning curve's point is measured on."""
 
 
 def trial_poses(
@@ -24,6 +38,16 @@ def trial_poses(
     entropy of the generator), shape ``(trials, 3)``; ``geometry``: the scene's parameters
     (where the uncertainty's frame sits)."""
     return sample_hole_poses(np.random.default_rng(seed), uncertainty, geometry, trials)
+
+
+def validation_poses(
+    seed: int, uncertainty: PoseUncertainty, geometry, trials: int = VALIDATION_TRIALS
+) -> np.ndarray:
+    """The fixed validation hole poses ``(trials, 3)`` of training seed ``seed``: every method
+    trained with that seed (PI-BB, CMA-ES, reinforcement learning) has its learning curve
+    measured on the same poses, drawn as :func:`trial_poses` draws with the entropy
+    ``[VALIDATION_SEED, seed]``."""
+    return trial_poses([VALIDATION_SEED, seed], uncertainty, geometry, trials)
 
 
 def evaluate_policy(
