@@ -14,7 +14,7 @@ $(PY):
 # with); reinstall whenever the package metadata or the lock changes.
 LOCK := requirements.lock
 $(STAMP): pyproject.toml $(LOCK) | $(PY)
-	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book]'
+	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,rl]'
 	touch $(STAMP)
 
 # Refresh the lock from pyproject.toml's ranges (Linux x86_64, this Python), keeping every pin
@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml $(LOCK) | $(PY)
 lock: | $(PY)
 	$(PY) -m pip install --quiet 'uv>=0.9,<1'
 	$(VENV)/bin/uv pip compile pyproject.toml --extra dev --extra pipeline --extra book \
-	  --extra notebook --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
+	  --extra rl --extra notebook --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
 	  $(if $(UPGRADE),--upgrade) --quiet -o $(LOCK)
 
 # MathJax from the npm registry, served from the book's own static files (no CDN).
@@ -39,7 +39,7 @@ install: $(STAMP)
 LAB_STAMP := $(VENV)/.lab
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 $(LAB_STAMP): pyproject.toml $(LOCK) notebooks/lab-settings.json | $(STAMP)
-	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
+	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,rl,notebook]'
 	mkdir -p $(dir $(LAB_SETTINGS)) && cp notebooks/lab-settings.json $(LAB_SETTINGS)
 	touch $(LAB_STAMP)
 

@@ -14,7 +14,7 @@ from packaging.version import Version
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 # The extras `make install` and `make lab` install, all constrained by the one lock.
-EXTRAS = ("dev", "pipeline", "book", "notebook")
+EXTRAS = ("dev", "pipeline", "book", "rl", "notebook")
 
 
 def read_lock(text: str) -> dict[str, Version]:
@@ -96,7 +96,7 @@ def test_make_installs_from_the_lock_and_says_how_to_refresh_it():
     installs = re.findall(r"pip install --quiet (.*)$", make, flags=re.M)
     project = [i for i in installs if "-e '." in i]
     assert project and all(i.startswith("-c $(LOCK) ") for i in project), project
-    assert "-c $(LOCK) -e '.[dev,pipeline,book]'" in make
+    assert "-c $(LOCK) -e '.[dev,pipeline,book,rl]'" in make
     assert re.search(r"^lock: ", make, flags=re.M) and "uv pip compile pyproject.toml" in make
     for extra in EXTRAS:
         assert f"--extra {extra}" in make, extra

@@ -132,6 +132,38 @@ class MethodConfig:
     scenarios: int = 20  # S for robust; base always trains on the estimated pose alone (S = 1)
 
 
+@dataclass
+class RLConfig:
+    """``rl``: the reinforcement-learning baseline (``method=ppo``, :mod:`mcexp.experiment.rl`).
+
+    ``budget`` multiplies ``episodes``, the robust DMP's training spend: the mean training
+    rollouts of Table I's 15 robust jobs (3,988, pih and mmpih, 3 seeds, calibrated scene),
+    so ``budget=1`` simulates the physics steps a robust DMP job spends and ``budget=10`` ten
+    times that.  The rest are PPO's (stable-baselines3's names): ``n_envs`` environments of
+    ``n_steps`` steps per update, ``batch_size``, ``n_epochs``, ``learning_rate``, ``gamma``,
+    ``gae_lambda``, ``clip_range``, ``ent_coef``, the policy's initial ``log_std_init``, and
+    ``hidden`` units in each of its two layers; ``max_step`` (m per policy step at ``|a| = 1``)
+    and ``residual`` (actions add to the straight insertion) are the environment's;
+    ``curve_points`` validation points on the learning curve."""
+
+    budget: float = 1.0
+    episodes: int = 3988
+    n_envs: int = 8
+    n_steps: int = 256
+    batch_size: int = 256
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    gamma: float = 0.995
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -1.5
+    hidden: int = 64
+    max_step: float = 0.001
+    residual: bool = True
+    curve_points: int = 10
+
+
 SIGMA = 0.005
 """``optimizer.sigma``'s default: how far (m) one standard deviation of any DMP weight moves
 the controls at most (each weight's own: :func:`mcexp.experiment.job.exploration`)."""
@@ -229,6 +261,7 @@ class Config:
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)  # type: ignore[valid-type]
     eval: EvalConfig = field(default_factory=EvalConfig)  # type: ignore[valid-type]
     world: WorldConfig = field(default_factory=WorldConfig)  # type: ignore[valid-type]
+    rl: RLConfig = field(default_factory=RLConfig)
     seed: int = 0
     study: str = "table1"  # which table of the report a job belongs to (set by experiments)
 
@@ -247,6 +280,7 @@ def register() -> None:
         ("uncertainty", UncertaintyConfig),
         ("eval", EvalConfig),
         ("world", WorldConfig),
+        ("rl", RLConfig),
     ):
         cs.store(group="schema", name=group, node=node)
     for name, node in OPTIMIZER_SCHEMAS.items():
@@ -420,9 +454,10 @@ def _check_own_keys(cfg: DictConfig) -> None:
     """The keys that no class checks: the method, the optimiser's class, the budget, the
     counts and seeds, the threads."""
     m, b, e = cfg.method, cfg.budget, cfg.eval
-    methods = ("base", "robust", "robust_dr")
-    _need(m.name in methods, "method.name", m.name, "'base', 'robust' or 'robust_dr'")
+    methods = ("base", "robust", "robust_dr", "ppo")
+    _need(m.name in methods, "method.name", m.name, ", ".join(repr(x) for x in methods))
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
+    _check_rl(cfg.rl)
     target = cfg.optimizer.get("_target_")
     _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
     _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
@@ -440,6 +475,24 @@ def _check_own_keys(cfg: DictConfig) -> None:
     )
     threads = cfg.physics.threads
     _need(threads is None or threads >= 1, "physics.threads", threads, "null or >= 1")
+
+
+def _check_rl(r: DictConfig) -> None:
+    _need(r.budget > 0, "rl.budget", r.budget, "> 0 (a multiple of the DMP's physics steps)")
+    for key in ("episodes", "n_envs", "n_steps", "n_epochs", "hidden", "curve_points"):
+        _need(r[key] >= 1, f"rl.{key}", r[key], "an integer >= 1")
+    _need(
+        1 <= r.batch_size <= r.n_envs * r.n_steps,
+        "rl.batch_size",
+        r.batch_size,
+        "an integer between 1 and rl.n_envs * rl.n_steps",
+    )
+    _need(r.learning_rate > 0, "rl.learning_rate", r.learning_rate, "> 0")
+    _need(0 < r.gamma <= 1, "rl.gamma", r.gamma, "in (0, 1]")
+    _need(0 <= r.gae_lambda <= 1, "rl.gae_lambda", r.gae_lambda, "in [0, 1]")
+    _need(r.clip_range > 0, "rl.clip_range", r.clip_range, "> 0")
+    _need(r.ent_coef >= 0, "rl.ent_coef", r.ent_coef, ">= 0")
+    _need(r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m per policy step)")
 
 
 def _check_optimizer(cfg: DictConfig, n_weights: int) -> None:

@@ -20,6 +20,7 @@ __all__ = [
     "evaluate_policy",
     "evaluate_trials",
     "trial_poses",
+    "trial_rows",
     "validation_poses",
 ]
 
@@ -69,15 +70,25 @@ def evaluate_trials(
     rows and the trials' trajectories.
     """
     ev = objective.evaluate(np.asarray(theta, dtype=float)[None])
-    traj = ev.trajectories
-    outcome = judge(traj, objective.sim.scene.params, criteria or SuccessCriteria())
+    scene = objective.sim.scene
+    rows = trial_rows(ev.trajectories, ev.total[0], objective.poses, scene, criteria)
+    return rows, ev.trajectories
+
+
+def trial_rows(
+    traj: Trajectories, cost, poses, scene, criteria: SuccessCriteria | None = None
+) -> list[dict]:
+    """One row per trial of ``traj`` (see :func:`evaluate_trials`): ``cost (B,)`` each
+    trial's cost, ``poses (B, 3)`` its hole pose, ``scene`` the scene it ran in."""
+    params = scene.params
+    outcome = judge(traj, params, criteria or SuccessCriteria())
     crossed = np.mean(~(grasp_mode(traj) > 0), axis=-1)
     rotation = np.rad2deg(np.nanmax(np.abs(traj.z[..., 2] - traj.z[:, :1, 2]), axis=-1))
     squeeze = np.nanmean(traj.normal_force, axis=(-1, -2))
-    entry = np.rad2deg(entry_tilt(traj, objective.sim.scene.params))
-    estimate = objective.sim.scene.nominal_pose()
+    entry = np.rad2deg(entry_tilt(traj, params))
+    estimate = scene.nominal_pose()
     rows = []
-    for i, pose in enumerate(objective.poses):
+    for i, pose in enumerate(poses):
         dx, dy, dth = pose - estimate
         rows.append(
             {
@@ -89,11 +100,11 @@ def evaluate_trials(
                 "reason": str(outcome.reason[i]),
                 "depth_mm": float(outcome.depth[i].min() * 1e3),
                 "tilt_deg": float(np.rad2deg(outcome.angle_error[i])),
-                "cost": float(ev.total[0, i]),
+                "cost": float(cost[i]),
                 "crossed_fraction": float(crossed[i]),
                 "max_rotation_deg": float(rotation[i]),
                 "mean_squeeze_N": float(squeeze[i]),
                 "entry_tilt_deg": float(entry[i]),
             }
         )
-    return rows, traj
+    return rows

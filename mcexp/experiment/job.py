@@ -438,6 +438,10 @@ def run_job(
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved.pop("hydra", None)
     digest = _digest(resolved)
+    if cfg.method.name == "ppo":
+        from mcexp.experiment.rl import run_rl_job
+
+        return run_rl_job(cfg, out, digest, parallel_jobs=parallel_jobs)
     done = _complete(out, digest)
     if done is not None:
         log.info("%s is complete: skipped", out)

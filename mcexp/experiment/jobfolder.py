@@ -69,12 +69,14 @@ __all__ = [
     "read_metrics",
     "read_nominal",
     "read_policy",
+    "read_rl_policy",
     "read_trials",
     "save_training",
     "schema_version",
     "trial_frames",
     "write_config",
     "write_csv",
+    "write_rl_job",
 ]
 
 CONFIG = "config.yaml"
@@ -85,6 +87,7 @@ PROXY_TRIALS = "trials_proxy.csv"
 NOMINAL = "nominal.npz"
 FRAMES = "frames.npz"
 METRICS = "metrics.json"
+RL_POLICY = "rl_policy.npz"
 CHECKPOINT = "checkpoint"
 """The stem of the training checkpoint, ``checkpoint.json`` and ``checkpoint.npz``."""
 FPS = 25.0
@@ -377,3 +380,32 @@ class JobResult:
             nominal=read_nominal(folder) if has_nominal(folder) else None,
             frames=read_frames(folder) if has_frames(folder) else None,
         )
+
+
+def write_rl_job(
+    folder: str | Path,
+    *,
+    config: dict,
+    weights: dict[str, np.ndarray],
+    curve: pd.DataFrame,
+    trials: pd.DataFrame,
+    metrics: Metrics,
+    proxy_trials: pd.DataFrame | None = None,
+) -> None:
+    """A reinforcement-learning job's folder (:mod:`mcexp.experiment.rl`): what
+    :meth:`JobResult.write` writes but the DMP's ``policy.npz``, the nominal rollout and the
+    frames, and the network's ``weights`` in ``rl_policy.npz`` (:data:`RL_POLICY`);
+    ``metrics.json`` last."""
+    folder = Path(folder)
+    write_config(folder, config)
+    checkpoint.save_npz(folder / RL_POLICY, weights)
+    write_csv(folder / CURVE, curve)
+    write_csv(folder / TRIALS, trials)
+    if proxy_trials is not None:
+        write_csv(folder / PROXY_TRIALS, proxy_trials)
+    checkpoint.save_json(folder / METRICS, metrics.to_json())
+
+
+def read_rl_policy(job: str | Path) -> dict[str, np.ndarray]:
+    """A reinforcement-learning job's network weights and observation statistics."""
+    return checkpoint.load_npz(Path(job) / RL_POLICY)

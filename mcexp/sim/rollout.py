@@ -171,6 +171,11 @@ class Simulator:
         self.close()
 
     @property
+    def layout(self) -> _Layout:
+        """Where the recorded quantities sit in MuJoCo's state and sensor vectors."""
+        return self._layout
+
+    @property
     def z0(self) -> np.ndarray:
         """Object pose at the start of every rollout."""
         return self.initial_state[self._layout.object].copy()
@@ -231,6 +236,22 @@ class Simulator:
         if row not in self._starts:
             self._resettle([pose], physics, [i])
         return m, self._starts[row]
+
+    def start(self, pose, physics: TrialPhysics | None = None, i: int = 0):
+        """What a rollout with the fixture at ``pose`` and trial ``i`` of ``physics`` starts
+        from: ``(model, state, warmstart)``, the model's copy and its settled start (a
+        stepping loop of its own, e.g. a Gymnasium environment, steps from there as
+        :meth:`rollout_reference` does)."""
+        m, (state, warmstart) = self._model_and_start(np.asarray(pose, dtype=float), physics, i)
+        return m, state, warmstart
+
+    def record(self, state, sensordata, controls, poses, physics=None) -> Trajectories:
+        """:class:`Trajectories` of states ``(B, n, nstate)`` and sensor data ``(B, n,
+        nsensor)`` recorded after each step of ``controls (B, n, K)`` as applied, with fixture
+        ``poses (B, 3)``: what :meth:`rollout` returns for the same arrays."""
+        return self._record(
+            np.asarray(state), np.asarray(sensordata), np.asarray(controls), poses, physics
+        )
 
     def _resettle(self, poses, physics: TrialPhysics, index) -> None:
         """Settled starts of the trials ``index`` of ``physics`` whose physics is not the

@@ -1,0 +1,315 @@
+"""A Gymnasium environment of the scene: one test trial, stepped at the policy's rate.
+
+``import mcexp.experiment.env`` registers :data:`ENV_IDS` (``mcexp/PegInHole-v0``, the dual-arm
+peg-in-hole, and ``mcexp/MultiPegInHole-v0``, its multiple peg-in-hole twin)::
+
+    env = gymnasium.make("mcexp/PegInHole-v0", overrides=["task.chamfer_ratio=0.128"])
+
+``overrides`` are the Hydra app's (``physics=…``, ``uncertainty.…``, ``world=proxy``, ``task.…``),
+composed from the same ``conf/`` as every job, so the environment is the job's scene.
+
+- **Episode**: each :meth:`~InsertionEnv.reset` draws the hole's (entrance) pose from the
+  project's one sampler (:func:`mcexp.core.uncertainty.sample_hole_poses`, the camera's error)
+  with the environment's generator, or takes it from ``options={"hole": (x, y, θ)}`` (how the
+  Table I trials are replayed).  In ``world=proxy`` it also draws the trial's physics from
+  the world's ranges (as ``robust_dr``'s scenarios do), or takes ``options={"physics":
+  TrialPhysics}`` of one trial (``None``: the model's).  It starts from the simulator's
+  settled grasp.
+- **Action** ``a ∈ [−1, 1]⁴``: the motion of the two controls' set-points ``(u1x, u1y, u2x,
+  u2y)`` over one policy step (``policy.dt``, 100 Hz), ``a · max_step`` metres.  With
+  ``residual=True`` the action is added to the straight insertion's own motion (the Θ = 0 DMP
+  toward the estimate), so ``a = 0`` is the straight insertion: residual learning, a common
+  way to start reinforcement learning from a working plan.  Each set-point is held for the
+  ``policy.dt / timestep`` physics steps of the step (the zero-order hold of
+  :class:`~mcexp.experiment.objective.Objective`), after the world's latency and set-point
+  noise.
+- **Observation** (what the robot could know, never the true hole pose): the set-points and
+  the pads' measured pivot positions, both relative to the start set-points (m), the pads'
+  measured normal and tangential contact forces (N), the camera's estimate of the hole
+  (``(x, y, θ)`` of the scene's nominal pose, where every trial's error is centred), and the
+  fraction of the episode elapsed.
+- **Reward**: minus the paper's cost (Eq. J_i) as it accrues: each step the friction,
+  squeeze and stability integrands at the step's last physics state times ``policy.dt``; at
+  the end also the terminal term.  The regularisation ``|Θ|²`` penalises DMP weights and
+  has no counterpart for an action policy, so the return is ``−(J − α5|Θ|²)``.  A diverged
+  simulation ends the episode with the reward ``−DIVERGED_COST``.
+- **End**: ``terminated`` after the policy's duration (the task's horizon; time is observed)
+  or on divergence; never truncated.  The last step's ``info`` holds the project's judgement
+  (:func:`mcexp.sim.success.judge`): ``success``, ``reason``, ``cost``; the episode's
+  :class:`~mcexp.sim.rollout.Trajectories` are :attr:`InsertionEnv.trajectories`.
+
+Stepping is the simulator's reference path (``mj_step`` from the settled start, as
+:meth:`~mcexp.sim.rollout.Simulator.rollout_reference` does), so an episode on a DMP's controls
+is the batched rollout's trial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from omegaconf import DictConfig
+
+from mcexp.core import costs, model
+from mcexp.core.uncertainty import sample_hole_poses
+from mcexp.core.world import sample_physics, setpoint_noise
+from mcexp.experiment.config import (
+    cost_params,
+    criteria,
+    policy_dmp,
+    pose_uncertainty,
+    validate,
+    world_ranges,
+)
+from mcexp.sim.rollout import MAX_CONTROL, MAX_SPEED, Simulator, Trajectories
+from mcexp.sim.scene import build_scene
+from mcexp.sim.success import judge
+
+__all__ = ["DIVERGED_COST", "ENV_IDS", "MAX_STEP", "InsertionEnv", "compose"]
+
+ENV_IDS = {"pih": "mcexp/PegInHole-v0", "mmpih": "mcexp/MultiPegInHole-v0"}
+"""The registered environments, by task."""
+
+MAX_STEP = 0.01
+"""Metres a set-point moves per policy step at ``|a| = 1`` (1 m/s at 100 Hz): a DMP of Table I
+moves its set-points by at most a few millimetres per step, so its controls replay unclipped."""
+
+DIVERGED_COST = 1e4
+"""The cost of a diverged episode: above every finite trial's cost in Table I's jobs (the worst
+failures cost about 1.6e4 only with the regularisation of wild weights; an action policy's
+failures cost 850–5000)."""
+
+_FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+_OBS_BOUND = 1e6
+"""Observations are clipped to ``±_OBS_BOUND`` (m, N): far beyond a finite trial's values."""
+
+
+def compose(task: str, overrides: Sequence[str] = ()) -> DictConfig:
+    """The app's config of ``+task=task`` with ``overrides`` (Hydra's command-line syntax)."""
+    from mcexp.experiment.app import compose_config
+
+    return compose_config([f"+task={task}", *overrides])
+
+
+class InsertionEnv(gym.Env):
+    """One trial of a task's scene (see the module docstring).
+
+    Args:
+        task: ``pih`` or ``mmpih`` (any ``conf/task``).
+        overrides: the app's overrides (``physics=…``, ``world=proxy``, ``task.chamfer_ratio=…``).
+        cfg: a composed config instead of ``task`` and ``overrides``.
+        residual: actions add to the straight insertion's motion.
+        max_step: metres per policy step at ``|a| = 1``.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": []}
+
+    def __init__(
+        self,
+        task: str = "pih",
+        overrides: Sequence[str] = (),
+        *,
+        cfg: DictConfig | None = None,
+        residual: bool = False,
+        max_step: float = MAX_STEP,
+    ):
+        if not (np.isfinite(max_step) and max_step > 0):
+            raise ValueError(f"max_step={max_step!r}: must be a positive number of metres")
+        self.cfg = compose(task, overrides) if cfg is None else cfg
+        params = validate(self.cfg)
+        self.scene = build_scene(params)
+        self.sim = Simulator(self.scene, nthread=1)
+        dmp = policy_dmp(self.cfg)
+        self.substeps = round(dmp.dt / params.timestep)
+        self.dt = dmp.dt
+        goal = self.scene.insertion_goal().ravel()
+        u0 = self.sim.u0.ravel()
+        straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)
+        self.straight_motion = np.diff(straight, axis=0)  # (horizon, 4)
+        self.horizon = self.straight_motion.shape[0]
+        self.residual, self.max_step = bool(residual), float(max_step)
+        self.uncertainty = pose_uncertainty(self.cfg)
+        self.proxy = self.cfg.world.name == "proxy"
+        self.ranges = world_ranges(self.cfg)
+        self.cost = cost_params(self.cfg)
+        self.criteria = criteria(self.cfg)
+        self.estimate = self.scene.nominal_pose()
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, (16,), np.float32)
+        self.trajectories: Trajectories | None = None
+        self._data: mujoco.MjData | None = None
+
+    # -- episode ---------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "hole" in options:
+            hole = np.asarray(options["hole"], dtype=float)
+            if hole.shape != (3,) or not np.isfinite(hole).all():
+                raise ValueError(f"options['hole']={options['hole']!r}: must be (x, y, θ)")
+        else:
+            hole = sample_hole_poses(self.np_random, self.uncertainty, self.scene.params, 1)[0]
+        if "physics" in options:  # None: the model's physics
+            physics = options["physics"]
+        elif self.proxy:
+            physics = sample_physics(self.np_random, self.ranges, 1, self.scene.params.timestep)
+        else:
+            physics = None
+        if physics is not None and len(physics) != 1:
+            raise ValueError(f"options['physics'] has {len(physics)} trials: must be one")
+        self.hole, self.physics = hole, physics
+        model, state, warm = self.sim.start(hole, physics, 0)
+        self._model, self._data = model, mujoco.MjData(model)
+        mujoco.mj_setState(model, self._data, state, _FULL)
+        self._data.qacc_warmstart[:] = warm
+        first = mujoco.MjData(model)  # the start's sensors, without touching the stepped data
+        mujoco.mj_setState(model, first, state, _FULL)
+        first.ctrl[:] = self.sim.u0.ravel()
+        mujoco.mj_forward(model, first)
+        n = self.horizon * self.substeps
+        nu = model.nu
+        latency = 0 if physics is None else int(physics.latency[0])
+        noise = 0.0 if physics is None else float(physics.noise_std)
+        seeds = np.zeros(1, np.uint64) if physics is None else physics.noise_seed
+        self._noise = setpoint_noise((1, n, nu), seeds, noise)[0]
+        self._latency = latency
+        self._planned = np.empty((n, nu))
+        self._applied = np.empty((n, nu))
+        self._state = np.empty((n, state.size))
+        self._sensors = np.empty((n, model.nsensordata))
+        self.u = self.sim.u0.ravel().copy()
+        self.k = 0
+        self.target = self.scene.target_pose(hole)
+        self.trajectories = None
+        return self._observation(state, first.sensordata), {"hole": hole.copy()}
+
+    def step(self, action):
+        if self._data is None:
+            raise RuntimeError("step() before reset()")
+        if self.k >= self.horizon:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
+        motion = a * self.max_step
+        if self.residual:
+            motion = motion + self.straight_motion[self.k]
+        self.u = self.u + motion
+        diverged = not self._advance()
+        self.k += 1
+        last = (self.k - 1) * self.substeps + self.substeps - 1
+        state = self._state[last]
+        reward = -DIVERGED_COST if diverged else -self._running_cost(last)
+        done = diverged or self.k == self.horizon
+        info = {}
+        if done:
+            info = self._finish(diverged)
+            if not diverged:
+                reward -= info["terminal_cost"]
+        return self._observation(state, self._sensors[last]), float(reward), done, False, info
+
+    def _advance(self) -> bool:
+        """The step's physics steps; False where the simulation diverged."""
+        m, d = self._model, self._data
+        u0 = self.sim.u0.ravel()
+        ok = True
+        for j in range(self.k * self.substeps, (self.k + 1) * self.substeps):
+            self._planned[j] = self.u
+            planned = self._planned[j - self._latency] if j >= self._latency else u0
+            self._applied[j] = planned + self._noise[j]
+            d.ctrl[:] = self._applied[j]
+            mujoco.mj_step(m, d)
+            mujoco.mj_getState(m, d, self._state[j], _FULL)
+            self._sensors[j] = d.sensordata
+        lay = self.sim.layout
+        block = self._state[self.k * self.substeps : (self.k + 1) * self.substeps]
+        speed = np.abs(block[:, lay.qvel][:, lay.watched])
+        controls = np.abs(self._applied[self.k * self.substeps : (self.k + 1) * self.substeps])
+        with np.errstate(invalid="ignore"):
+            ok = bool(
+                np.isfinite(block).all()
+                and (speed <= MAX_SPEED).all()
+                and (controls <= MAX_CONTROL).all()
+            )
+        return ok
+
+    def _sample(self, j: int):
+        """The object pose ``(1, 1, 3)`` and the applied controls ``(1, 1, 2, 2)`` at physics
+        step ``j``."""
+        z = self._state[j, self.sim.layout.object]
+        return z[None, None], self._applied[j].reshape(1, 1, 2, 2)
+
+    def _running_cost(self, j: int) -> float:
+        """The friction, squeeze and stability terms of Eq. J_i at physics step ``j``, times
+        ``policy.dt``: :func:`mcexp.core.costs.total_cost`'s integrands, called directly (a
+        tenth of a millisecond faster a step than the whole cost; a test checks that an
+        episode's sum is the whole cost's)."""
+        z, u = self._sample(j)
+        p, scene = self.cost, self.scene
+        a = p.alpha
+        with np.errstate(invalid="ignore", over="ignore"):
+            c = model.contact_points(z, scene.points)
+            n = model.contact_normals(z, scene.normals)
+            friction = np.sum(costs.friction_cost(p.mu, n, u, c, p.d0))
+            squeeze = np.sum(costs.squeeze_cost(u, c, p.l0, p.d0))
+            hess = model.hessian_zz(z, u, scene.points, scene.params.kc)
+            stability = np.sum(costs.stability_cost(hess, p.k0))
+            total = self.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)
+        return float(min(total, costs.COST_CAP))
+
+    def _terms(self, z, u) -> dict[str, np.ndarray]:
+        with np.errstate(invalid="ignore", over="ignore"):
+            return costs.total_cost(
+                z,
+                u,
+                np.zeros((1, 1, 1)),
+                self.target[None],
+                points=self.scene.points,
+                normals=self.scene.normals,
+                k=self.scene.params.kc,
+                dt=self.dt,
+                params=self.cost,
+            )
+
+    def _finish(self, diverged: bool) -> dict:
+        n = self.k * self.substeps
+        traj = self.sim.record(
+            self._state[None, :n],
+            self._sensors[None, :n],
+            self._applied[None, :n],
+            self.hole[None],
+            self.physics,
+        )
+        self.trajectories = traj
+        outcome = judge(traj, self.scene.params, self.criteria)
+        z, u = self._sample(n - 1)
+        terminal = float(self._terms(z, u)["terminal"][0])
+        return {
+            "success": bool(outcome.success[0]),
+            "reason": str(outcome.reason[0]),
+            "diverged": bool(diverged or traj.diverged[0]),
+            "terminal_cost": terminal,
+            "depth_mm": float(outcome.depth[0].min() * 1e3),
+            "tilt_deg": float(np.rad2deg(outcome.angle_error[0])),
+        }
+
+    def _observation(self, state: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+        lay = self.sim.layout
+        u0 = self.sim.u0.ravel()
+        pads = state[lay.pads].ravel() - u0
+        force = np.asarray(sensors)[lay.force]  # (2, 3) in each contact's frame
+        forces = np.concatenate([np.abs(force[:, 0]), np.hypot(force[:, 1], force[:, 2])])
+        obs = np.concatenate([self.u - u0, pads, forces, self.estimate, [self.k / self.horizon]])
+        obs = np.clip(np.nan_to_num(obs, nan=0.0), -_OBS_BOUND, _OBS_BOUND)
+        return obs.astype(np.float32)
+
+    def close(self):
+        self.sim.close()
+        super().close()
+
+
+for _task, _id in ENV_IDS.items():
+    if _id not in gym.registry:
+        gym.register(_id, entry_point=InsertionEnv, kwargs={"task": _task})

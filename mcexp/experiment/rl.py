@@ -1,0 +1,370 @@
+"""The reinforcement-learning baseline (``method=ppo``): PPO on the Gymnasium environment.
+
+A user who does not plan would train a policy instead: stable-baselines3's PPO, the maintained
+default for continuous control, learns a residual policy (its action adds to the straight
+insertion's set-point motion, :class:`~mcexp.experiment.env.InsertionEnv` with
+``residual=True``) from the environment's observations, under the same pose distribution as the
+robust DMP's scenarios (the camera's error, each episode a fresh draw) and, with
+``world=proxy``, the proxy's physics (as ``robust_dr``).  Observations and rewards are
+normalised by running statistics (``VecNormalize``), the usual setting for rewards of the
+paper's cost scale (10 to 10⁴).
+
+Its budget is physics steps: ``rl.budget × rl.episodes`` episodes of the policy's horizon, each
+``policy.dt / timestep`` physics steps a policy step, the same per episode as a DMP rollout.
+Training stops in ``rl.curve_points`` equal chunks; after each the deterministic policy runs on
+the fixed validation poses (:func:`~mcexp.experiment.evaluate.validation_poses`, the poses the
+DMP's curves are measured on; not counted in the budget), a point of the learning curve.  Then
+it runs on the job's paired test trials (the Table I trials of its seed) and, with
+``world=proxy``, on the proxy's.  The job folder is an ordinary one but for the policy: the
+network's weights and the observation statistics in ``rl_policy.npz`` instead of
+``policy.npz``.  An interrupted job starts afresh (stable-baselines3 keeps its own state in
+pickles, which the project never writes).
+
+Needs the ``rl`` extra (``pip install -e '.[rl]'``: stable-baselines3, which brings PyTorch).
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from mcexp.experiment.config import (
+    ConfigError,
+    policy_dmp,
+    pose_uncertainty,
+    threads_for_job,
+    validate,
+)
+from mcexp.experiment.env import InsertionEnv
+from mcexp.experiment.evaluate import evaluate_trials, trial_poses, trial_rows, validation_poses
+from mcexp.experiment.jobfolder import read_metrics, write_rl_job
+from mcexp.experiment.objective import Objective
+from mcexp.experiment.provenance import git_commit
+from mcexp.experiment.result import Evaluation, Identity, Metrics, Run, Setting, Training
+
+__all__ = ["Episodes", "SavedPolicy", "physics_budget", "run_episodes", "run_rl_job"]
+
+log = logging.getLogger(__name__)
+
+
+def _sb3():
+    """stable-baselines3's pieces, or a one-line error naming the extra.
+
+    PyTorch's optional GPU compiler, Triton, is kept from loading: its LLVM crashes the process
+    (a segmentation fault on import) once dm-control has opened Mesa's EGL, whose llvmpipe
+    carries another LLVM, and training on the CPU never uses it (PyTorch treats it as absent)."""
+    if "triton" not in sys.modules:
+        sys.modules["triton"] = None  # `import triton` now raises ImportError
+    try:
+        import torch
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    except ImportError:
+        raise ConfigError(
+            "method=ppo needs the rl extra (stable-baselines3): pip install -e '.[rl]'"
+        ) from None
+    return torch, PPO, BaseCallback, DummyVecEnv, VecNormalize
+
+
+def physics_budget(cfg: DictConfig, horizon: int, substeps: int) -> int:
+    """The training's physics steps: ``rl.budget × rl.episodes`` episodes of ``horizon``
+    policy steps of ``substeps`` physics steps."""
+    return round(cfg.rl.budget * cfg.rl.episodes) * horizon * substeps
+
+
+class Episodes:
+    """Episodes of one policy on given hole poses (and physics): their trajectories stacked
+    as one batch, their costs and their outcomes."""
+
+    def __init__(self, env: InsertionEnv, act, poses, physics=None):
+        states, sensors, controls, costs = [], [], [], []
+        n = env.horizon * env.substeps
+        for i, pose in enumerate(poses):
+            options = {"hole": pose, "physics": None if physics is None else physics.take([i])}
+            obs, _ = env.reset(options=options)
+            total, done = 0.0, False
+            while not done:
+                obs, reward, done, _, _ = env.step(act(obs))
+                total -= reward
+            t = env.trajectories
+            pad = n - t.state.shape[1]  # a diverged episode ends early: hold its last state
+            states.append(np.pad(t.state[0], ((0, pad), (0, 0)), mode="edge"))
+            sensors.append(np.pad(t.sensordata[0], ((0, pad), (0, 0)), mode="edge"))
+            controls.append(np.pad(t.controls[0].reshape(-1, 4), ((0, pad), (0, 0)), mode="edge"))
+            costs.append(total)
+        self.trajectories = env.sim.record(
+            np.stack(states), np.stack(sensors), np.stack(controls), np.asarray(poses), physics
+        )
+        self.cost = np.asarray(costs)
+
+
+def run_episodes(env: InsertionEnv, act, poses, physics=None) -> Episodes:
+    """The policy ``act(obs) -> action`` on ``poses (B, 3)`` (and ``physics``, B trials)."""
+    return Episodes(env, act, poses, physics)
+
+
+def _acting(model, normalizer):
+    """The trained policy's deterministic action on a raw observation."""
+
+    def act(obs):
+        action, _ = model.predict(normalizer.normalize_obs(obs), deterministic=True)
+        return action
+
+    return act
+
+
+def _make_env(cfg: DictConfig) -> InsertionEnv:
+    return InsertionEnv(cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step)
+
+
+def _counter(base):
+    class Counter(base):
+        """Episodes finished and diverged, and the costs of the latest ones."""
+
+        def __init__(self):
+            super().__init__()
+            self.episodes, self.diverged, self.costs = 0, 0, []
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self.episodes += 1
+                    self.diverged += bool(info.get("diverged"))
+                    if "episode" in info:
+                        self.costs.append(-float(info["episode"]["r"]))
+            return True
+
+    return Counter()
+
+
+def _train(cfg: DictConfig, threads: int):
+    """Train PPO on the job's budget; returns the model, its normaliser, the curve, the
+    episode counter and the validation environment."""
+    torch, PPO, BaseCallback, DummyVecEnv, VecNormalize = _sb3()
+    torch.set_num_threads(threads)
+    from stable_baselines3.common.monitor import Monitor
+
+    r = cfg.rl
+    venv = DummyVecEnv([lambda: Monitor(_make_env(cfg)) for _ in range(r.n_envs)])
+    normalizer = VecNormalize(venv, gamma=r.gamma)
+    model = PPO(
+        "MlpPolicy",
+        normalizer,
+        n_steps=r.n_steps,
+        batch_size=r.batch_size,
+        n_epochs=r.n_epochs,
+        learning_rate=r.learning_rate,
+        gamma=r.gamma,
+        gae_lambda=r.gae_lambda,
+        clip_range=r.clip_range,
+        ent_coef=r.ent_coef,
+        policy_kwargs={"log_std_init": r.log_std_init, "net_arch": [r.hidden, r.hidden]},
+        seed=cfg.seed,
+        device="cpu",
+        verbose=0,
+    )
+    env = _make_env(cfg)
+    poses = validation_poses(cfg.seed, pose_uncertainty(cfg), env.scene.params)
+    steps = physics_budget(cfg, env.horizon, env.substeps) // env.substeps
+    counter, curve, done = _counter(BaseCallback), [], 0
+    for point in range(1, r.curve_points + 1):
+        chunk = steps * point // r.curve_points - done
+        if chunk > 0:
+            model.learn(total_timesteps=chunk, reset_num_timesteps=False, callback=counter)
+        done = model.num_timesteps
+        normalizer.training = False
+        validation = run_episodes(env, _acting(model, normalizer), poses)
+        normalizer.training = True
+        judged = trial_rows(validation.trajectories, validation.cost, poses, env.scene)
+        recent = counter.costs[-100:]
+        curve.append(
+            {
+                "update": int(model._n_updates // r.n_epochs),
+                "episodes": counter.episodes,
+                "physics_steps": int(model.num_timesteps * env.substeps),
+                "simulated": counter.episodes,
+                "mean_total": float(np.mean(recent)) if recent else None,
+                "validation_success": float(np.mean([row["success"] for row in judged])),
+                "diverged": counter.diverged,
+            }
+        )
+        log.info("ppo: %s", curve[-1])
+    normalizer.training = False
+    return model, normalizer, curve, counter, env
+
+
+def _tested(cfg: DictConfig, env: InsertionEnv, act) -> tuple[list[dict], list[dict] | None]:
+    """The policy on the job's paired test trials (with the straight insertion's outcome on
+    each, as every job records) and, with ``world=proxy``, on the proxy's trials."""
+    from mcexp.experiment.job import proxy_trials
+
+    params = env.scene.params
+    poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), params, cfg.eval.trials)
+    episodes = run_episodes(env, act, poses)
+    rows = trial_rows(episodes.trajectories, episodes.cost, poses, env.scene)
+    goal = env.scene.insertion_goal().ravel()
+    dmp = policy_dmp(cfg)
+    straight = evaluate_trials(Objective(env.sim, dmp, poses, goal), np.zeros(dmp.shape))[0]
+    for row, s in zip(rows, straight, strict=True):
+        row["straight_success"] = s["success"]
+    if not env.proxy:
+        return rows, None
+    proxy_poses, physics, _ = proxy_trials(cfg, params, params.timestep)
+    episodes = run_episodes(env, act, proxy_poses, physics)
+    proxy_rows = trial_rows(episodes.trajectories, episodes.cost, proxy_poses, env.scene)
+    columns = physics.as_columns()
+    for i, row in enumerate(proxy_rows):
+        row.update({k: v[i].item() for k, v in columns.items()})
+    return rows, proxy_rows
+
+
+def _metrics(cfg, curve, counter, rows, proxy_rows, info) -> Metrics:
+    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
+    tilts = [r["entry_tilt_deg"] for r in rows]
+    tested = len(rows) + (len(proxy_rows) if proxy_rows else 0)
+    costs = [row["mean_total"] for row in curve if row["mean_total"] is not None]
+    start, final = (costs[0], costs[-1]) if costs else (None, None)
+    return Metrics(
+        identity=Identity(
+            study=cfg.study,
+            task=cfg.task.name,
+            method="ppo",
+            optimizer="ppo",
+            world=str(cfg.world.name),
+            frame=str(cfg.uncertainty.frame),
+            seed=cfg.seed,
+            eval_seed=cfg.eval.seed,
+        ),
+        setting=Setting(
+            chamfer_ratio=cfg.task.chamfer_ratio,
+            mu=cfg.task.mu,
+            mu_hole=cfg.task.mu_hole,
+            eval_mu=cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
+            scenarios=None,
+            exploration_mm=float(cfg.rl.max_step * np.exp(cfg.rl.log_std_init) * 1e3),
+            elitist=None,
+        ),
+        evaluation=Evaluation(
+            success=int(sum(r["success"] for r in rows)),
+            trials=len(rows),
+            reasons={str(k): int(v) for k, v in reasons.items()},
+            success_proxy=None
+            if proxy_rows is None
+            else int(sum(r["success"] for r in proxy_rows)),
+            success_straight=int(sum(r["straight_success"] for r in rows)),
+            median_entry_tilt_deg=float(np.nanmedian(np.abs(tilts)))
+            if np.any(np.isfinite(tilts))
+            else None,
+            crossed_fraction=float(np.mean([r["crossed_fraction"] for r in rows])),
+            max_rotation_deg=float(np.max([r["max_rotation_deg"] for r in rows])),
+            mean_squeeze_N=float(np.mean([r["mean_squeeze_N"] for r in rows])),
+        ),
+        training=Training(
+            final_cost={"total": float(np.mean([r["cost"] for r in rows]))},
+            start_cost=start,
+            best_cost=None,
+            mean_final_cost=final,
+            improvement=float((start - final) / start) if start else None,
+            flat_curve=False,
+            updates=int(curve[-1]["update"]),
+            converged=False,
+            rollouts_simulated=int(counter.episodes + tested),
+            diverged_rollouts=int(counter.diverged),
+        ),
+        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=git_commit()),
+    )
+
+
+_PACKAGES = ("mcexp", "mujoco", "numpy", "gymnasium", "stable-baselines3", "torch")
+
+
+def _versions() -> dict:
+    out = {}
+    for name in _PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _weights(model, normalizer) -> dict[str, np.ndarray]:
+    """The policy network's tensors and the observation statistics, as arrays."""
+    arrays = {f"policy/{k}": v.detach().cpu().numpy() for k, v in model.policy.state_dict().items()}
+    rms = normalizer.obs_rms
+    arrays.update(
+        obs_mean=np.asarray(rms.mean),
+        obs_var=np.asarray(rms.var),
+        obs_count=np.asarray(rms.count),
+        clip_obs=np.asarray(normalizer.clip_obs),
+        obs_epsilon=np.asarray(normalizer.epsilon),
+    )
+    return arrays
+
+
+class SavedPolicy:
+    """A trained policy from its ``rl_policy.npz``, in NumPy: the observation normaliser
+    (``VecNormalize``'s ``clip((o − mean) / √(var + ε), ±clip_obs)``) and the actor
+    (``tanh`` layers, then the action head's mean, clipped to the action space), the action
+    stable-baselines3's deterministic ``predict`` returns.  Replays a job without
+    stable-baselines3."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.mean, self.var = arrays["obs_mean"], arrays["obs_var"]
+        self.clip, self.eps = float(arrays["clip_obs"]), float(arrays["obs_epsilon"])
+        prefix = "policy/mlp_extractor.policy_net."
+        index = sorted(
+            {int(k[len(prefix) :].split(".")[0]) for k in arrays if k.startswith(prefix)}
+        )
+        self.layers = [(arrays[f"{prefix}{i}.weight"], arrays[f"{prefix}{i}.bias"]) for i in index]
+        self.head = (arrays["policy/action_net.weight"], arrays["policy/action_net.bias"])
+
+    def __call__(self, obs) -> np.ndarray:
+        obs = np.asarray(obs, dtype=float)
+        x = np.clip((obs - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip)
+        x = x.astype(np.float32)  # the network's own precision
+        for w, b in self.layers:
+            x = np.tanh(x @ w.T + b)
+        return np.clip(x @ self.head[0].T + self.head[1], -1.0, 1.0)
+
+
+def run_rl_job(cfg: DictConfig, out: str | Path, digest: str, *, parallel_jobs: int = 1) -> Metrics:
+    """Train and test ``method=ppo`` into ``out`` (see the module docstring); a finished job
+    with the same config ``digest`` is skipped."""
+    out = Path(out)
+    validate(cfg)
+    try:
+        done = read_metrics(out)
+        if done.run.config_digest == digest:
+            log.info("%s is complete: skipped", out)
+            return done
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    _sb3()
+    started = time.perf_counter()
+    threads = threads_for_job(cfg, parallel_jobs)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved.pop("hydra", None)
+    model, normalizer, curve, counter, env = _train(cfg, threads)
+    rows, proxy_rows = _tested(cfg, env, _acting(model, normalizer))
+    info = {"threads": threads, "wall_s": time.perf_counter() - started, "config_digest": digest}
+    metrics = _metrics(cfg, curve, counter, rows, proxy_rows, info)
+    write_rl_job(
+        out,
+        config=resolved,
+        weights=_weights(model, normalizer),
+        curve=pd.DataFrame(curve),
+        trials=pd.DataFrame(rows),
+        proxy_trials=None if proxy_rows is None else pd.DataFrame(proxy_rows),
+        metrics=metrics,
+    )
+    log.info("%s: %d/%d successes", out, metrics.evaluation.success, metrics.evaluation.trials)
+    return metrics

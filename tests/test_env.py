@@ -1,0 +1,180 @@
+"""The Gymnasium environment against the batched rollout, the paper's cost and the sampler."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from mcexp.core.dmp import DMP
+from mcexp.core.uncertainty import sample_hole_poses
+from mcexp.experiment import env as envmod
+from mcexp.experiment.config import policy_dmp, pose_uncertainty
+from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.job import proxy_trials
+from mcexp.experiment.objective import Objective, trajectory_costs
+from mcexp.sim.success import judge
+
+ROW = ["task.chamfer_ratio=0.385"]
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = envmod.InsertionEnv("pih", ROW)
+    yield e
+    e.close()
+
+
+def _dmp_actions(e: envmod.InsertionEnv, dmp: DMP, theta) -> np.ndarray:
+    """The actions that move the set-points along the DMP's samples ``u(t_1) … u(T)``."""
+    u = dmp.rollout(theta, e.sim.u0.ravel(), e.scene.insertion_goal().ravel())
+    return np.diff(u, axis=0) / e.max_step
+
+
+def _episode(e, actions, **options):
+    obs, _ = e.reset(options=options or None)
+    observations, rewards, info = [obs], [], {}
+    for a in actions:
+        obs, r, terminated, truncated, info = e.step(a)
+        observations.append(obs)
+        rewards.append(r)
+        assert not truncated
+        if terminated:
+            break
+    return np.array(observations), np.array(rewards), info
+
+
+@pytest.mark.parametrize("task", ["pih", "mmpih"])
+def test_registered_envs_pass_the_checker(task):
+    e = gym.make(envmod.ENV_IDS[task], overrides=ROW if task == "pih" else [])
+    assert e.unwrapped.cfg.task.name == task
+    check_env(e.unwrapped, skip_render_check=True)
+    e.close()
+
+
+def test_overrides_compose_the_apps_groups():
+    e = gym.make(envmod.ENV_IDS["mmpih"], overrides=["task.chamfer_ratio=0.128", "world=proxy"])
+    u = e.unwrapped
+    assert u.scene.params.chamfer_ratio == 0.128 and u.scene.params.n_pegs == 2 and u.proxy
+    e.close()
+
+
+def test_reset_draws_the_hole_from_the_projects_sampler(env):
+    _, info = env.reset(seed=11)
+    expected = sample_hole_poses(
+        np.random.default_rng(11), pose_uncertainty(env.cfg), env.scene.params, 1
+    )[0]
+    np.testing.assert_array_equal(info["hole"], expected)
+
+
+def test_the_observation_does_not_see_the_true_pose(env):
+    first, _ = env.reset(options={"hole": np.zeros(3)})
+    second, _ = env.reset(options={"hole": np.array([0.02, 0.0, 0.05])})
+    np.testing.assert_array_equal(first, second)  # same start, and only the estimate is seen
+    assert env.observation_space.contains(first)
+
+
+def test_episodes_are_deterministic_under_a_seed(env):
+    actions = np.random.default_rng(3).uniform(-0.3, 0.3, (env.horizon, 4))
+    runs = []
+    for _ in range(2):
+        env.reset(seed=5)
+        runs.append([env.step(a)[:2] for a in actions])
+    for (o1, r1), (o2, r2) in zip(*runs, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+
+
+def test_table1_trials_replay_with_the_batched_rollouts_outcomes(env):
+    """20 trials of Table I's seed 0 (eval seed 2024), a DMP with some weights: every
+    trajectory is the batched rollout's, step for step, and so is every outcome."""
+    dmp = policy_dmp(env.cfg)
+    theta = np.random.default_rng(0).normal(0.0, 0.02, dmp.shape)
+    poses = trial_poses([2024, 0], pose_uncertainty(env.cfg), env.scene.params, 20)
+    goal = env.scene.insertion_goal().ravel()
+    objective = Objective(env.sim, dmp, poses, goal)
+    rows, traj = evaluate_trials(objective, theta)
+    actions = _dmp_actions(env, dmp, theta)
+    assert np.abs(actions).max() < 1  # the DMP's motion is inside the action space
+    outcomes = []
+    for i, pose in enumerate(poses):
+        _, _, info = _episode(env, actions, hole=pose)
+        np.testing.assert_array_equal(env.trajectories.state[0], traj.state[i])
+        outcomes.append(info["success"])
+        assert info["reason"] == rows[i]["reason"]
+    assert outcomes == [r["success"] for r in rows]
+    assert 0 < sum(outcomes) < 20  # both outcomes occur, so the comparison can tell
+
+
+def test_the_return_is_minus_the_papers_cost_without_regularisation(env):
+    dmp = policy_dmp(env.cfg)
+    theta = np.random.default_rng(1).normal(0.0, 0.02, dmp.shape)
+    pose = np.array([0.004, 0.0, np.deg2rad(2.0)])
+    _, rewards, info = _episode(env, _dmp_actions(env, dmp, theta), hole=pose)
+    objective = Objective(env.sim, dmp, pose[None], env.scene.insertion_goal().ravel())
+    traj = objective.simulate(theta[None])
+    parts = trajectory_costs(
+        traj, theta[None], objective.targets, env.sim, objective.params, every=env.substeps
+    )
+    expected = parts["total"][0] - parts["regularisation"][0]
+    assert rewards.sum() == pytest.approx(-expected, rel=1e-9)
+    assert info["terminal_cost"] == pytest.approx(parts["terminal"][0], rel=1e-12)
+    assert info["success"] == bool(judge(traj, env.scene.params).success[0])
+
+
+def test_residual_zero_actions_are_the_straight_insertion():
+    e = envmod.InsertionEnv("pih", ROW, residual=True)
+    dmp = policy_dmp(e.cfg)
+    pose = np.array([0.003, 0.0, 0.01])
+    _episode(e, np.zeros((e.horizon, 4)), hole=pose)
+    objective = Objective(e.sim, dmp, pose[None], e.scene.insertion_goal().ravel())
+    straight = objective.simulate(np.zeros((1, *dmp.shape)))
+    np.testing.assert_allclose(e.trajectories.z[0], straight.z[0], atol=1e-9)
+    e.close()
+
+
+def test_proxy_trials_replay_with_their_latency_noise_and_physics():
+    e = envmod.InsertionEnv("pih", [*ROW, "world=proxy", "eval.trials=3"])
+    params = e.scene.params
+    poses, physics, _ = proxy_trials(e.cfg, params, params.timestep)
+    assert physics.latency.any() and physics.noise_std > 0  # the proxy's own effects are on
+    dmp = policy_dmp(e.cfg)
+    theta = np.zeros(dmp.shape)
+    objective = Objective(e.sim, dmp, poses, e.scene.insertion_goal().ravel(), physics=physics)
+    traj = objective.simulate(theta[None])
+    for i, pose in enumerate(poses):
+        _episode(e, _dmp_actions(e, dmp, theta), hole=pose, physics=physics.take([i]))
+        np.testing.assert_allclose(e.trajectories.state[0], traj.state[i], rtol=0, atol=1e-12)
+    e.close()
+
+
+def test_proxy_episodes_draw_their_physics(env):
+    e = envmod.InsertionEnv("pih", [*ROW, "world=proxy"])
+    e.reset(seed=1)
+    assert e.physics is not None and len(e.physics) == 1
+    env.reset(seed=1)
+    assert env.physics is None  # the model's world
+    e.close()
+
+
+def test_bad_use_gives_one_line_errors(env):
+    with pytest.raises(ValueError, match=r"options\['hole'\].*\(x, y, θ\)"):
+        env.reset(options={"hole": [0.0, 0.0]})
+    with pytest.raises(ValueError, match="max_step=0.*positive"):
+        envmod.InsertionEnv("pih", ROW, max_step=0.0)
+    fresh = envmod.InsertionEnv("pih", ROW)
+    with pytest.raises(RuntimeError, match=r"before reset"):
+        fresh.step(np.zeros(4))
+    fresh.close()
+    env.reset(seed=0)
+    for _ in range(env.horizon):
+        env.step(np.zeros(4))
+    with pytest.raises(RuntimeError, match="after the episode ended"):
+        env.step(np.zeros(4))
+
+
+def test_actions_are_clipped_to_the_action_space(env):
+    env.reset(seed=2)
+    env.step(np.full(4, 5.0))
+    np.testing.assert_allclose(env.u - env.sim.u0.ravel(), np.full(4, env.max_step))

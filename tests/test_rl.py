@@ -1,0 +1,171 @@
+"""The reinforcement-learning baseline (method=ppo) on a tiny budget: its job folder, its
+pairing with Table I's trials, its budget in physics steps, and its saved policy."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numpy as np
+import pytest
+
+from mcexp.core.uncertainty import sample_hole_poses
+from mcexp.experiment import rl
+from mcexp.experiment.app import compose_config
+from mcexp.experiment.config import ConfigError, policy_dmp, pose_uncertainty
+from mcexp.experiment.env import InsertionEnv
+from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.job import run_job
+from mcexp.experiment.jobfolder import read_curve, read_metrics, read_rl_policy, read_trials
+from mcexp.experiment.objective import Objective
+
+# Not imported here: stable-baselines3 is imported the way the job imports it (rl._sb3).
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None, reason="the rl extra is not installed"
+)
+
+TINY = [
+    "+task=pih",
+    "method=ppo",
+    "task.chamfer_ratio=0.385",
+    "rl.episodes=2",
+    "rl.n_envs=2",
+    "rl.n_steps=50",
+    "rl.batch_size=50",
+    "rl.n_epochs=2",
+    "rl.curve_points=2",
+    "eval.trials=3",
+]
+
+
+@pytest.fixture(scope="module")
+def tiny_job(tmp_path_factory):
+    """One tiny PPO job (2 validation poses instead of 20, to keep it short)."""
+    out = tmp_path_factory.mktemp("ppo")
+    cfg = compose_config(TINY)
+    original = rl.validation_poses
+
+    def two(seed, uncertainty, geometry):
+        return original(seed, uncertainty, geometry, 2)
+
+    rl.validation_poses = two
+    try:
+        metrics = run_job(cfg, out)
+    finally:
+        rl.validation_poses = original
+    return cfg, out, metrics
+
+
+def test_the_job_folder_reads_like_every_job(tiny_job):
+    cfg, out, metrics = tiny_job
+    assert read_metrics(out) == metrics
+    assert metrics.identity.method == "ppo" and metrics.evaluation.trials == 3
+    trials = read_trials(out)
+    assert len(trials) == 3 and metrics.evaluation.success == int(trials.success.sum())
+
+
+def test_its_trials_are_table1s_trials_and_the_straight_insertion_is_recorded(tiny_job):
+    cfg, out, _ = tiny_job
+    trials = read_trials(out)
+    env = InsertionEnv(cfg=cfg)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), env.scene.params, 3)
+    np.testing.assert_allclose(trials[["dx_mm", "dy_mm"]].to_numpy(), poses[:, :2] * 1e3)
+    dmp = policy_dmp(cfg)
+    goal = env.scene.insertion_goal().ravel()
+    straight = evaluate_trials(Objective(env.sim, dmp, poses, goal), np.zeros(dmp.shape))[0]
+    assert list(trials.straight_success) == [s["success"] for s in straight]
+    env.close()
+
+
+def test_the_budget_is_the_dmps_physics_steps(tiny_job):
+    cfg, out, metrics = tiny_job
+    curve = read_curve(out)
+    env = InsertionEnv(cfg=cfg)
+    per_episode = env.horizon * env.substeps
+    budget = rl.physics_budget(cfg, env.horizon, env.substeps)
+    assert budget == 2 * per_episode
+    update = cfg.rl.n_envs * cfg.rl.n_steps * env.substeps  # physics steps of one PPO update
+    final = curve.physics_steps.iloc[-1]
+    assert budget <= final < budget + update
+    assert len(curve) == cfg.rl.curve_points and curve.physics_steps.is_monotonic_increasing
+    assert metrics.training.rollouts_simulated == curve.episodes.iloc[-1] + 3
+    env.close()
+
+
+def test_the_saved_policy_replays_the_test_trials_without_stable_baselines3(tiny_job):
+    cfg, out, _ = tiny_job
+    policy = rl.SavedPolicy(read_rl_policy(out))
+    env = InsertionEnv(cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), env.scene.params, 3)
+    episodes = rl.run_episodes(env, policy, poses)
+    trials = read_trials(out)
+    # float32 arithmetic in another order than PyTorch's moves the actions by ~1e-7
+    np.testing.assert_allclose(episodes.cost, trials.cost, rtol=1e-3)
+    assert list(rl.trial_rows(episodes.trajectories, episodes.cost, poses, env.scene)) != []
+    env.close()
+
+
+def test_the_saved_policy_acts_as_stable_baselines3s_predict(tiny_job):
+    cfg, out, _ = tiny_job
+    torch, PPO, _, DummyVecEnv, VecNormalize = rl._sb3()
+    arrays = read_rl_policy(out)
+    policy = rl.SavedPolicy(arrays)
+    env = InsertionEnv(cfg=cfg, residual=True, max_step=cfg.rl.max_step)
+    model = PPO(
+        "MlpPolicy",
+        DummyVecEnv([lambda: env]),
+        policy_kwargs={"net_arch": [cfg.rl.hidden, cfg.rl.hidden]},
+        device="cpu",
+    )
+    state = {k[len("policy/") :]: torch.as_tensor(v) for k, v in arrays.items() if "/" in k}
+    model.policy.load_state_dict(state)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        obs = rng.normal(0.0, 1.0, 16) * np.sqrt(arrays["obs_var"]) + arrays["obs_mean"]
+        normed = np.clip(
+            (obs - arrays["obs_mean"]) / np.sqrt(arrays["obs_var"] + arrays["obs_epsilon"]),
+            -arrays["clip_obs"],
+            arrays["clip_obs"],
+        )
+        expected, _ = model.predict(normed.astype(np.float32), deterministic=True)
+        np.testing.assert_allclose(policy(obs), expected, atol=1e-6)
+    env.close()
+
+
+def test_a_finished_job_is_skipped(tiny_job, monkeypatch):
+    cfg, out, metrics = tiny_job
+
+    def fail(*args):
+        raise AssertionError("trained again")
+
+    monkeypatch.setattr(rl, "_train", fail)
+    assert run_job(cfg, out) == metrics
+
+
+def test_episodes_draw_from_the_environments_generator():
+    env = InsertionEnv("pih", ["task.chamfer_ratio=0.385"], residual=True)
+    env.reset(seed=4)
+    expected = sample_hole_poses(
+        np.random.default_rng(4), pose_uncertainty(env.cfg), env.scene.params, 1
+    )[0]
+    np.testing.assert_array_equal(env.hole, expected)
+    env.close()
+
+
+def test_without_the_extra_the_job_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    with pytest.raises(ConfigError, match=r"method=ppo needs the rl extra.*pip install"):
+        run_job(compose_config(TINY), tmp_path / "job")
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("rl.budget=0", "rl.budget=0"),
+        ("rl.batch_size=1000", "rl.batch_size=1000.*between 1 and"),
+        ("rl.gamma=1.5", r"rl.gamma=1.5.*\(0, 1\]"),
+    ],
+)
+def test_bad_rl_settings_are_refused_in_one_line(override, message, tmp_path):
+    with pytest.raises(ConfigError, match=message):
+        run_job(compose_config([*TINY, override]), tmp_path / "job")
