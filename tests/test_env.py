@@ -161,7 +161,7 @@ def test_proxy_episodes_draw_their_physics(env):
 def test_bad_use_gives_one_line_errors(env):
     with pytest.raises(ValueError, match=r"options\['hole'\].*\(x, y, θ\)"):
         env.reset(options={"hole": [0.0, 0.0]})
-    with pytest.raises(ValueError, match="max_step=0.*positive"):
+    with pytest.raises(ValueError, match=r"max_step=0.*positive"):
         envmod.InsertionEnv("pih", ROW, max_step=0.0)
     fresh = envmod.InsertionEnv("pih", ROW)
     with pytest.raises(RuntimeError, match=r"before reset"):

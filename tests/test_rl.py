@@ -57,7 +57,7 @@ def tiny_job(tmp_path_factory):
 
 
 def test_the_job_folder_reads_like_every_job(tiny_job):
-    cfg, out, metrics = tiny_job
+    _, out, metrics = tiny_job
     assert read_metrics(out) == metrics
     assert metrics.identity.method == "ppo" and metrics.evaluation.trials == 3
     trials = read_trials(out)
@@ -107,7 +107,7 @@ def test_the_saved_policy_replays_the_test_trials_without_stable_baselines3(tiny
 
 def test_the_saved_policy_acts_as_stable_baselines3s_predict(tiny_job):
     cfg, out, _ = tiny_job
-    torch, PPO, _, DummyVecEnv, VecNormalize = rl._sb3()
+    torch, PPO, _, DummyVecEnv, _ = rl._sb3()
     arrays = read_rl_policy(out)
     policy = rl.SavedPolicy(arrays)
     env = InsertionEnv(cfg=cfg, residual=True, max_step=cfg.rl.max_step)
