@@ -132,6 +132,15 @@ def test_the_saved_policy_acts_as_stable_baselines3s_predict(tiny_job):
     env.close()
 
 
+def test_training_is_deterministic_under_its_seed(tiny_job, tmp_path, monkeypatch):
+    cfg, out, _ = tiny_job
+    original = rl.validation_poses
+    monkeypatch.setattr(rl, "validation_poses", lambda s, u, g: original(s, u, g, 2))
+    run_job(cfg, tmp_path / "again")
+    assert read_trials(tmp_path / "again").equals(read_trials(out))
+    assert read_curve(tmp_path / "again").equals(read_curve(out))
+
+
 def test_a_finished_job_is_skipped(tiny_job, monkeypatch):
     cfg, out, metrics = tiny_job
 
