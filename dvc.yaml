@@ -214,6 +214,34 @@ stages:
       - results/cmaes
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
+  # The reinforcement-learning baseline (method=ppo; the rl extra) on Table I's rows and seeds
+  # at the robust DMP's physics-step budget (rl.budget=1): the same held-out trials.
+  pih_rl:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines -m
+      task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2 hydra.sweep.dir=results/pih_rl
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl
+  mmpih_rl:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines -m
+      task.chamfer_ratio=0.192,0.128 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl
   convergence:
     cmd: >-
       mcexp convergence results/pih results/mmpih results/cmaes
