@@ -142,9 +142,12 @@ class RLConfig:
     times that.  The rest are PPO's (stable-baselines3's names): ``n_envs`` environments of
     ``n_steps`` steps per update, ``batch_size``, ``n_epochs``, ``learning_rate``, ``gamma``,
     ``gae_lambda``, ``clip_range``, ``ent_coef``, the policy's initial ``log_std_init``, and
-    ``hidden`` units in each of its two layers; ``max_step`` (m per policy step at ``|a| = 1``)
-    and ``residual`` (actions add to the straight insertion) are the environment's;
-    ``curve_points`` validation points on the learning curve."""
+    ``hidden`` units in each of its two layers; ``max_step`` and ``residual`` are the
+    environment's: the actions are offsets from the straight insertion's set-points of at
+    most ``max_step`` = 64 mm, twice the 32 mm standard deviation of the camera's lateral
+    error at the entrance (the corrections a policy may need), and ``log_std_init`` = ln 0.1
+    starts exploring with a tenth of that; ``curve_points`` validation points on the
+    learning curve."""
 
     budget: float = 1.0
     episodes: int = 3988
@@ -157,9 +160,9 @@ class RLConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
-    log_std_init: float = -1.5
+    log_std_init: float = -2.3
     hidden: int = 64
-    max_step: float = 0.001
+    max_step: float = 0.064
     residual: bool = True
     curve_points: int = 10
 
@@ -492,7 +495,7 @@ def _check_rl(r: DictConfig) -> None:
     _need(0 <= r.gae_lambda <= 1, "rl.gae_lambda", r.gae_lambda, "in [0, 1]")
     _need(r.clip_range > 0, "rl.clip_range", r.clip_range, "> 0")
     _need(r.ent_coef >= 0, "rl.ent_coef", r.ent_coef, ">= 0")
-    _need(r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m per policy step)")
+    _need(r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m: the largest offset)")
 
 
 def _check_optimizer(cfg: DictConfig, n_weights: int) -> None:

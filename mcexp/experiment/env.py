@@ -17,9 +17,12 @@ composed from the same ``conf/`` as every job, so the environment is the job's s
   settled grasp.
 - **Action** ``a ∈ [−1, 1]⁴``: the motion of the two controls' set-points ``(u1x, u1y, u2x,
   u2y)`` over one policy step (``policy.dt``, 100 Hz), ``a · max_step`` metres.  With
-  ``residual=True`` the action is added to the straight insertion's own motion (the Θ = 0 DMP
-  toward the estimate), so ``a = 0`` is the straight insertion: residual learning, a common
-  way to start reinforcement learning from a working plan.  Each set-point is held for the
+  ``residual=True`` it is instead the set-points' offset, ``a · max_step``, from the straight
+  insertion's (the Θ = 0 DMP toward the estimate) at the step's end, so ``a = 0`` is the
+  straight insertion: residual learning, the usual way to start reinforcement learning from
+  a working plan.  (An offset, not a motion: a motion's noise and any bias of a learning
+  policy add up over the 200 steps, which wrecked every insertion of the first PPO runs.)
+  Each set-point is held for the
   ``policy.dt / timestep`` physics steps of the step (the zero-order hold of
   :class:`~mcexp.experiment.objective.Objective`), after the world's latency and set-point
   noise.
@@ -102,8 +105,8 @@ class InsertionEnv(gym.Env):
         task: ``pih`` or ``mmpih`` (any ``conf/task``).
         overrides: the app's overrides (``physics=…``, ``world=proxy``, ``task.chamfer_ratio=…``).
         cfg: a composed config instead of ``task`` and ``overrides``.
-        residual: actions add to the straight insertion's motion.
-        max_step: metres per policy step at ``|a| = 1``.
+        residual: actions are offsets from the straight insertion's set-points.
+        max_step: metres at ``|a| = 1``: per policy step, or of offset with ``residual``.
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -128,9 +131,8 @@ class InsertionEnv(gym.Env):
         self.dt = dmp.dt
         goal = self.scene.insertion_goal().ravel()
         u0 = self.sim.u0.ravel()
-        straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)
-        self.straight_motion = np.diff(straight, axis=0)  # (horizon, 4)
-        self.horizon = self.straight_motion.shape[0]
+        self.straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)  # (horizon + 1, 4)
+        self.horizon = self.straight.shape[0] - 1
         self.residual, self.max_step = bool(residual), float(max_step)
         self.uncertainty = pose_uncertainty(self.cfg)
         self.proxy = self.cfg.world.name == "proxy"
@@ -193,10 +195,10 @@ class InsertionEnv(gym.Env):
         if self.k >= self.horizon:
             raise RuntimeError("step() after the episode ended: call reset()")
         a = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
-        motion = a * self.max_step
-        if self.residual:
-            motion = motion + self.straight_motion[self.k]
-        self.u = self.u + motion
+        if self.residual:  # an offset from the straight insertion's set-point
+            self.u = self.straight[self.k + 1] + a * self.max_step
+        else:
+            self.u = self.u + a * self.max_step
         diverged = not self._advance()
         self.k += 1
         last = (self.k - 1) * self.substeps + self.substeps - 1

@@ -1,10 +1,10 @@
 """The reinforcement-learning baseline (``method=ppo``): PPO on the Gymnasium environment.
 
 A user who does not plan would train a policy instead: stable-baselines3's PPO, the maintained
-default for continuous control, learns a residual policy (its action adds to the straight
-insertion's set-point motion, :class:`~mcexp.experiment.env.InsertionEnv` with
-``residual=True``) from the environment's observations, under the same pose distribution as the
-robust DMP's scenarios (the camera's error, each episode a fresh draw) and, with
+default for continuous control, learns a residual policy (its action offsets the straight
+insertion's set-points, :class:`~mcexp.experiment.env.InsertionEnv` with ``residual=True``)
+from the environment's observations, under the same pose distribution as the robust DMP's
+scenarios (the camera's error, each episode a fresh draw) and, with
 ``world=proxy``, the proxy's physics (as ``robust_dr``).  Observations and rewards are
 normalised by running statistics (``VecNormalize``), the usual setting for rewards of the
 paper's cost scale (10 to 10⁴).
