@@ -151,6 +151,33 @@ def test_a_finished_job_is_skipped(tiny_job, monkeypatch):
     assert run_job(cfg, out) == metrics
 
 
+def test_the_batched_vector_env_steps_as_the_environments_one_by_one():
+    """Each environment's observations, rewards, ends and resets, with the batch's costs
+    priced at once, against the same environments stepped alone (seeds ``seed + i``)."""
+    cfg = compose_config(TINY)
+    _, _, _, _, _ = rl._sb3()
+    from stable_baselines3.common.vec_env import VecEnv
+
+    batch = rl._batched(VecEnv)([InsertionEnv(cfg=cfg, residual=True) for _ in range(3)])
+    alone = [InsertionEnv(cfg=cfg, residual=True) for _ in range(3)]
+    batch.seed(7)
+    obs = batch.reset()
+    expected = [e.reset(seed=7 + i)[0] for i, e in enumerate(alone)]
+    np.testing.assert_array_equal(obs, np.stack(expected))
+    rng = np.random.default_rng(0)
+    for _ in range(alone[0].horizon + 2):  # through one episode's end and its reset
+        actions = rng.uniform(-0.2, 0.2, (3, 4))
+        obs, rewards, dones, infos = batch.step(actions)
+        for i, e in enumerate(alone):
+            o, r, done, _, _ = e.step(actions[i])
+            if done:
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                o, _ = e.reset()
+            np.testing.assert_array_equal(obs[i], o)
+            assert rewards[i] == np.float32(r) and dones[i] == done
+    batch.close()
+
+
 def test_episodes_draw_from_the_environments_generator():
     env = InsertionEnv("pih", ["task.chamfer_ratio=0.385"], residual=True)
     env.reset(seed=4)

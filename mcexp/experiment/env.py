@@ -72,7 +72,7 @@ from mcexp.sim.rollout import MAX_CONTROL, MAX_SPEED, Simulator, Trajectories
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import judge
 
-__all__ = ["DIVERGED_COST", "ENV_IDS", "MAX_STEP", "InsertionEnv", "compose"]
+__all__ = ["DIVERGED_COST", "ENV_IDS", "MAX_STEP", "InsertionEnv", "compose", "running_costs"]
 
 ENV_IDS = {"pih": "mcexp/PegInHole-v0", "mmpih": "mcexp/MultiPegInHole-v0"}
 """The registered environments, by task."""
@@ -190,6 +190,13 @@ class InsertionEnv(gym.Env):
         return self._observation(state, first.sensordata), {"hole": hole.copy()}
 
     def step(self, action):
+        diverged = self.advance(action)
+        return self.conclude(diverged, running_costs([self])[0])
+
+    def advance(self, action) -> bool:
+        """The first half of :meth:`step`: set the set-points from ``action`` and simulate the
+        step's physics steps; returns whether the simulation diverged.  (A batch of
+        environments prices its steps at once with :func:`running_costs`.)"""
         if self._data is None:
             raise RuntimeError("step() before reset()")
         if self.k >= self.horizon:
@@ -201,23 +208,28 @@ class InsertionEnv(gym.Env):
             self.u = self.u + a * self.max_step
         diverged = not self._advance()
         self.k += 1
-        last = (self.k - 1) * self.substeps + self.substeps - 1
-        state = self._state[last]
-        reward = -DIVERGED_COST if diverged else -self._running_cost(last)
+        return diverged
+
+    def conclude(self, diverged: bool, running: float):
+        """The second half of :meth:`step`: the observation, the reward (``running``, the step's
+        running cost) and the end of the episode, as :meth:`step` returns them."""
+        last = self.k * self.substeps - 1
+        reward = -DIVERGED_COST if diverged else -running
         done = diverged or self.k == self.horizon
         info = {}
         if done:
             info = self._finish(diverged)
             if not diverged:
                 reward -= info["terminal_cost"]
-        return self._observation(state, self._sensors[last]), float(reward), done, False, info
+        obs = self._observation(self._state[last], self._sensors[last])
+        return obs, float(reward), done, False, info
 
     def _advance(self) -> bool:
         """The step's physics steps; False where the simulation diverged."""
         m, d = self._model, self._data
         u0 = self.sim.u0.ravel()
-        ok = True
-        for j in range(self.k * self.substeps, (self.k + 1) * self.substeps):
+        steps = range(self.k * self.substeps, (self.k + 1) * self.substeps)
+        for j in steps:
             self._planned[j] = self.u
             planned = self._planned[j - self._latency] if j >= self._latency else u0
             self._applied[j] = planned + self._noise[j]
@@ -226,40 +238,21 @@ class InsertionEnv(gym.Env):
             mujoco.mj_getState(m, d, self._state[j], _FULL)
             self._sensors[j] = d.sensordata
         lay = self.sim.layout
-        block = self._state[self.k * self.substeps : (self.k + 1) * self.substeps]
+        block = self._state[steps.start : steps.stop]
         speed = np.abs(block[:, lay.qvel][:, lay.watched])
-        controls = np.abs(self._applied[self.k * self.substeps : (self.k + 1) * self.substeps])
+        controls = np.abs(self._applied[steps.start : steps.stop])
         with np.errstate(invalid="ignore"):
-            ok = bool(
+            return bool(
                 np.isfinite(block).all()
                 and (speed <= MAX_SPEED).all()
                 and (controls <= MAX_CONTROL).all()
             )
-        return ok
 
     def _sample(self, j: int):
         """The object pose ``(1, 1, 3)`` and the applied controls ``(1, 1, 2, 2)`` at physics
         step ``j``."""
         z = self._state[j, self.sim.layout.object]
         return z[None, None], self._applied[j].reshape(1, 1, 2, 2)
-
-    def _running_cost(self, j: int) -> float:
-        """The friction, squeeze and stability terms of Eq. J_i at physics step ``j``, times
-        ``policy.dt``: :func:`mcexp.core.costs.total_cost`'s integrands, called directly (a
-        tenth of a millisecond faster a step than the whole cost; a test checks that an
-        episode's sum is the whole cost's)."""
-        z, u = self._sample(j)
-        p, scene = self.cost, self.scene
-        a = p.alpha
-        with np.errstate(invalid="ignore", over="ignore"):
-            c = model.contact_points(z, scene.points)
-            n = model.contact_normals(z, scene.normals)
-            friction = np.sum(costs.friction_cost(p.mu, n, u, c, p.d0))
-            squeeze = np.sum(costs.squeeze_cost(u, c, p.l0, p.d0))
-            hess = model.hessian_zz(z, u, scene.points, scene.params.kc)
-            stability = np.sum(costs.stability_cost(hess, p.k0))
-            total = self.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)
-        return float(min(total, costs.COST_CAP))
 
     def _terms(self, z, u) -> dict[str, np.ndarray]:
         with np.errstate(invalid="ignore", over="ignore"):
@@ -310,6 +303,30 @@ class InsertionEnv(gym.Env):
     def close(self):
         self.sim.close()
         super().close()
+
+
+def running_costs(envs: Sequence[InsertionEnv]) -> np.ndarray:
+    """The running cost of each environment's latest step, ``(len(envs),)``: the friction,
+    squeeze and stability terms of Eq. J_i at the step's last physics state, times
+    ``policy.dt`` (:func:`mcexp.core.costs.total_cost`'s integrands, priced for every
+    environment in one call; a test checks an episode's sum against the whole cost).  The
+    environments share one config (scene and cost)."""
+    first = envs[0]
+    p, scene = first.cost, first.scene
+    obj = first.sim.layout.object
+    rows = [e.k * e.substeps - 1 for e in envs]
+    z = np.stack([e._state[j, obj] for e, j in zip(envs, rows, strict=True)])[:, None]
+    u = np.stack([e._applied[j] for e, j in zip(envs, rows, strict=True)]).reshape(-1, 1, 2, 2)
+    a = p.alpha
+    with np.errstate(invalid="ignore", over="ignore"):
+        c = model.contact_points(z, scene.points)
+        n = model.contact_normals(z, scene.normals)
+        friction = np.sum(costs.friction_cost(p.mu, n, u, c, p.d0), axis=(-1, -2))
+        squeeze = np.sum(costs.squeeze_cost(u, c, p.l0, p.d0), axis=(-1, -2))
+        hess = model.hessian_zz(z, u, scene.points, scene.params.kc)
+        stability = np.sum(costs.stability_cost(hess, p.k0), axis=-1)
+        total = first.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)
+    return np.minimum(total, costs.COST_CAP)
 
 
 for _task, _id in ENV_IDS.items():

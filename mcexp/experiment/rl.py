@@ -42,7 +42,7 @@ from mcexp.experiment.config import (
     threads_for_job,
     validate,
 )
-from mcexp.experiment.env import InsertionEnv
+from mcexp.experiment.env import InsertionEnv, running_costs
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses, trial_rows, validation_poses
 from mcexp.experiment.jobfolder import read_metrics, write_rl_job
 from mcexp.experiment.objective import Objective
@@ -125,6 +125,70 @@ def _make_env(cfg: DictConfig) -> InsertionEnv:
     return InsertionEnv(cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step)
 
 
+def _batched(VecEnv):
+    """A stable-baselines3 vector environment of :class:`InsertionEnv` environments that prices
+    step of the batch in one call (:func:`~mcexp.experiment.env.running_costs`: the cost
+    is most of a step's time) and otherwise behaves as ``DummyVecEnv`` (seeds ``seed + i``,
+    an ended episode resets at once, its last observation in ``terminal_observation``)."""
+
+    class BatchedEnv(VecEnv):
+        def __init__(self, envs: list[InsertionEnv]):
+            self.envs = envs
+            super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
+            self._actions = None
+
+        def reset(self):
+            obs = []
+            for i, env in enumerate(self.envs):
+                options = {"options": self._options[i]} if self._options[i] else {}
+                o, self.reset_infos[i] = env.reset(seed=self._seeds[i], **options)
+                obs.append(o)
+            self._reset_seeds()
+            self._reset_options()
+            return np.stack(obs)
+
+        def step_async(self, actions):
+            self._actions = actions
+
+        def step_wait(self):
+            diverged = [e.advance(a) for e, a in zip(self.envs, self._actions, strict=True)]
+            running = running_costs(self.envs)
+            obs, rewards, dones, infos = [], [], [], []
+            for i, env in enumerate(self.envs):
+                o, r, done, _, info = env.conclude(diverged[i], running[i])
+                if done:
+                    info["terminal_observation"] = o
+                    info["TimeLimit.truncated"] = False
+                    o, self.reset_infos[i] = env.reset()
+                obs.append(o)
+                rewards.append(r)
+                dones.append(done)
+                infos.append(info)
+            return np.stack(obs), np.array(rewards, np.float32), np.array(dones), infos
+
+        def close(self):
+            for env in self.envs:
+                env.close()
+
+        def _chosen(self, indices):
+            return [self.envs[i] for i in self._get_indices(indices)]
+
+        def get_attr(self, attr_name, indices=None):
+            return [getattr(env, attr_name) for env in self._chosen(indices)]
+
+        def set_attr(self, attr_name, value, indices=None):
+            for env in self._chosen(indices):
+                setattr(env, attr_name, value)
+
+        def env_method(self, method_name, *args, indices=None, **kwargs):
+            return [getattr(env, method_name)(*args, **kwargs) for env in self._chosen(indices)]
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False for _ in self._chosen(indices)]
+
+    return BatchedEnv
+
+
 def _counter(base):
     class Counter(base):
         """Episodes finished and diverged, and the costs of the latest ones."""
@@ -148,12 +212,12 @@ def _counter(base):
 def _train(cfg: DictConfig, threads: int):
     """Train PPO on the job's budget; returns the model, its normaliser, the curve, the
     episode counter and the validation environment."""
-    torch, PPO, BaseCallback, DummyVecEnv, VecNormalize = _sb3()
+    torch, PPO, BaseCallback, _, VecNormalize = _sb3()
     torch.set_num_threads(threads)
-    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
     r = cfg.rl
-    venv = DummyVecEnv([lambda: Monitor(_make_env(cfg)) for _ in range(r.n_envs)])
+    venv = VecMonitor(_batched(VecEnv)([_make_env(cfg) for _ in range(r.n_envs)]))
     normalizer = VecNormalize(venv, gamma=r.gamma)
     model = PPO(
         "MlpPolicy",
