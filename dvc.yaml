@@ -118,6 +118,35 @@ stages:
       - conf
     outs:
       - results/mmpih_uncalibrated
+  # The training-free baselines (not in the paper): the straight insertion and the spiral search
+  # (conf/experiment/baselines.yaml) on the Table I rows and seeds, each seed on the same held-out
+  # trials as its Table I jobs in results/pih and results/mmpih. Seconds per job, no training.
+  pih_baselines:
+    cmd: >-
+      python -m mcexp +task=pih +experiment=baselines -m
+      hydra.sweep.dir=results/pih_baselines
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_baselines
+  mmpih_baselines:
+    cmd: >-
+      python -m mcexp +task=mmpih +experiment=baselines -m
+      hydra.sweep.dir=results/mmpih_baselines
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_baselines
   # The calibration study: the declared grid (conf/calibration.yaml) of the straight insertion
   # on its own pose trials, fitted to the paper's five base counts; then the trained base DMPs
   # of Table I on the same calibration poses (never their test trials).

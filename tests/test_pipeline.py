@@ -31,6 +31,8 @@ SWEEPS = {
     "stability": 2,
     "pih_uncalibrated": 6,
     "mmpih_uncalibrated": 4,
+    "pih_baselines": 18,
+    "mmpih_baselines": 12,
 }
 
 

@@ -12,6 +12,7 @@ incumbent cost of B against A.  Jobs that only one side has are listed, not comp
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -27,6 +28,7 @@ KEY = ("task", "chamfer_ratio", "method", "seed", "mu", "eval_mu", "alpha4", "fr
 """What pairs a job of one sweep with a job of the other."""
 
 _ROW = ("task", "chamfer_ratio", "method")
+NAN = math.nan
 
 
 def pair(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -62,7 +64,8 @@ def compare(a_paths, b_paths) -> tuple[pd.DataFrame, pd.DataFrame]:
         )
         row = {k: job[k] for k in KEY}
         for what in ("success", "rollouts_simulated", "updates", "wall_s", "best_cost"):
-            row[f"{what}_a"], row[f"{what}_b"] = job[f"{what}_a"], job[f"{what}_b"]
+            # NaN where neither sweep's jobs have it (an untrained method has no best_cost)
+            row[f"{what}_a"], row[f"{what}_b"] = (job.get(f"{what}_{s}", NAN) for s in "ab")
         row |= {"gained": gained, "lost": lost, "trials": trials}
         row["job_a"], row["job_b"] = job["path_a"], job["path_b"]
         rows.append(row)

@@ -4,7 +4,9 @@ simulation.
 Groups and their public keys (documented contract): ``task`` (the scene: ``task.name``,
 ``task.chamfer_ratio``, ``task.mu`` pad–object friction, ``task.mu_hole`` … every geometric
 field of :class:`~mcexp.sim.scene.SceneParams`), ``physics`` (``k_c``, damping, timestep …),
-``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S), ``optimizer``
+``method`` (``method.name`` base, robust or robust_dr, ``method.scenarios`` = S; or one of
+:data:`UNTRAINED`, ``straight`` and ``spiral``, which train nothing, the spiral with its rule's
+constants ``method.radius_sigmas`` … :class:`~mcexp.core.spiral.SpiralRule`), ``optimizer``
 (``_target_`` the class, ``optimizer.popsize`` = R, ``optimizer.sigma`` and every other
 keyword option of the class), ``budget`` (``budget.updates``, ``budget.tol``,
 ``budget.patience``, ``budget.shrunk``), ``policy`` (DMP basis count, duration, dt, and the
@@ -43,6 +45,7 @@ from mcexp.core import optim
 from mcexp.core.costs import CostParams
 from mcexp.core.dmp import DMP
 from mcexp.core.errors import ParamError
+from mcexp.core.spiral import SpiralRule
 from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
 from mcexp.core.world import WorldError, WorldRanges
 from mcexp.experiment.memory import available_memory, gib, largest_arrays, peak_bytes
@@ -50,6 +53,8 @@ from mcexp.sim.params import SceneParamError, SceneParams
 from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
+    "METHODS",
+    "UNTRAINED",
     "Config",
     "ConfigError",
     "check_memory",
@@ -60,6 +65,7 @@ __all__ = [
     "pose_uncertainty",
     "register",
     "scene_params",
+    "spiral_rule",
     "validate",
     "world_ranges",
 ]
@@ -126,10 +132,28 @@ PhysicsConfig = _schema(
 )
 
 
+METHODS = ("base", "robust", "robust_dr", "straight", "spiral")
+"""The methods a config may name (``method.name``)."""
+UNTRAINED = ("straight", "spiral")
+"""The methods that train nothing: the straight insertion (the DMP at Θ = 0) and the spiral
+search (:mod:`mcexp.core.spiral`); their jobs only test."""
+
+
 @dataclass
 class MethodConfig:
     name: str = "robust"
     scenarios: int = 20  # S for robust; base always trains on the estimated pose alone (S = 1)
+
+
+SpiralMethodConfig = dataclasses.make_dataclass(
+    "SpiralMethodConfig",
+    [("name", str, field(default="spiral")), *_fields(SpiralRule)],
+    bases=(MethodConfig,),
+    namespace={
+        "__doc__": "``method=spiral``: MethodConfig with the name ``spiral`` and the fields of "
+        "SpiralRule, the spiral's rule, with their defaults (``method.scenarios`` unused)."
+    },
+)
 
 
 SIGMA = 0.005
@@ -237,6 +261,7 @@ def register() -> None:
     """Put the schemas in Hydra's ConfigStore (``mcexp_schema`` and one per group)."""
     cs = ConfigStore.instance()
     cs.store(name="mcexp_schema", node=Config)
+    cs.store(group="schema", name="method_spiral", node=SpiralMethodConfig)
     for group, node in (
         ("task", TaskConfig),
         ("physics", PhysicsConfig),
@@ -309,6 +334,15 @@ def pose_uncertainty(cfg: DictConfig) -> PoseUncertainty:
         )
     except UncertaintyError as err:
         raise ConfigError(err.args[0]) from None
+
+
+def spiral_rule(cfg: DictConfig) -> SpiralRule:
+    """The spiral's rule of ``cfg.method`` (``method=spiral``); bad values raise ConfigError."""
+    m = cfg.method
+    try:
+        return SpiralRule(**{f.name: m[f.name] for f in dataclasses.fields(SpiralRule)})
+    except ParamError as err:
+        raise ConfigError(f"method.{err}") from None
 
 
 def optimizer_name(cfg: DictConfig) -> str:
@@ -388,6 +422,8 @@ def validate(cfg: DictConfig) -> SceneParams:
             scene.with_(mu=cfg.eval.mu)
         except SceneParamError as err:
             raise ConfigError(f"eval.{err.detail} (null: the training task.mu)") from None
+    if cfg.method.name == "spiral":
+        spiral_rule(cfg)
     cost_params(cfg)
     criteria(cfg)
     return scene
@@ -420,8 +456,7 @@ def _check_own_keys(cfg: DictConfig) -> None:
     """The keys that no class checks: the method, the optimiser's class, the budget, the
     counts and seeds, the threads."""
     m, b, e = cfg.method, cfg.budget, cfg.eval
-    methods = ("base", "robust", "robust_dr")
-    _need(m.name in methods, "method.name", m.name, "'base', 'robust' or 'robust_dr'")
+    _need(m.name in METHODS, "method.name", m.name, "one of " + ", ".join(map(repr, METHODS)))
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
     target = cfg.optimizer.get("_target_")
     _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
@@ -461,9 +496,10 @@ def check_memory(cfg: DictConfig, scene: SceneParams, available: int | None = No
     if not (p.dt > 0 and p.duration > 0 and p.n_basis >= 1):
         return  # the DMP refuses these, naming the key
     steps = round(p.duration / p.dt) * max(1, round(p.dt / scene.timestep))
+    trains = cfg.method.name not in UNTRAINED  # an untrained method only tests
     arrays = largest_arrays(
-        popsize=max(0, o.popsize),
-        scenarios=1 if cfg.method.name == "base" else max(1, cfg.method.scenarios),
+        popsize=max(0, o.popsize) if trains else 0,
+        scenarios=max(1, cfg.method.scenarios) if trains and cfg.method.name != "base" else 1,
         trials=max(1, cfg.eval.trials),
         steps=steps,
         weights=N_CONTROLS * p.n_basis,
@@ -475,7 +511,7 @@ def check_memory(cfg: DictConfig, scene: SceneParams, available: int | None = No
     if available is None or need <= available:
         return
     big = arrays[0]
-    base = cfg.method.name == "base"  # trains on one scenario whatever method.scenarios says
+    base = cfg.method.name == "base" or not trains  # one scenario whatever method.scenarios says
     keys = [f"{k}={OmegaConf.select(cfg, k)}" for k in big.keys if not (base and "scen" in k)]
     raise ConfigError(
         f"{', '.join(keys)}: the job needs about {gib(need)} of memory, more than the "

@@ -10,10 +10,16 @@ rollout, the trials' frames and, written last as the mark of completion, the
 Run again with the same config, a complete job is skipped, an interrupted one resumes from
 its last checkpoint (same numbers as an uninterrupted run), and a job whose checkpoint or
 results are corrupt, or were made with another config, starts afresh.
+
+A method that trains nothing (:data:`~mcexp.experiment.config.UNTRAINED`: the straight
+insertion, the spiral search) skips the training and writes the same folder
+(:func:`untrained_setup`): no checkpoint, a learning curve without rows, ``updates`` 0, its
+test rollouts as the rollouts simulated and the optimiser ``none``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -27,17 +33,20 @@ import pandas as pd
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from mcexp.core.costs import CostParams
+from mcexp.core.costs import COMPONENTS, CostParams
 from mcexp.core.dmp import DMP
+from mcexp.core.spiral import SetPoints, spiral_for, spiral_setpoints
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import (
+    UNTRAINED,
     cost_params,
     criteria,
     optimizer_name,
     policy_dmp,
     pose_uncertainty,
+    spiral_rule,
     threads_for_job,
     validate,
     world_ranges,
@@ -73,6 +82,7 @@ __all__ = [
     "make_optimizer",
     "run_job",
     "train_job",
+    "untrained_setup",
     "write_results",
 ]
 
@@ -162,8 +172,12 @@ def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = 
     rows, traj = evaluate_trials(test, theta, criteria(cfg))
     if not proxy:
         # The untrained straight insertion (Θ = 0) on the same trials: how much of a
-        # policy's count its training decides.
-        straight = evaluate_trials(test, np.zeros_like(theta), criteria(cfg))[0]
+        # policy's count its training decides (a set-point policy's: the config's DMP).
+        straight = rows
+        if cfg.method.name != "straight":
+            if not isinstance(dmp, DMP):
+                test = Objective(sim, policy_dmp(cfg), poses, goal, params=cost, physics=physics)
+            straight = evaluate_trials(test, np.zeros_like(theta), criteria(cfg))[0]
         for row, s in zip(rows, straight, strict=True):
             row["straight_success"] = s["success"]
     if physics is not None:
@@ -195,25 +209,29 @@ def exploration(dmp: DMP, sigma: float) -> np.ndarray:
 @dataclass
 class Setup:
     """What a job builds from its config before training: the scene (its parameters), the
-    scenarios (hole poses and, for robust_dr, physics), the DMP, its goal and the cost."""
+    scenarios (hole poses and, for robust_dr, physics), the DMP (the spiral's set points,
+    :func:`untrained_setup`), its goal and the cost."""
 
     params: SceneParams
     scene: Scene
     poses: np.ndarray
     physics: TrialPhysics | None
-    dmp: DMP
+    dmp: DMP | SetPoints
     goal: np.ndarray
     cost: CostParams
 
 
 def build(cfg: DictConfig, params: SceneParams) -> Setup:
     """The scene, the training scenarios (base: the estimate alone; robust: S poses drawn
-    from the camera's error; robust_dr: those poses with physics from the world's ranges),
-    the DMP and its goal (a full insertion at the estimate), and the cost's parameters."""
+    from the camera's error; robust_dr: those poses with physics from the world's ranges; an
+    untrained method: none), the DMP and its goal (a full insertion at the estimate), and the
+    cost's parameters."""
     scene = build_scene(params)
     scenario_seed = np.random.SeedSequence(cfg.seed).spawn(2)[0]
     estimate = scene.nominal_pose()
-    if cfg.method.name == "base":
+    if cfg.method.name in UNTRAINED:
+        poses = np.zeros((0, 3))
+    elif cfg.method.name == "base":
         poses = estimate[None]
     else:
         rng = np.random.default_rng(scenario_seed)
@@ -236,6 +254,25 @@ def make_optimizer(cfg: DictConfig, dmp: DMP):
     ``optimizer.sigma``."""
     factory = instantiate(cfg.optimizer, _partial_=True, _convert_="all")
     return factory(mean=np.zeros(dmp.n_weights), sigma=exploration(dmp, cfg.optimizer.sigma))
+
+
+def untrained_setup(cfg: DictConfig, setup: Setup, sim: Simulator) -> Setup:
+    """The setup of a method that trains nothing: the straight insertion's is the DMP itself
+    (tested at Θ = 0); the spiral's replaces the DMP by its set points
+    (:func:`~mcexp.core.spiral.spiral_setpoints`, at the DMP's times, from ``sim.u0`` to the
+    goal), which give the same controls for any Θ."""
+    if cfg.method.name != "spiral":
+        return setup
+    spiral = spiral_for(spiral_rule(cfg), pose_uncertainty(cfg), setup.params)
+    log.info(
+        "spiral: pitch %.1f mm, radius %.1f mm, %.2f turns, push %.1f mm",
+        spiral.pitch * 1e3,
+        spiral.radius * 1e3,
+        spiral.turns,
+        spiral.push * 1e3,
+    )
+    u = spiral_setpoints(spiral, sim.u0.ravel(), setup.goal, setup.dmp.times)
+    return dataclasses.replace(setup, dmp=SetPoints(u, setup.dmp.dt, setup.dmp.n_basis))
 
 
 def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started: float, progress):
@@ -312,8 +349,10 @@ def _nominal(sim: Simulator, setup: Setup, theta) -> dict[str, np.ndarray]:
     return nominal_arrays(sim.rollout(controls, setup.scene.nominal_pose()))
 
 
-def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState, theta) -> Policy:
-    """What ``policy.npz`` keeps: enough to replay the controls without the config."""
+def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState | None, theta) -> Policy:
+    """What ``policy.npz`` keeps: enough to replay the controls without the config (an
+    untrained method: no incumbents; the spiral: its set points)."""
+    setpoints = isinstance(setup.dmp, SetPoints)
     return Policy(
         theta=theta,
         u0=sim.u0.ravel(),
@@ -323,10 +362,13 @@ def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState, theta) -> Poli
         n_basis=cfg.policy.n_basis,
         n_dims=4,
         alpha=cfg.policy.alpha,
-        width=setup.dmp.width,
+        width=float(cfg.policy.width) if setpoints else setup.dmp.width,
         physics_timestep=setup.params.timestep,
         scenario_poses=setup.poses,
-        incumbents=np.reshape(state.incumbents, (len(state.incumbents), -1)),
+        incumbents=None
+        if state is None
+        else np.reshape(state.incumbents, (len(state.incumbents), -1)),
+        controls=setup.dmp.controls if setpoints else None,
     )
 
 
@@ -373,10 +415,29 @@ def _training(cfg, state: TrainState, objective: Objective, theta, tested: int) 
     )
 
 
+def _untrained(tested: int) -> Training:
+    """An untrained method's :class:`~mcexp.experiment.result.Training`: no curve, no cost of
+    a training, no updates; the rollouts simulated are its ``tested`` test rollouts."""
+    return Training(
+        final_cost=None,
+        start_cost=None,
+        best_cost=None,
+        mean_final_cost=None,
+        improvement=None,
+        flat_curve=False,
+        updates=0,
+        converged=None,
+        rollouts_simulated=tested,
+        diverged_rollouts=0,
+    )
+
+
 def job_metrics(cfg, setup: Setup, state, objective, theta, rows, proxy_rows, info) -> Metrics:
     """The job's :class:`~mcexp.experiment.result.Metrics`; ``info``: the run's ``threads``,
-    ``wall_s`` and ``config_digest``."""
-    name, o = optimizer_name(cfg), cfg.optimizer
+    ``wall_s`` and ``config_digest``; ``state`` and ``objective`` None for an untrained
+    method (optimiser ``none``, no exploration)."""
+    trained, o = state is not None, cfg.optimizer
+    name = optimizer_name(cfg) if trained else "none"
     tested = len(rows) + (len(proxy_rows) if proxy_rows is not None else 0)
     return Metrics(
         identity=Identity(
@@ -395,20 +456,34 @@ def job_metrics(cfg, setup: Setup, state, objective, theta, rows, proxy_rows, in
             mu_hole=cfg.task.mu_hole,
             eval_mu=cfg.task.mu if cfg.eval.mu is None else cfg.eval.mu,
             scenarios=setup.poses.shape[0],
-            exploration_mm=o.sigma * 1e3,
-            elitist=bool(name == "pibb" and o.elitist),
+            exploration_mm=o.sigma * 1e3 if trained else None,
+            elitist=bool(name == "pibb" and o.elitist) if trained else None,
         ),
         evaluation=_evaluation(rows, proxy_rows),
-        training=_training(cfg, state, objective, theta, tested),
+        training=_training(cfg, state, objective, theta, tested) if trained else _untrained(tested),
         run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=git_commit()),
     )
+
+
+CURVE = (
+    "update",
+    "simulated",
+    *(f"mean_{name}" for name in COMPONENTS),
+    "best_sample",
+    "median_sample",
+    "best_total",
+    "diverged",
+    "sigma",
+)
+"""The columns of ``curve.csv`` (:func:`mcexp.experiment.train.train`'s rows); an untrained
+method's curve has them and no row."""
 
 
 def write_results(cfg, setup: Setup, sim, state, objective, theta, tested, out, info) -> Metrics:
     """The job's :class:`~mcexp.experiment.jobfolder.JobResult` written into ``out``
     (``metrics.json`` last); ``tested``: :func:`evaluate_trained`'s ``(rows, proxy_rows,
-    nominal, frames)``, ``info``: the run's ``threads``, ``wall_s`` and ``config_digest``.
-    Returns the metrics."""
+    nominal, frames)``, ``info``: the run's ``threads``, ``wall_s`` and ``config_digest``;
+    ``state`` and ``objective`` None for an untrained method.  Returns the metrics."""
     rows, proxy_rows, nominal, frames = tested
     metrics = job_metrics(cfg, setup, state, objective, theta, rows, proxy_rows, info)
     resolved = OmegaConf.to_container(cfg, resolve=True)
@@ -416,7 +491,7 @@ def write_results(cfg, setup: Setup, sim, state, objective, theta, tested, out, 
     JobResult(
         config=resolved,
         policy=_policy(cfg, setup, sim, state, theta),
-        curve=pd.DataFrame(state.curve),
+        curve=pd.DataFrame(state.curve) if state is not None else pd.DataFrame(columns=CURVE),
         trials=pd.DataFrame(rows),
         proxy_trials=None if proxy_rows is None else pd.DataFrame(proxy_rows),
         nominal=nominal,
@@ -431,8 +506,9 @@ def run_job(
 ) -> Metrics:
     """Train and evaluate the policy of ``cfg`` into the folder ``out``; returns its metrics.
 
-    :func:`build`, :func:`train_job`, :func:`evaluate_trained`, :func:`write_results`; a
-    finished job made with the same config is skipped, an interrupted one resumes."""
+    :func:`build`, :func:`train_job` (an untrained method: :func:`untrained_setup`),
+    :func:`evaluate_trained`, :func:`write_results`; a finished job made with the same config
+    is skipped, an interrupted one resumes."""
     out = Path(out)
     params = validate(cfg)
     resolved = OmegaConf.to_container(cfg, resolve=True)
@@ -447,8 +523,13 @@ def run_job(
     setup = build(cfg, params)
     threads = threads_for_job(cfg, parallel_jobs)
     with Simulator(setup.scene, nthread=threads) as sim:
-        state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
-        theta = state.best_theta.reshape(setup.dmp.shape)
+        if cfg.method.name in UNTRAINED:
+            state, objective, earlier = None, None, 0.0
+            setup = untrained_setup(cfg, setup, sim)
+            theta = np.zeros(setup.dmp.shape)
+        else:
+            state, objective, earlier = train_job(cfg, setup, sim, out, digest, started, progress)
+            theta = state.best_theta.reshape(setup.dmp.shape)
         tested = evaluate_trained(cfg, setup, sim, theta, out, threads)
         info = {
             "threads": threads,
@@ -461,6 +542,6 @@ def run_job(
         out,
         metrics.evaluation.success,
         metrics.evaluation.trials,
-        state.updates_done,
+        metrics.training.updates,
     )
     return metrics

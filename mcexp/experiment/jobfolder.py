@@ -9,9 +9,10 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job` through
   ``width``, the ``physics_timestep`` and the training ``scenario_poses (S, 3)``: enough to
   replay the controls without the config; and ``incumbents (updates, K·P)``, the policy after
   every update (a training stopped after ``k`` updates returns row ``k − 1``: what the
-  convergence study tests);
+  convergence study tests); a method without DMP weights (the spiral search) keeps its set
+  points ``controls (n, K)`` instead, with ``theta`` zeros and no incumbents;
 - ``curve.csv`` (:data:`CURVE`): one row per update (every cost component of the mean policy,
-  the best so far, the rollouts simulated);
+  the best so far, the rollouts simulated); its columns and no row for an untrained method;
 - ``trials.csv`` (:data:`TRIALS`): one row per test trial in the model's world (the hole's
   offset, success, failure reason, depth, tilt, cost, …), and ``trials_proxy.csv``
   (:data:`PROXY_TRIALS`) the same trials in the proxy world (with each trial's drawn physics)
@@ -48,6 +49,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from mcexp.core.dmp import DMP
+from mcexp.core.spiral import SetPoints
 from mcexp.experiment import checkpoint
 from mcexp.experiment.result import Metrics, Policy, ResultError, upgrade
 
@@ -231,8 +233,9 @@ def read_policy(job: str | Path) -> Policy:
     return Policy.from_arrays(checkpoint.load_npz(Path(job) / POLICY))
 
 
-def load_policy(job: str | Path) -> tuple[DMP, np.ndarray, np.ndarray, np.ndarray]:
-    """``(dmp, theta, u0, uT)`` of a job's policy: enough to replay the controls."""
+def load_policy(job: str | Path) -> tuple[DMP | SetPoints, np.ndarray, np.ndarray, np.ndarray]:
+    """``(dmp, theta, u0, uT)`` of a job's policy: enough to replay the controls (a set-point
+    policy's ``dmp`` is its :class:`~mcexp.core.spiral.SetPoints`, ``theta`` zeros)."""
     policy = read_policy(job)
     return policy.dmp(), policy.theta, policy.u0, policy.uT
 

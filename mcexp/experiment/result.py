@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from mcexp.core.dmp import DMP
+from mcexp.core.spiral import SetPoints
 from mcexp.experiment.train import FLAT, improvement
 
 __all__ = [
@@ -229,7 +230,9 @@ class Policy:
     goal ``uT (K,)`` of the controls, the DMP's settings (``n_dims``, ``n_basis``,
     ``duration``, ``dt``, ``alpha``, ``width``), the physics timestep, the training
     ``scenario_poses (S, 3)`` and ``incumbents (updates, K·P)``, the policy after every
-    update (None: a folder from before jobs kept them)."""
+    update (None: a folder from before jobs kept them, or an untrained method's), and
+    ``controls (duration/dt + 1, K)``, the set points of a method that has no DMP weights
+    (the spiral search; its ``theta`` is zeros), None for a DMP's (and in older folders)."""
 
     theta: np.ndarray
     u0: np.ndarray
@@ -243,6 +246,7 @@ class Policy:
     physics_timestep: float | None = None
     scenario_poses: np.ndarray | None = None
     incumbents: np.ndarray | None = None
+    controls: np.ndarray | None = None
 
     ORDER = (
         "theta",
@@ -257,11 +261,15 @@ class Policy:
         "physics_timestep",
         "scenario_poses",
         "incumbents",
+        "controls",
     )
     """The arrays of ``policy.npz``, in the order they are written."""
 
-    def dmp(self) -> DMP:
-        """The DMP that turns ``theta`` into controls."""
+    def dmp(self) -> DMP | SetPoints:
+        """The DMP that turns ``theta`` into controls; for stored ``controls``, the
+        :class:`~mcexp.core.spiral.SetPoints` that give them for any ``theta``."""
+        if self.controls is not None:
+            return SetPoints(self.controls, self.dt, self.n_basis)
         return DMP(
             self.n_dims,
             self.n_basis,
@@ -283,7 +291,8 @@ class Policy:
         missing = [k for k in ("theta", "u0", "uT", *scalars) if k not in arrays]
         if missing:
             raise ResultError(f"policy.npz: no array {missing[0]!r}")
-        values = {k: arrays.get(k) for k in ("theta", "u0", "uT", "scenario_poses", "incumbents")}
+        optional = ("scenario_poses", "incumbents", "controls")
+        values = {k: arrays.get(k) for k in ("theta", "u0", "uT", *optional)}
         values |= {k: kind(arrays[k]) for k, kind in scalars.items()}
         if "physics_timestep" in arrays:
             values["physics_timestep"] = float(arrays["physics_timestep"])

@@ -200,11 +200,11 @@ class SweepReport(Callback):
             fresh = (m.run.finished_at or 0) >= self._job_started
             status = "done" if fresh else "skipped (complete)"
             log.info(
-                "end (%s): %d/%d successes, best cost %.5g, %d updates, %.0f s",
+                "end (%s): %d/%d successes, best cost %s, %d updates, %.0f s",
                 status,
                 m.evaluation.success,
                 m.evaluation.trials,
-                m.training.best_cost,
+                "none" if m.training.best_cost is None else f"{m.training.best_cost:.5g}",
                 m.training.updates,
                 wall,
             )

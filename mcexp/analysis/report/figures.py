@@ -60,14 +60,16 @@ def _stem(name: str, limit: int = 200) -> str:
 
 
 def _curves(df: pd.DataFrame, figs: Path) -> list[Path]:
-    """Every job's learning curve, ``figs/curves/<sweep>__<job>``."""
+    """Every trained job's learning curve, ``figs/curves/<sweep>__<job>`` (an untrained
+    method's curve has no row: no figure)."""
     made = []
     for _, row in df.iterrows():
+        curve = read_curve(row["path"])
+        if curve.empty:
+            continue
         stem = figs / "curves" / _stem(f"{row['sweep']}__{row['job']}")
         made += plots.save(
-            training.learning_curve(
-                read_curve(row["path"]), _job_title(row), flat=bool(row["flat_curve"])
-            ),
+            training.learning_curve(curve, _job_title(row), flat=bool(row["flat_curve"])),
             stem,
         )
     return made
@@ -104,6 +106,8 @@ def _table1_rows(df: pd.DataFrame, figs: Path, maps: Path | None) -> list[Path]:
     made = []
     for (task, ratio), g in table1_jobs(df, "target").groupby(["task", "chamfer_ratio"]):
         jobs = _first_seed(g)
+        if not jobs:  # the row's jobs are other methods' (straight, spiral): no base or robust
+            continue
         trials = {f"{m}, seed {job['seed']}": read_trials(job["path"]) for m, job in jobs.items()}
         counts = {
             f"{m}, seed {job['seed']}": successes(task, ratio, m)

@@ -49,12 +49,16 @@ DASH = "–"
 
 
 def table1_jobs(df: pd.DataFrame, frame: str = "target") -> pd.DataFrame:
-    """The Table I jobs (study ``table1``, tasks pih/mmpih) of one uncertainty frame."""
+    """The Table I jobs (study ``table1``, tasks pih/mmpih, the methods of
+    :data:`PROXY_METHODS`: not the untrained baselines) of one uncertainty frame."""
     if df.empty:
         return df
     df = with_defaults(df)
     return df[
-        (df["study"] == "table1") & df["task"].isin(["pih", "mmpih"]) & (df["frame"] == frame)
+        (df["study"] == "table1")
+        & df["task"].isin(["pih", "mmpih"])
+        & (df["frame"] == frame)
+        & df["method"].isin(PROXY_METHODS)
     ]
 
 
