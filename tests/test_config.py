@@ -124,6 +124,8 @@ def test_group_files_hold_only_what_differs_from_their_schema(name):
         return
     if group == "optimizer":
         schema = schema_defaults(config.OPTIMIZER_SCHEMAS[stem])
+    elif name == "method/spiral.yaml":  # MethodConfig with the spiral's rule
+        schema = schema_defaults(config.SpiralMethodConfig)
     else:
         schema = schema_defaults(GROUP_SCHEMAS[group])
     same = [k for k, v in data.items() if schema[k] == v]
