@@ -61,7 +61,7 @@ def _sb3():
     (a segmentation fault on import) once dm-control has opened Mesa's EGL, whose llvmpipe
     carries another LLVM, and training on the CPU never uses it (PyTorch treats it as absent)."""
     if "triton" not in sys.modules:
-        sys.modules["triton"] = None  # `import triton` now raises ImportError
+        sys.modules["triton"] = None  # so that `import triton` raises ImportError
     try:
         import torch
         from stable_baselines3 import PPO
@@ -125,68 +125,71 @@ def _make_env(cfg: DictConfig) -> InsertionEnv:
     return InsertionEnv(cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step)
 
 
+class _Batched:
+    """The methods of :func:`_batched`'s vector environment (a mixin before ``VecEnv``)."""
+
+    def __init__(self, envs: list[InsertionEnv]):
+        self.envs = envs
+        super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
+        self._actions = None
+
+    def reset(self):
+        obs = []
+        for i, env in enumerate(self.envs):
+            options = {"options": self._options[i]} if self._options[i] else {}
+            o, self.reset_infos[i] = env.reset(seed=self._seeds[i], **options)
+            obs.append(o)
+        self._reset_seeds()
+        self._reset_options()
+        return np.stack(obs)
+
+    def step_async(self, actions):
+        self._actions = actions
+
+    def step_wait(self):
+        diverged = [e.advance(a) for e, a in zip(self.envs, self._actions, strict=True)]
+        running = running_costs(self.envs)
+        obs, rewards, dones, infos = [], [], [], []
+        for i, env in enumerate(self.envs):
+            o, r, done, _, info = env.conclude(diverged[i], running[i])
+            if done:
+                info["terminal_observation"] = o
+                info["TimeLimit.truncated"] = False
+                o, self.reset_infos[i] = env.reset()
+            obs.append(o)
+            rewards.append(r)
+            dones.append(done)
+            infos.append(info)
+        return np.stack(obs), np.array(rewards, np.float32), np.array(dones), infos
+
+    def close(self):
+        for env in self.envs:
+            env.close()
+
+    def _chosen(self, indices):
+        return [self.envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(env, attr_name) for env in self._chosen(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        for env in self._chosen(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [getattr(env, method_name)(*args, **kwargs) for env in self._chosen(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._chosen(indices)]
+
+
 def _batched(VecEnv):
-    """A stable-baselines3 vector environment of :class:`InsertionEnv` environments that prices
-    step of the batch in one call (:func:`~mcexp.experiment.env.running_costs`: the cost
-    is most of a step's time) and otherwise behaves as ``DummyVecEnv`` (seeds ``seed + i``,
-    an ended episode resets at once, its last observation in ``terminal_observation``)."""
-
-    class BatchedEnv(VecEnv):
-        def __init__(self, envs: list[InsertionEnv]):
-            self.envs = envs
-            super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
-            self._actions = None
-
-        def reset(self):
-            obs = []
-            for i, env in enumerate(self.envs):
-                options = {"options": self._options[i]} if self._options[i] else {}
-                o, self.reset_infos[i] = env.reset(seed=self._seeds[i], **options)
-                obs.append(o)
-            self._reset_seeds()
-            self._reset_options()
-            return np.stack(obs)
-
-        def step_async(self, actions):
-            self._actions = actions
-
-        def step_wait(self):
-            diverged = [e.advance(a) for e, a in zip(self.envs, self._actions, strict=True)]
-            running = running_costs(self.envs)
-            obs, rewards, dones, infos = [], [], [], []
-            for i, env in enumerate(self.envs):
-                o, r, done, _, info = env.conclude(diverged[i], running[i])
-                if done:
-                    info["terminal_observation"] = o
-                    info["TimeLimit.truncated"] = False
-                    o, self.reset_infos[i] = env.reset()
-                obs.append(o)
-                rewards.append(r)
-                dones.append(done)
-                infos.append(info)
-            return np.stack(obs), np.array(rewards, np.float32), np.array(dones), infos
-
-        def close(self):
-            for env in self.envs:
-                env.close()
-
-        def _chosen(self, indices):
-            return [self.envs[i] for i in self._get_indices(indices)]
-
-        def get_attr(self, attr_name, indices=None):
-            return [getattr(env, attr_name) for env in self._chosen(indices)]
-
-        def set_attr(self, attr_name, value, indices=None):
-            for env in self._chosen(indices):
-                setattr(env, attr_name, value)
-
-        def env_method(self, method_name, *args, indices=None, **kwargs):
-            return [getattr(env, method_name)(*args, **kwargs) for env in self._chosen(indices)]
-
-        def env_is_wrapped(self, wrapper_class, indices=None):
-            return [False for _ in self._chosen(indices)]
-
-    return BatchedEnv
+    """A stable-baselines3 vector environment class of :class:`InsertionEnv` environments
+    that prices every step of the batch in one call (:func:`~mcexp.experiment.env.
+    running_costs`: the cost is most of a step's time) and otherwise behaves as
+    ``DummyVecEnv`` (seeds ``seed + i``, an ended episode resets at once, its last
+    observation in ``terminal_observation``)."""
+    return type("BatchedEnv", (_Batched, VecEnv), {})
 
 
 def _counter(base):
