@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "transfer": ("mcexp.studies.transfer", "finished policies tested in the proxy world"),
     "fidelity": ("mcexp.studies.fidelity", "finished policies at coarser physics timesteps"),
     "convergence": ("mcexp.studies.convergence", "learning curves and stopping rules"),
+    "baselines": ("mcexp.analysis.baselines", "every method beside the robust DMP, same trials"),
+    "validation": ("mcexp.studies.validation", "success on validation poses over physics steps"),
     "bench": ("mcexp.studies.bench", "rollout and training throughput"),
 }
 
