@@ -55,7 +55,15 @@ from mcexp.experiment.replay import load_job
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.success import judge
 
-__all__ = ["OPTIMIZER_NAMES", "TRAINING_FREE", "dmp_curve", "main", "rl_curve", "study"]
+__all__ = [
+    "OPTIMIZER_NAMES",
+    "TRAINING_FREE",
+    "dmp_curve",
+    "incumbent_success",
+    "main",
+    "rl_curve",
+    "study",
+]
 
 TRAINING_FREE = ("straight", "spiral")
 """Methods without a training, hence without a learning curve."""
@@ -79,35 +87,44 @@ def _identity(job: Path) -> dict:
     }
 
 
-def dmp_curve(job: str | Path, threads: int | None = None) -> pd.DataFrame:
-    """A DMP job's validation curve: per update ``k`` (0: Θ = 0) the rollouts and physics
-    steps its training had simulated and the successes of its incumbent on the validation
-    poses of its seed; every update's incumbent in one batched rollout."""
+def incumbent_success(job: str | Path, threads: int | None = None) -> np.ndarray:
+    """``(updates + 1, trials)``: whether each update's incumbent (row 0: Θ = 0, where every
+    training starts) succeeds on each validation pose of the job's seed, in the job's test
+    world; all of them in one batched rollout, judged by :func:`~mcexp.sim.success.judge`."""
     job = Path(job)
     cfg, scene, dmp, _, u0, goal = load_job(job)
     incumbents = read_policy(job).incumbents
-    curve = read_curve(job)
     if incumbents is None:
         raise ValueError(f"{job}: no incumbents in policy.npz (made before jobs kept them)")
-    if incumbents.shape[0] != len(curve):
-        raise ValueError(f"{job}: {incumbents.shape[0]} incumbents for {len(curve)} updates")
     poses = validation_poses(int(cfg.seed), pose_uncertainty(cfg), scene.params)
     thetas = np.concatenate([np.zeros((1, dmp.n_weights)), incumbents]).reshape(-1, *dmp.shape)
     with Simulator(scene, nthread=threads) as sim:
         if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
             raise ValueError(f"{job}: the settled start differs from the recorded one")
         traj = Objective(sim, dmp, poses, goal).simulate(thetas)
-    ok = judge(traj, scene.params, criteria(cfg)).success.reshape(len(thetas), len(poses))
+    ok = judge(traj, scene.params, criteria(cfg)).success
+    return ok.reshape(len(thetas), len(poses))
+
+
+def dmp_curve(job: str | Path, threads: int | None = None) -> pd.DataFrame:
+    """A DMP job's validation curve: per update ``k`` (0: Θ = 0) the rollouts and physics
+    steps its training had simulated and the successes of its incumbent on the validation
+    poses of its seed (:func:`incumbent_success`)."""
+    job = Path(job)
+    cfg, curve = read_config(job), read_curve(job)
+    ok = incumbent_success(job, threads)
+    if ok.shape[0] != len(curve) + 1:
+        raise ValueError(f"{job}: {ok.shape[0] - 1} incumbents for {len(curve)} updates")
     steps = steps_per_rollout(cfg.policy.duration, cfg.policy.dt, cfg.physics.timestep)
     rollouts = np.r_[0, np.cumsum(curve["simulated"].to_numpy(dtype=int))]
     return pd.DataFrame(
         {
             **_identity(job),
-            "update": np.arange(len(thetas)),
+            "update": np.arange(len(ok)),
             "rollouts": rollouts,
             "physics_steps": rollouts * steps,
             "successes": ok.sum(axis=1),
-            "trials": len(poses),
+            "trials": ok.shape[1],
             "validation_success": ok.mean(axis=1),
         }
     )
