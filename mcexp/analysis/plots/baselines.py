@@ -9,7 +9,7 @@ from matplotlib.ticker import NullFormatter
 
 from mcexp.core.paper import TABLE1_ROWS
 
-__all__ = ["COLOURS", "validation_curves"]
+__all__ = ["COLOURS", "early_warning", "validation_curves"]
 
 COLOURS = {
     "robust, PI-BB": "#1b9e77",
@@ -80,5 +80,42 @@ def validation_curves(curves: pd.DataFrame):
         ncol=min(3, max(1, len(shown))),
         fontsize=7,
     )
+    fig.tight_layout()
+    return fig
+
+
+def early_warning(sep: pd.DataFrame, level: float = 0.9):
+    """How early the pads tell a failing trial from a succeeding one: per task a panel, the
+    AUC of :func:`mcexp.analysis.feedback.separation` over the trial's time, a line per
+    (chamfer ratio, method); the dotted line is ``level``."""
+    tasks = [t for t in ("pih", "mmpih") if (sep.get("task", pd.Series()) == t).any()]
+    fig, axes = plt.subplots(
+        1, max(1, len(tasks)), figsize=(4.6 * max(1, len(tasks)), 3.3), squeeze=False
+    )
+    styles = {"base": "-", "robust": "--", "robust_dr": ":"}
+    for ax, task in zip(axes[0], tasks, strict=False):
+        here = sep[sep["task"] == task]
+        ratios = sorted(here["chamfer_ratio"].unique())
+        shades = dict(zip(ratios, plt.cm.viridis([0.1, 0.5, 0.85][: len(ratios)]), strict=True))
+        for (ratio, method), g in here.groupby(["chamfer_ratio", "method"], sort=True):
+            ax.plot(
+                g["time_s"],
+                g["auc"],
+                color=shades[ratio],
+                ls=styles.get(method, "-."),
+                lw=1.3,
+                label=f"{method}, chamfer {ratio:g} ({g['failures'].iloc[0]} of "
+                f"{g['trials'].iloc[0]} fail)",
+            )
+        ax.axhline(level, color="0.4", ls=":", lw=1)
+        ax.set_ylim(0.3, 1.02)
+        ax.set_xlabel("time into the trial (s)")
+        ax.set_title(f"{task}: failing vs succeeding trials, same policy", fontsize=9)
+        ax.legend(fontsize=6.5, loc="lower right")
+    axes[0][0].set_ylabel("AUC: failing pads descended less")
+    if not tasks:
+        axes[0][0].text(
+            0.5, 0.5, "no row with both outcomes", ha="center", transform=axes[0][0].transAxes
+        )
     fig.tight_layout()
     return fig
