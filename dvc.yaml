@@ -230,6 +230,46 @@ stages:
       - results/cmaes
     outs:
       - results/convergence
+  # Every method beside the robust DMP on Table I's rows, on the same held-out trials: successes,
+  # exact McNemar tests against the robust DMP, physics steps and wall time per job, the paper's
+  # numbers; and how early the pads' measurements tell the failing trials (mcexp baselines).
+  # The training-free (results/*_baselines) and reinforcement-learning (results/*_rl) sweeps
+  # join the command and the deps where their stages exist.
+  baselines:
+    cmd: >-
+      mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
+      --out results/baselines
+    deps:
+      - mcexp/__init__.py
+      - mcexp/core
+      - mcexp/experiment
+      - mcexp/analysis
+      - results/pih
+      - results/mmpih
+      - results/pih_dr
+      - results/mmpih_dr
+      - results/cmaes
+    outs:
+      - results/baselines
+  # Learning curves as success on each seed's fixed validation poses against the physics steps
+  # simulated: every update's incumbent of the robust PI-BB and CMA-ES jobs replayed (mcexp
+  # validation); PPO's recorded curves join where its sweeps exist.
+  validation:
+    cmd: >-
+      mcexp validation results/pih results/mmpih results/cmaes --method robust
+      --out results/validation
+    deps:
+      - mcexp/__init__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
+      - results/pih
+      - results/mmpih
+      - results/cmaes
+    outs:
+      - results/validation
   # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
   # (the reference) and at 1, 2, 2.5, 3.3 and 5 ms (mcexp fidelity).
   fidelity:
@@ -329,5 +369,7 @@ stages:
       - results/calibration
       - results/pih_uncalibrated
       - results/mmpih_uncalibrated
+      - results/baselines
+      - results/validation
     outs:
       - book/_build/html

@@ -16,6 +16,7 @@ parts:
       - file: notebooks/08_success_maps
       - file: notebooks/09_sensitivity
       - file: notebooks/10_reality_gap
+      - file: notebooks/12_baselines
       - file: findings
       - file: performance
   - caption: Using mcexp

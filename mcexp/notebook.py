@@ -21,7 +21,9 @@ from mcexp.experiment.jobfolder import find_jobs, read_metrics
 from mcexp.experiment.provenance import made_by
 
 __all__ = [
+    "BASELINES",
     "SMALL",
+    "baselines",
     "by_method",
     "calibration_results",
     "convergence",
@@ -36,6 +38,7 @@ __all__ = [
     "sweep",
     "transferred",
     "trial_video",
+    "validation",
 ]
 
 SMALL = [
@@ -243,6 +246,72 @@ def convergence() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
         folder = cache
     names = ("convergence", "curves", "summary")
     return tuple(pd.read_csv(folder / f"{name}.csv") for name in names)
+
+
+BASELINES = ("pih", "mmpih", "pih_dr", "mmpih_dr")
+"""The sweeps of the ``baselines`` stage that a stand-in runs small where they are absent
+(``cmaes`` joins them where it is present)."""
+
+
+def _with_cmaes(stages) -> list[str]:
+    """The folders of ``stages`` (stand-ins where absent) and ``results/cmaes`` where present
+    (its stage is two sweeps: no stand-in)."""
+    folders = [str(sweep(stage)) for stage in stages]
+    cmaes = results_dir() / "cmaes"
+    return folders + ([str(cmaes)] if find_jobs([cmaes]) else [])
+
+
+def _study(stage: str, args: list[str], what: str, marker: str) -> Path:
+    """``results/<stage>`` where it holds ``marker``; otherwise ``python -m ARGS --out
+    <cache>/<stage>`` run once into the notebooks' cache, saying so (``what``: what ran)."""
+    folder = results_dir() / stage
+    if (folder / marker).exists():
+        print(f"results: {shown(folder)}")
+        return folder
+    cache = _cache() / stage
+    if not (cache / marker).exists():
+        _stand_in([*args, "--out", str(cache)])
+    print(f"{shown(folder)} is absent: {what}, into {shown(cache)}")
+    return cache
+
+
+def baselines() -> dict:
+    """``mcexp baselines``' tables (``table``, ``jobs``, ``feedback``, ``feedback_summary``)
+    and its ``notes``: from ``results/baselines``, or where absent the command on the sweeps
+    of :data:`BASELINES` (stand-ins where those are absent too) and ``results/cmaes``."""
+    import json
+
+    sweeps = _with_cmaes(BASELINES)
+    folder = _study(
+        "baselines",
+        ["mcexp.analysis.baselines", *sweeps],
+        "compared the sweeps above",
+        "baselines.json",
+    )
+    out = {
+        name: pd.read_csv(folder / f"{stem}.csv")
+        for name, stem in (
+            ("table", "baselines"),
+            ("jobs", "baselines_jobs"),
+            ("feedback", "feedback"),
+            ("feedback_summary", "feedback_summary"),
+        )
+    }
+    out["notes"] = json.loads((folder / "baselines.json").read_text())["notes"]
+    return out
+
+
+def validation() -> pd.DataFrame:
+    """``mcexp validation``'s curves: ``results/validation/validation.csv``, or where absent
+    the study of the robust jobs of the pih, mmpih and cmaes sweeps at hand."""
+    sweeps = _with_cmaes(("pih", "mmpih"))
+    folder = _study(
+        "validation",
+        ["mcexp.studies.validation", *sweeps, "--method", "robust"],
+        "replayed the robust jobs' incumbents of the sweeps above",
+        "validation.csv",
+    )
+    return pd.read_csv(folder / "validation.csv")
 
 
 def coverage(jobs: pd.DataFrame) -> str:

@@ -220,6 +220,7 @@ def build_tiny_results(root: Path) -> None:
     """Every dvc stage of the paper at a tiny size but the report (and the training study),
     in this process: ``root/results``."""
     studies = ("cmaes", "convergence", "sensitivity", "maps", "fidelity", "transfer", "calibration")
+    studies += ("baselines", "validation")
     for stage in (*EXPERIMENTS, *studies):
         run_stage(stage, root)
 

@@ -26,6 +26,7 @@ CHAPTERS = [
     "notebooks/08_success_maps",
     "notebooks/09_sensitivity",
     "notebooks/10_reality_gap",
+    "notebooks/12_baselines",
     "findings",
     "performance",
     "usage",

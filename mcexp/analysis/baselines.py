@@ -16,12 +16,14 @@ not; ``losses`` the reverse), a verdict (``robust ahead`` or ``robust behind`` o
 ``p < 0.05``, otherwise ``level``), the physics steps a job simulated (its rollouts, training
 and test, times :func:`steps_per_rollout`), its wall time, and the paper's count of 20 where
 the paper has one (its base and robust rows, :mod:`mcexp.core.paper`).  A method without job
-folders among the results given is left out, with a note.
+folders among the results given is left out, with a note.  With ``--out`` it also writes
+how early the pads' measurements tell the trials that fail (:mod:`mcexp.analysis.feedback`).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mcexp.analysis import feedback
 from mcexp.analysis.stats import ALPHA, pooled_discordant
 from mcexp.core import paper
 from mcexp.experiment.jobfolder import (
@@ -333,7 +336,10 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     parser.add_argument("results", nargs="+", help="folders of finished job folders (sweeps)")
     parser.add_argument(
-        "--out", default=None, help="write baselines.csv, baselines_jobs.csv and baselines.md"
+        "--out",
+        default=None,
+        help="write baselines.csv, baselines_jobs.csv, baselines.md, baselines.json (the notes) "
+        "and feedback.csv, feedback_summary.csv (mcexp.analysis.feedback)",
     )
     args = parser.parse_args(argv)
     check_out(prog, args.out)
@@ -361,6 +367,11 @@ def main(argv: list[str] | None = None) -> None:
         write_csv(out / "baselines.csv", table)
         write_csv(out / "baselines_jobs.csv", jobs)
         (out / "baselines.md").write_text(text)
+        doc = {"reference": REFERENCE, "alpha": ALPHA, "notes": notes}
+        (out / "baselines.json").write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
+        sep = feedback.separation(jobs)
+        write_csv(out / "feedback.csv", sep)
+        write_csv(out / "feedback_summary.csv", feedback.summary(sep))
 
 
 if __name__ == "__main__":

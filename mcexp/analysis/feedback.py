@@ -15,8 +15,8 @@ trials differ only by the hole) and the comparisons pooled over the row's seeds.
   succeeding one's of the same job (the mean pivot height above its start; Mann-Whitney's
   AUC over the job's failure-success pairs, pooled over jobs, ties half);
 - ``r2_offset``: how much of the hole's lateral offset (``dx_mm``) a linear fit predicts on
-  trials it was not fitted to (leave-one-out R²; 0 or below: nothing), from the two pivots'
-  displacements (four numbers), with an intercept per job.
+  trials it was not fitted to (leave-one-out R², 0 where it predicts no better than the job's
+  mean), from the two pivots' displacements (four numbers), with an intercept per job.
 
 Within a job the spring forces add nothing to the positions: the set points ``u(t)`` are the
 plan's, the same in every trial, so ``k_c (u − p)`` ranks and fits exactly as ``p`` does (the
@@ -36,10 +36,27 @@ import pandas as pd
 
 from mcexp.experiment.jobfolder import has_frames, read_config, read_frames, read_trials
 
-__all__ = ["LEVEL", "auc", "earliest", "loo_r2", "measurements", "separation", "summary"]
+__all__ = [
+    "COLUMNS",
+    "LEVEL",
+    "SUMMARY",
+    "auc",
+    "earliest",
+    "loo_r2",
+    "measurements",
+    "separation",
+    "summary",
+]
 
 LEVEL = 0.9
 """An AUC at or above this, from some time to the end, counts as telling the trials apart."""
+COLUMNS = ("task", "chamfer_ratio", "method", "jobs", "time_s", "trials", "failures")
+COLUMNS += ("varied", "auc", "r2_offset")
+"""The columns of :func:`separation` (also of an empty one)."""
+SUMMARY = ("task", "chamfer_ratio", "method", "jobs", "trials", "failures", "horizon_s")
+SUMMARY += ("first_contact_s", "tells_at_s", "lead_s", "auc_end", "r2_offset_then")
+SUMMARY += ("best_r2_offset", "best_r2_at_s")
+"""The columns of :func:`summary`."""
 _FLAT = 1e-6
 """Measurements (mm, N) that vary less than this across trials carry no information."""
 
@@ -54,8 +71,9 @@ def auc(fail: np.ndarray, success: np.ndarray) -> tuple[float, int]:
 
 def loo_r2(x: np.ndarray, y: np.ndarray, groups: np.ndarray) -> float:
     """Leave-one-out R² of the least-squares fit of ``y (n,)`` on ``x (n, m)`` with an
-    intercept per group (``groups (n,)``): ``1 − PRESS / Σ (y − ȳ_group)²``, PRESS from the
-    hat matrix; columns that do not vary are dropped first (then about 0 or below)."""
+    intercept per group (``groups (n,)``): ``max(0, 1 − PRESS / Σ (y − ȳ_group)²)``, PRESS
+    from the hat matrix (0: predicts no better than each group's mean); columns that do not
+    vary are dropped first; NaN where one trial alone fixes a coefficient."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     labels = np.unique(groups)
     dummies = (np.asarray(groups)[:, None] == labels[None, :]).astype(float)
@@ -68,7 +86,9 @@ def loo_r2(x: np.ndarray, y: np.ndarray, groups: np.ndarray) -> float:
         return float("nan")
     means = dummies @ (dummies.T @ y / dummies.sum(axis=0))
     total = np.sum((y - means) ** 2)
-    return float(1 - np.sum((residual / (1 - leverage)) ** 2) / total) if total > 0 else np.nan
+    if not total > 0:
+        return float("nan")
+    return max(0.0, float(1 - np.sum((residual / (1 - leverage)) ** 2) / total))
 
 
 def measurements(job: str | Path) -> dict[str, np.ndarray]:
@@ -138,7 +158,7 @@ def separation(jobs: pd.DataFrame, least: int = 2) -> pd.DataFrame:
                     **_frame(parts, f),
                 }
             )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=list(COLUMNS))
 
 
 def earliest(times, values, level: float = LEVEL) -> float:
@@ -182,4 +202,4 @@ def summary(sep: pd.DataFrame, level: float = LEVEL) -> pd.DataFrame:
                 "best_r2_at_s": np.nan if best is None else float(g.loc[best, "time_s"]),
             }
         )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=list(SUMMARY))
