@@ -62,6 +62,7 @@ def derive(
     wall_s: float | None = None,
     dx_shift: dict | None = None,
     curve: pd.DataFrame | None = None,
+    frames: dict | None = None,
 ) -> Path:
     """A job folder like ``source`` but of ``method`` and ``seed`` on the row ``(task,
     ratio)``, tested with the outcomes ``success`` (:func:`trials_table`)."""
@@ -96,6 +97,7 @@ def derive(
         curve=source.curve if curve is None else curve,
         trials=trials,
         metrics=metrics,
+        frames=frames,
     ).write(folder)
     return folder
 

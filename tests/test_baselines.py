@@ -4,6 +4,7 @@ The folders are derived from one real tiny job (``baseline_helpers``); every exp
 p-value and physics-step total is computed here from the hand-made outcomes (the binomial by
 direct summation, the steps from the objective's own controls), not copied from a run."""
 
+import json
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 from baseline_helpers import derive, outcomes, tiny_job
 
 from mcexp import cli
+from mcexp.analysis import feedback
 from mcexp.analysis.baselines import (
     PairingError,
     baselines,
@@ -224,6 +226,10 @@ def test_the_command_writes_csv_and_markdown_and_refuses_a_bad_path(results, tmp
     table = pd.read_csv(out / "baselines.csv")
     assert set(table["method"]) == {"base", "robust", "spiral"}
     assert len(pd.read_csv(out / "baselines_jobs.csv")) == 9
+    assert json.loads((out / "baselines.json").read_text())["notes"][0].startswith("straight:")
+    # the derived jobs keep no frames: an empty early-warning table, with its columns
+    assert list(pd.read_csv(out / "feedback.csv").columns) == list(feedback.COLUMNS)
+    assert list(pd.read_csv(out / "feedback_summary.csv").columns) == list(feedback.SUMMARY)
     text = (out / "baselines.md").read_text()
     assert text == printed.rstrip("\n") + "\n"
     assert "| pih 0.385 | spiral | 21/60 | 3 |" in text and "ppo ×1: no job folders" in text
@@ -238,3 +244,94 @@ def test_the_command_writes_csv_and_markdown_and_refuses_a_bad_path(results, tmp
         cli.main(["baselines", "--help"])
     assert exit_.value.code == 0
     assert capsys.readouterr().out.startswith("usage: mcexp baselines ")
+
+
+# ------------------------------------------------------------------ the early warning
+
+
+def test_auc_counts_the_pairs_a_failing_trial_is_above_ties_half():
+    favourable, pairs = feedback.auc([3.0, 1.0, 2.0], [0.0, 2.0])
+    # (3>0, 3>2), (1>0), (2>0, 2=2 half): 4.5 of 6 pairs
+    assert (favourable, pairs) == (4.5, 6)
+
+
+def test_the_leave_one_out_r2_is_the_brute_force_refit(rng):
+    n = 30
+    groups = np.repeat([0, 1, 2], 10)
+    x = rng.normal(size=(n, 3))
+    x[:, 2] = 1.0  # does not vary: dropped
+    y = 2.0 * x[:, 0] - x[:, 1] + 0.5 * groups + rng.normal(scale=0.5, size=n)
+    design = np.column_stack([groups[:, None] == np.arange(3)[None, :], x[:, :2]]).astype(float)
+    press = 0.0
+    for i in range(n):
+        keep = np.arange(n) != i
+        coef, *_ = np.linalg.lstsq(design[keep], y[keep], rcond=None)
+        press += (y[i] - design[i] @ coef) ** 2
+    means = np.array([y[groups == g].mean() for g in groups])
+    expected = 1 - press / np.sum((y - means) ** 2)
+    assert 0.5 < expected < 1
+    assert feedback.loo_r2(x, y, groups) == pytest.approx(expected, rel=1e-9)
+    assert feedback.loo_r2(np.zeros((n, 2)), rng.normal(size=n), groups) == 0.0  # no signal
+
+
+def test_earliest_is_the_first_time_from_which_the_values_stay_above_the_level():
+    t = [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert feedback.earliest(t, [0.5, 0.95, 0.8, 0.92, 0.97]) == 3.0
+    assert feedback.earliest(t, [0.95] * 5) == 0.0
+    assert np.isnan(feedback.earliest(t, [0.95, 0.95, 0.95, 0.95, 0.5]))
+
+
+def frames(success, stop: int, n_frames: int = 20, kc_force: bool = False) -> dict:
+    """Pads descending 1 mm a frame, the same set points in every trial; a failing trial's
+    pads stop descending after frame ``stop`` (the peg landed on the fixture's wall)."""
+    b = len(success)
+    f = np.arange(n_frames)
+    height = np.where(np.asarray(success)[:, None], f[None, :], np.minimum(f, stop)[None, :])
+    pivots = np.zeros((b, n_frames, 2, 2))
+    pivots[..., 0, 0], pivots[..., 1, 0] = -0.02, 0.02
+    pivots[..., :, 1] = (0.5 - 1e-3 * height)[..., None]
+    controls = pivots[:1].repeat(b, axis=0) - 0.001  # the plan's, ahead of every trial's pads
+    controls[:, :, :, 1] = (0.5 - 1e-3 * f - 0.002)[None, :, None]
+    return {
+        "state": np.zeros((b, n_frames, 19), dtype=np.float32),
+        "controls": controls,
+        "pivots": pivots,
+        "fixture": np.zeros((b, 3)),
+        "steps": 16 * f,
+    }
+
+
+def test_the_warning_comes_when_the_failing_trials_pads_stop(source, tmp_path):
+    stop = 9
+    for seed in range(2):
+        ok = outcomes(12, first=seed)
+        derive(
+            source,
+            tmp_path / "pih" / f"base{seed}",
+            method="base",
+            seed=seed,
+            success=ok,
+            frames=frames(ok, stop),
+        )
+    jobs, _ = job_table([tmp_path / "pih"])
+    sep = feedback.separation(jobs)
+    cfg = read_config(tmp_path / "pih" / "base0")
+    time = (16 * np.arange(20) + 1) * cfg.physics.timestep
+    assert sep["time_s"].tolist() == pytest.approx(time.tolist())
+    # the frames up to the stop are the same in every trial; after it every pair is ordered
+    assert sep["auc"].tolist() == [0.5] * (stop + 1) + [1.0] * (19 - stop)
+    assert sep["varied"].tolist() == [False] * (stop + 1) + [True] * (19 - stop)
+    (row,) = feedback.summary(sep).itertuples()
+    assert row.first_contact_s == pytest.approx(time[stop + 1])
+    assert row.tells_at_s == pytest.approx(time[stop + 1])
+    assert row.lead_s == pytest.approx(time[-1] - time[stop + 1])
+    assert (row.trials, row.failures, row.jobs) == (40, 16, 2)
+    # the spring force ranks as the position does: the set points are the same in every trial
+    m = feedback.measurements(tmp_path / "pih" / "base0")
+    push = -m["force"][..., [1, 3]].sum(axis=-1)
+    height = m["pivots"][..., [1, 3]].mean(axis=-1)
+    ok = m["success"]
+    for f in range(20):
+        assert feedback.auc(push[~ok, f], push[ok, f]) == feedback.auc(
+            height[~ok, f], height[ok, f]
+        )

@@ -70,10 +70,10 @@ TRAINING_FREE = ("straight", "spiral")
 OPTIMIZER_NAMES = {"pibb": "PI-BB", "cmaes": "CMA-ES"}
 
 
-def _identity(job: Path) -> dict:
+def _identity(job: Path, cfg=None) -> dict:
     """The columns that say which job a curve is: its folder, row, method, curve label and
-    seed."""
-    m, cfg = read_metrics(job), read_config(job)
+    seed (``cfg``: its config, read here where not given)."""
+    m, cfg = read_metrics(job), read_config(job) if cfg is None else cfg
     label = method_label(m.identity.method, m.identity.optimizer, cfg)
     optimizer = OPTIMIZER_NAMES.get(m.identity.optimizer or "", m.identity.optimizer)
     is_rl = m.identity.method == "ppo"
@@ -91,7 +91,11 @@ def incumbent_success(job: str | Path, threads: int | None = None) -> np.ndarray
     """``(updates + 1, trials)``: whether each update's incumbent (row 0: Θ = 0, where every
     training starts) succeeds on each validation pose of the job's seed, in the job's test
     world; all of them in one batched rollout, judged by :func:`~mcexp.sim.success.judge`."""
-    job = Path(job)
+    return _replay(Path(job), threads)[1]
+
+
+def _replay(job: Path, threads: int | None):
+    """``(cfg, success)``: the job's config and :func:`incumbent_success`'s table."""
     cfg, scene, dmp, _, u0, goal = load_job(job)
     incumbents = read_policy(job).incumbents
     if incumbents is None:
@@ -103,7 +107,7 @@ def incumbent_success(job: str | Path, threads: int | None = None) -> np.ndarray
             raise ValueError(f"{job}: the settled start differs from the recorded one")
         traj = Objective(sim, dmp, poses, goal).simulate(thetas)
     ok = judge(traj, scene.params, criteria(cfg)).success
-    return ok.reshape(len(thetas), len(poses))
+    return cfg, ok.reshape(len(thetas), len(poses))
 
 
 def dmp_curve(job: str | Path, threads: int | None = None) -> pd.DataFrame:
@@ -111,15 +115,15 @@ def dmp_curve(job: str | Path, threads: int | None = None) -> pd.DataFrame:
     steps its training had simulated and the successes of its incumbent on the validation
     poses of its seed (:func:`incumbent_success`)."""
     job = Path(job)
-    cfg, curve = read_config(job), read_curve(job)
-    ok = incumbent_success(job, threads)
+    cfg, ok = _replay(job, threads)
+    curve = read_curve(job)
     if ok.shape[0] != len(curve) + 1:
         raise ValueError(f"{job}: {ok.shape[0] - 1} incumbents for {len(curve)} updates")
     steps = steps_per_rollout(cfg.policy.duration, cfg.policy.dt, cfg.physics.timestep)
     rollouts = np.r_[0, np.cumsum(curve["simulated"].to_numpy(dtype=int))]
     return pd.DataFrame(
         {
-            **_identity(job),
+            **_identity(job, cfg),
             "update": np.arange(len(ok)),
             "rollouts": rollouts,
             "physics_steps": rollouts * steps,
