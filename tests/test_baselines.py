@@ -180,7 +180,7 @@ def test_the_table_names_methods_left_out_budgets_and_the_papers_numbers(results
     assert list(table["method"]) == ["base", "robust", "ppo ×1", "ppo ×10"]
     assert "spiral: no job folders among the results given: left out" in notes
     assert "straight: no job folders among the results given: left out" in notes
-    assert not any("counted, not paired" in n for n in notes)
+    assert not any("counted, not paired" in n or "left out there" in n for n in notes)
     by = table.set_index("method")
     assert by.loc["base", "paper_of_20"] == TABLE1["pih", 0.385][0]
     assert by.loc["robust", "paper_of_20"] == TABLE1["pih", 0.385][1]
@@ -212,6 +212,17 @@ def test_a_job_off_table_one_is_left_out_and_two_jobs_of_one_cell_are_refused(
     derive(source, tmp_path / "again" / "robust0", method="robust", seed=0, success=outcomes(3))
     with pytest.raises(ValueError, match=r"several jobs for pih 0\.385 robust seed 0"):
         job_table([results / "pih", tmp_path / "again"])
+    derive(
+        source,
+        tmp_path / "small" / "robust0",
+        method="robust",
+        seed=0,
+        ratio=0.128,
+        success=outcomes(3),
+    )
+    _, _, notes = baselines([results / "pih_baselines", tmp_path / "small"])
+    assert "spiral: no jobs on pih 0.128: left out there" in notes
+    assert "robust: no jobs on pih 0.385: left out there" in notes
     cmaes = tmp_path / "cmaes" / "robust0"
     derive(source, cmaes, method="robust", seed=0, optimizer="cmaes", success=outcomes(3))
     jobs, _ = job_table([results / "pih", tmp_path / "cmaes"])

@@ -181,7 +181,7 @@ def verdict(gains: int, losses: int, p: float, alpha: float = ALPHA) -> str:
     return "robust ahead" if gains > losses else "robust behind"
 
 
-def _paired(jobs: pd.DataFrame, cell: pd.DataFrame, ref: pd.DataFrame, trials) -> dict:
+def _paired(cell: pd.DataFrame, ref: pd.DataFrame, trials: dict) -> dict:
     """The method's jobs of one row (``cell``) against the robust DMP's (``ref``), pooled over
     the seeds both have: ``paired_seeds``, ``paired_trials``, ``gains``, ``losses``, ``p``."""
     row = f"{cell['task'].iloc[0]} {cell['chamfer_ratio'].iloc[0]:g}"
@@ -204,6 +204,20 @@ def _paired(jobs: pd.DataFrame, cell: pd.DataFrame, ref: pd.DataFrame, trials) -
         "losses": pooled["c"],
         "p": pooled["p"],
     }
+
+
+def _coverage(table: pd.DataFrame) -> list[str]:
+    """A note per method missing from some of the Table I rows that the table has."""
+    rows = list(dict.fromkeys(zip(table["task"], table["chamfer_ratio"], strict=True)))
+    notes = []
+    for method in _order(table["method"]):
+        has = table[table["method"] == method]
+        present = set(zip(has["task"], has["chamfer_ratio"], strict=True))
+        lacking = [r for r in rows if r not in present]
+        if lacking:
+            where = ", ".join(f"{t} {r:g}" for t, r in lacking)
+            notes.append(f"{method}: no jobs on {where}: left out there")
+    return notes
 
 
 def _order(methods) -> list[str]:
@@ -248,7 +262,7 @@ def baselines(paths) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
                 row.update(verdict="no robust DMP on this row")
                 notes.append(f"{task} {ratio:g}: no robust DMP job: {method} not tested")
             else:
-                row.update(_paired(jobs, cell, ref, trials))
+                row.update(_paired(cell, ref, trials))
                 row["verdict"] = verdict(row["gains"], row["losses"], row["p"])
                 alone = sorted(set(cell["seed"]) - set(ref["seed"]))
                 if alone:
@@ -257,8 +271,9 @@ def baselines(paths) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
                         "counted, not paired"
                     )
             rows.append(row)
-    columns = ["paired_seeds", "paired_trials", "gains", "losses", "p"]
     table = pd.DataFrame(rows)
+    notes += _coverage(table)
+    columns = ["paired_seeds", "paired_trials", "gains", "losses", "p"]
     for c in columns:
         if c not in table:
             table[c] = np.nan
