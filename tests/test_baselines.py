@@ -17,10 +17,12 @@ from mcexp.analysis import feedback
 from mcexp.analysis.baselines import (
     PairingError,
     baselines,
+    costs,
     job_table,
     main,
     steps_per_rollout,
     verdict,
+    verdict_lines,
 )
 from mcexp.analysis.stats import mcnemar
 from mcexp.core.dmp import DMP
@@ -173,6 +175,20 @@ def test_physics_steps_are_the_objectives_controls_times_the_rollouts(results):
     assert robust0["physics_steps"] == read_metrics(job).training.rollouts_simulated * tiny
     with pytest.raises(ValueError, match=r"whole multiple of physics\.timestep"):
         steps_per_rollout(2.0, 0.01, 0.003)
+
+
+def test_the_verdicts_in_words_and_the_costs_per_method(results):
+    table, _, _ = baselines([results / "pih", results / "pih_baselines", results / "pih_rl"])
+    words = verdict_lines(table)
+    spiral = table.set_index("method").loc["spiral"]
+    assert words.startswith("- **pih 0.385**: the robust DMP inserts 45/60; ")
+    assert f"ahead of spiral (21/60, {spiral['gains']:.0f}:{spiral['losses']:.0f}, p = " in words
+    assert "level with base (" in words and ": not significant)" in words
+    paid = costs(table).set_index("method")
+    assert paid.loc["robust", "over_robust"] == 1.0
+    steps = table.set_index("method")["physics_steps_per_job"]
+    assert paid.loc["spiral", "over_robust"] == pytest.approx(steps["spiral"] / steps["robust"])
+    assert paid.loc["ppo ×10", "wall_s_per_job"] == 1000.0 and paid.loc["ppo ×1", "rows"] == 1
 
 
 def test_the_table_names_methods_left_out_budgets_and_the_papers_numbers(results):
@@ -346,3 +362,24 @@ def test_the_warning_comes_when_the_failing_trials_pads_stop(source, tmp_path):
         assert feedback.auc(push[~ok, f], push[ok, f]) == feedback.auc(
             height[~ok, f], height[ok, f]
         )
+
+
+def test_the_early_warning_in_words():
+    early = pd.DataFrame(
+        {
+            "task": ["pih", "mmpih"],
+            "chamfer_ratio": [0.385, 0.128],
+            "method": ["base", "robust"],
+            "first_contact_s": [1.0, 0.5],
+            "tells_at_s": [1.25, np.nan],
+            "lead_s": [0.75, np.nan],
+            "r2_offset_then": [0.4, np.nan],
+        }
+    )
+    text = feedback.in_words(early)
+    assert text.startswith("Of 2 groups, 1 tell their failing trials apart")
+    assert (
+        "pih 0.385 base at 1.25 s (0.25 s after the first contact, 0.75 s before the end)" in text
+    )
+    assert "a fraction 0.40 of the variance" in text
+    assert "nothing to tell apart" in feedback.in_words(early.iloc[:0])

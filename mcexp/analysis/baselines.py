@@ -49,12 +49,16 @@ __all__ = [
     "PairingError",
     "baselines",
     "check_pairing",
+    "costs",
     "job_table",
     "main",
     "markdown",
     "method_label",
     "steps_per_rollout",
     "verdict",
+    "verdict_lines",
+    "verdict_text",
+    "view",
 ]
 
 REFERENCE = "robust"
@@ -320,6 +324,58 @@ def view(table: pd.DataFrame) -> pd.DataFrame:
             "paper (of 20)": [count(v) for v in table["paper_of_20"]],
         }
     )
+
+
+def verdict_lines(table: pd.DataFrame) -> str:
+    """The verdicts in words, one Markdown bullet per Table I row: the robust DMP's count,
+    then each method it is ahead of, level with or behind, with its count, gains:losses and
+    p."""
+    lines = []
+    for (task, ratio), row in table.groupby(["task", "chamfer_ratio"], sort=False):
+        ref = row[row["method"] == REFERENCE]
+        if ref.empty:
+            lines.append(f"- **{task} {ratio:g}**: no robust DMP job, nothing compared.")
+            continue
+        said = []
+        for _, r in row[row["method"] != REFERENCE].iterrows():
+            counts = f"{r['success']}/{r['trials']}, {r['gains']:.0f}:{r['losses']:.0f}"
+            if r["verdict"] == "level":
+                said.append(
+                    f"level with {r['method']} ({counts}, p = {_p(r['p'])}: not significant)"
+                )
+            elif r["verdict"] in ("robust ahead", "robust behind"):
+                word = "ahead of" if r["verdict"] == "robust ahead" else "behind"
+                said.append(f"{word} {r['method']} ({counts}, p = {_p(r['p'])})")
+        ref = ref.iloc[0]
+        lines.append(
+            f"- **{task} {ratio:g}**: the robust DMP inserts {ref['success']}/{ref['trials']}; "
+            + ("; ".join(said) if said else "no other method on this row")
+            + "."
+        )
+    return "\n".join(lines)
+
+
+def costs(table: pd.DataFrame) -> pd.DataFrame:
+    """Per method, over the Table I rows it has: the rows, the mean physics steps and wall
+    time per job, and its physics steps over the robust DMP's on the rows both have."""
+    rows = []
+    ref = table[table["method"] == REFERENCE].set_index(["task", "chamfer_ratio"])
+    for method, g in table.groupby("method", sort=False):
+        keyed = g.set_index(["task", "chamfer_ratio"])
+        common = keyed.index.intersection(ref.index)
+        steps = keyed.loc[common, "physics_steps_per_job"].sum()
+        rows.append(
+            {
+                "method": method,
+                "rows": len(g),
+                "physics_steps_per_job": g["physics_steps_per_job"].mean(),
+                "over_robust": steps / ref.loc[common, "physics_steps_per_job"].sum()
+                if len(common)
+                else np.nan,
+                "wall_s_per_job": g["wall_s_per_job"].mean(),
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def markdown(table: pd.DataFrame, notes: list[str]) -> str:

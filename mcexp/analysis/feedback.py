@@ -42,6 +42,7 @@ __all__ = [
     "SUMMARY",
     "auc",
     "earliest",
+    "in_words",
     "loo_r2",
     "measurements",
     "separation",
@@ -203,3 +204,26 @@ def summary(sep: pd.DataFrame, level: float = LEVEL) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows, columns=list(SUMMARY))
+
+
+def in_words(early: pd.DataFrame, level: float = LEVEL) -> str:
+    """:func:`summary`'s table in a paragraph: which groups tell their failing trials apart,
+    when (after the first contact, before the end), and how much of the hole's offset the
+    pads' positions then predict (the median over those groups)."""
+    if early.empty:
+        return "No row has a policy whose trials both succeed and fail: nothing to tell apart."
+    told = early.dropna(subset=["tells_at_s"])
+    if told.empty:
+        return f"No group's AUC stays at or above {level:g} before the end."
+    each = ", ".join(
+        f"{r.task} {r.chamfer_ratio:g} {r.method} at {r.tells_at_s:.2f} s "
+        f"({r.tells_at_s - r.first_contact_s:.2f} s after the first contact, "
+        f"{r.lead_s:.2f} s before the end)"
+        for r in told.itertuples()
+    )
+    return (
+        f"Of {len(early)} groups, {len(told)} tell their failing trials apart (AUC ≥ "
+        f"{level:g} from then to the end): {each}. At that moment a linear fit of the pads' "
+        f"positions predicts a fraction {told['r2_offset_then'].median():.2f} of the variance "
+        "of the hole's lateral offset (median over those groups; leave-one-out R²)."
+    )
