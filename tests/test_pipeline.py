@@ -221,6 +221,10 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read.add("results/fidelity")
         if "convergence()" in text:
             read.add("results/convergence")
+        if "baselines()" in text:
+            read.add("results/baselines")
+        if "validation()" in text:
+            read.add("results/validation")
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
         assert optional <= {"training"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
