@@ -241,6 +241,7 @@ stages:
       --out results/baselines
     deps:
       - mcexp/__init__.py
+      - mcexp/cli.py
       - mcexp/core
       - mcexp/experiment
       - mcexp/analysis
@@ -260,6 +261,7 @@ stages:
       --out results/validation
     deps:
       - mcexp/__init__.py
+      - mcexp/cli.py
       - mcexp/core
       - mcexp/sim
       - mcexp/experiment
