@@ -383,3 +383,14 @@ def test_the_early_warning_in_words():
     )
     assert "a fraction 0.40 of the variance" in text
     assert "nothing to tell apart" in feedback.in_words(early.iloc[:0])
+
+
+@pytest.mark.parametrize("command", ["baselines", "validation"])
+def test_an_unwritable_out_is_refused_before_any_work(command, results, tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    blocked = tmp_path / "file" / "out"
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([command, str(results / "pih"), "--out", str(blocked)])
+    assert exit_.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and f"--out {blocked}: cannot write in" in lines[0]
