@@ -70,7 +70,7 @@ def derive(
     config["method"]["name"], config["seed"] = method, seed
     config["task"]["name"], config["task"]["chamfer_ratio"] = task, ratio
     if budget is not None:
-        config["method"]["budget"] = budget
+        config.setdefault("rl", {})["budget"] = budget
     trials = source.trials if success is None else trials_table(success, dx_shift)
     m = source.metrics
     metrics = Metrics(

@@ -4,7 +4,7 @@ rows, on the same held-out trials.
 A method's job of a training seed is tested on the 20 held-out trials of ``(eval.seed,
 seed)``, whatever the method: the straight insertion, the spiral search, the base DMP, the
 robust DMP (the reference, PI-BB), the robust DMP with domain randomisation, a
-reinforcement-learning policy (``ppo ×1``, ``ppo ×10``: ``method.budget``, its physics-step
+reinforcement-learning policy (``ppo ×1``, ``ppo ×10``: ``rl.budget``, its physics-step
 budget as a multiple of a robust DMP job's) and the robust DMP trained by CMA-ES.  So every
 method is paired with the robust DMP trial by trial, seed by seed: the pairs are checked by
 the trials' hole offsets (a pair whose offsets differ is refused, one line naming the trial),
@@ -86,11 +86,11 @@ def steps_per_rollout(duration: float, dt: float, timestep: float) -> int:
 
 
 def method_label(method: str, optimizer: str | None, config) -> str:
-    """How the table names a job's method: ``ppo ×B`` by ``method.budget`` (``ppo_dr ×B``
+    """How the table names a job's method: ``ppo ×B`` by ``rl.budget`` (``ppo_dr ×B``
     where it trained in the proxy world), ``<method> (CMA-ES)`` for a DMP trained by CMA-ES,
     the method's name otherwise."""
     if method == "ppo":
-        budget = config.method.get("budget")
+        budget = config.get("rl", {}).get("budget")
         name = "ppo_dr" if str(config.get("world", {}).get("name", "sim")) == "proxy" else "ppo"
         return f"{name} ×{float(budget):g}" if budget is not None else name
     if optimizer == "cmaes":
