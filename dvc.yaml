@@ -295,6 +295,7 @@ stages:
   baselines:
     cmd: >-
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
+      results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
       --out results/baselines
     deps:
       - mcexp/__init__.py
@@ -307,6 +308,10 @@ stages:
       - results/pih_dr
       - results/mmpih_dr
       - results/cmaes
+      - results/pih_baselines
+      - results/mmpih_baselines
+      - results/pih_rl
+      - results/mmpih_rl
     outs:
       - results/baselines
   # Learning curves as success on each seed's fixed validation poses against the physics steps
@@ -314,8 +319,8 @@ stages:
   # validation); PPO's recorded curves join where its sweeps exist.
   validation:
     cmd: >-
-      mcexp validation results/pih results/mmpih results/cmaes --method robust
-      --out results/validation
+      mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
+      --method robust --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -327,6 +332,8 @@ stages:
       - results/pih
       - results/mmpih
       - results/cmaes
+      - results/pih_rl
+      - results/mmpih_rl
     outs:
       - results/validation
   # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
