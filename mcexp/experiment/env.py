@@ -82,9 +82,9 @@ MAX_STEP = 0.01
 moves its set-points by at most a few millimetres per step, so its controls replay unclipped."""
 
 DIVERGED_COST = 1e4
-"""The cost of a diverged episode: above every finite trial's cost in Table I's jobs (the worst
-failures cost about 1.6e4 only with the regularisation of wild weights; an action policy's
-failures cost 850–5000)."""
+"""The cost of a diverged episode: of the order of the costliest failures of Table I's jobs
+(a failed trial costs 850 to 16,000), so a diverging policy is never better off than a failing
+one by much, and rewards stay on the cost's scale."""
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _OBS_BOUND = 1e6
