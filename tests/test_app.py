@@ -21,9 +21,10 @@ from omegaconf import OmegaConf
 from mcexp.core.dmp import DMP
 from mcexp.experiment import checkpoint
 from mcexp.experiment import job as job_module
-from mcexp.experiment.app import CONF_DIR, precheck
 from mcexp.experiment.app import main as app_main
+from mcexp.experiment.app import precheck
 from mcexp.experiment.config import (
+    CONF_DIR,
     ConfigError,
     cost_params,
     criteria,
@@ -391,7 +392,10 @@ BAD = [
     (["+task=pih", "optimizer._target_=os.system"], "optimizer._target_='os.system': must be"),
     (["+task=pih", "budget.updates=0"], "budget.updates=0: must be an integer >= 1"),
     (["+task=pih", "optimizer=cmaes", "optimizer.elitist=true"], "optimizer.elitist: Key"),
-    (["+task=pih", "method=clever"], "unknown method 'clever'; accepted: base, robust, robust_dr"),
+    (
+        ["+task=pih", "method=clever"],
+        "unknown method 'clever'; accepted: base, ppo, robust, robust_dr, spiral, straight",
+    ),
     (["+task=pih", "world=mars"], "unknown world 'mars'; accepted: proxy, sim"),
     (["+task=pih", "world=proxy", "world.kc=1.5"], "world.kc=1.5: must be in [0, 1)"),
     (["+task=pih", "world=proxy", "world.latency=-1"], "world.latency=-1.0: must be >= 0"),

@@ -8,8 +8,8 @@ from hydra import compose, initialize_config_dir
 
 from mcexp import cli
 from mcexp.cli import COMMANDS
-from mcexp.experiment.app import CONF_DIR, precheck
-from mcexp.experiment.config import ConfigError
+from mcexp.experiment.app import precheck
+from mcexp.experiment.config import CONF_DIR, ConfigError
 from mcexp.experiment.job import run_job
 
 

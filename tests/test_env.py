@@ -11,8 +11,7 @@ from mcexp.core.dmp import DMP
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.experiment import env as envmod
 from mcexp.experiment.config import policy_dmp, pose_uncertainty
-from mcexp.experiment.evaluate import evaluate_trials, trial_poses
-from mcexp.experiment.job import proxy_trials
+from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.objective import Objective, trajectory_costs
 from mcexp.sim.success import judge
 

@@ -11,8 +11,7 @@ import pytest
 
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.experiment import rl
-from mcexp.experiment.app import compose_config
-from mcexp.experiment.config import ConfigError, policy_dmp, pose_uncertainty
+from mcexp.experiment.config import ConfigError, compose_config, policy_dmp, pose_uncertainty
 from mcexp.experiment.env import InsertionEnv
 from mcexp.experiment.evaluate import evaluate_trials, trial_poses
 from mcexp.experiment.job import run_job

@@ -24,12 +24,11 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
-from mcexp.experiment.config import ConfigError, register, validate
+from mcexp.experiment.config import CONF_DIR, ConfigError, register, validate
 from mcexp.experiment.jobfolder import unwritable
 
-__all__ = ["CONF_DIR", "compose_config", "main", "plan", "precheck"]
+__all__ = ["main", "plan", "precheck"]
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 _NO_JOB = {
     "--help",
     "-h",
@@ -98,13 +97,6 @@ def _split_args(argv: list[str]) -> tuple[list[str], bool, str | None, bool]:
         elif not arg.startswith("-"):
             overrides.append(arg)
     return overrides, multirun, config_dir, runs
-
-
-def compose_config(overrides) -> DictConfig:
-    """The app's config composed from ``overrides`` (Hydra's command-line syntax, e.g.
-    ``["+task=pih", "physics=uncalibrated"]``), as a job of the app would get it."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
 
 
 def _compose(overrides: list[str], config_dir: str | None) -> DictConfig:

@@ -32,11 +32,13 @@ import inspect
 import math
 import os
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.utils import instantiate
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -291,6 +293,18 @@ class Config:
     rl: RLConfig = field(default_factory=RLConfig)
     seed: int = 0
     study: str = "table1"  # which table of the report a job belongs to (set by experiments)
+
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+"""The app's config folder (``conf/``)."""
+
+
+def compose_config(overrides: Sequence[str]) -> DictConfig:
+    """The app's config composed from ``overrides`` (Hydra's command-line syntax, e.g.
+    ``["+task=pih", "physics=uncalibrated"]``), as a job of the app gets it."""
+    register()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
 
 
 def register() -> None:

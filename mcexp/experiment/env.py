@@ -61,6 +61,7 @@ from mcexp.core import costs, model
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.core.world import sample_physics, setpoint_noise
 from mcexp.experiment.config import (
+    compose_config,
     cost_params,
     criteria,
     policy_dmp,
@@ -93,8 +94,6 @@ _OBS_BOUND = 1e6
 
 def compose(task: str, overrides: Sequence[str] = ()) -> DictConfig:
     """The app's config of ``+task=task`` with ``overrides`` (Hydra's command-line syntax)."""
-    from mcexp.experiment.app import compose_config
-
     return compose_config([f"+task={task}", *overrides])
 
 

@@ -10,15 +10,19 @@ from __future__ import annotations
 import numpy as np
 
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
+from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
+from mcexp.experiment.config import pose_uncertainty, world_ranges
 from mcexp.experiment.objective import Objective
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.success import SuccessCriteria, entry_tilt, grasp_mode, judge
 
 __all__ = [
+    "PROXY_STREAM",
     "VALIDATION_SEED",
     "VALIDATION_TRIALS",
     "evaluate_policy",
     "evaluate_trials",
+    "proxy_trials",
     "trial_poses",
     "trial_rows",
     "validation_poses",
@@ -108,3 +112,19 @@ def trial_rows(
             }
         )
     return rows
+
+
+PROXY_STREAM = 1
+"""The proxy's draws come from ``default_rng([eval.seed, seed, PROXY_STREAM])``: independent of
+the trial poses (``[eval.seed, seed]``), so a trial has the same hole in both worlds."""
+
+
+def proxy_trials(cfg, geometry, timestep: float) -> tuple[np.ndarray, TrialPhysics, np.ndarray]:
+    """The proxy's test trials of ``(eval.seed, seed)``: hole poses ``(trials, 3)`` (the sim
+    trials moved by the run's camera bias), each trial's physics, and the bias ``(3,)``."""
+    unc, ranges = pose_uncertainty(cfg), world_ranges(cfg)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], unc, geometry, cfg.eval.trials)
+    rng = np.random.default_rng([cfg.eval.seed, cfg.seed, PROXY_STREAM])
+    bias = sample_bias(rng, ranges)
+    physics = sample_physics(rng, ranges, cfg.eval.trials, timestep)
+    return apply_bias(poses, bias, unc.lever(geometry)), physics, bias

@@ -37,7 +37,7 @@ from mcexp.core.costs import COMPONENTS, CostParams
 from mcexp.core.dmp import DMP
 from mcexp.core.spiral import SetPoints, spiral_for, spiral_setpoints
 from mcexp.core.uncertainty import sample_hole_poses
-from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
+from mcexp.core.world import TrialPhysics, sample_physics
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import (
     UNTRAINED,
@@ -51,7 +51,7 @@ from mcexp.experiment.config import (
     validate,
     world_ranges,
 )
-from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.jobfolder import (
     JobResult,
     load_training,
@@ -139,22 +139,6 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
-
-
-PROXY_STREAM = 1
-"""The proxy's draws come from ``default_rng([eval.seed, seed, PROXY_STREAM])``: independent of
-the trial poses (``[eval.seed, seed]``), so a trial has the same hole in both worlds."""
-
-
-def proxy_trials(cfg, geometry, timestep: float) -> tuple[np.ndarray, TrialPhysics, np.ndarray]:
-    """The proxy's test trials of ``(eval.seed, seed)``: hole poses ``(trials, 3)`` (the sim
-    trials moved by the run's camera bias), each trial's physics, and the bias ``(3,)``."""
-    unc, ranges = pose_uncertainty(cfg), world_ranges(cfg)
-    poses = trial_poses([cfg.eval.seed, cfg.seed], unc, geometry, cfg.eval.trials)
-    rng = np.random.default_rng([cfg.eval.seed, cfg.seed, PROXY_STREAM])
-    bias = sample_bias(rng, ranges)
-    physics = sample_physics(rng, ranges, cfg.eval.trials, timestep)
-    return apply_bias(poses, bias, unc.lever(geometry)), physics, bias
 
 
 def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = False):

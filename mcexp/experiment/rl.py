@@ -43,7 +43,13 @@ from mcexp.experiment.config import (
     validate,
 )
 from mcexp.experiment.env import InsertionEnv, running_costs
-from mcexp.experiment.evaluate import evaluate_trials, trial_poses, trial_rows, validation_poses
+from mcexp.experiment.evaluate import (
+    evaluate_trials,
+    proxy_trials,
+    trial_poses,
+    trial_rows,
+    validation_poses,
+)
 from mcexp.experiment.jobfolder import read_metrics, write_rl_job
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.provenance import git_commit
@@ -271,8 +277,6 @@ def _train(cfg: DictConfig, threads: int):
 def _tested(cfg: DictConfig, env: InsertionEnv, act) -> tuple[list[dict], list[dict] | None]:
     """The policy on the job's paired test trials (with the straight insertion's outcome on
     each, as every job records) and, with ``world=proxy``, on the proxy's trials."""
-    from mcexp.experiment.job import proxy_trials
-
     params = env.scene.params
     poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), params, cfg.eval.trials)
     episodes = run_episodes(env, act, poses)

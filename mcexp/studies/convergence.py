@@ -35,8 +35,7 @@ import numpy as np
 import pandas as pd
 
 from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty
-from mcexp.experiment.evaluate import evaluate_trials, trial_poses
-from mcexp.experiment.job import proxy_trials
+from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,

@@ -45,8 +45,7 @@ from mcexp.experiment.config import (
     pose_uncertainty,
     world_ranges,
 )
-from mcexp.experiment.evaluate import evaluate_policy, evaluate_trials, trial_poses
-from mcexp.experiment.job import proxy_trials
+from mcexp.experiment.evaluate import evaluate_policy, evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.jobfolder import (
     check_out,
     find_jobs,
