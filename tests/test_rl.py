@@ -13,7 +13,7 @@ from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.experiment import rl
 from mcexp.experiment.config import ConfigError, compose_config, policy_dmp, pose_uncertainty
 from mcexp.experiment.env import InsertionEnv
-from mcexp.experiment.evaluate import evaluate_trials, trial_poses
+from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.job import run_job
 from mcexp.experiment.jobfolder import read_curve, read_metrics, read_rl_policy, read_trials
 from mcexp.experiment.objective import Objective
@@ -138,6 +138,23 @@ def test_training_is_deterministic_under_its_seed(tiny_job, tmp_path, monkeypatc
     run_job(cfg, tmp_path / "again")
     assert read_trials(tmp_path / "again").equals(read_trials(out))
     assert read_curve(tmp_path / "again").equals(read_curve(out))
+
+
+def test_in_the_proxy_world_it_trains_on_drawn_physics_and_tests_in_both_worlds(
+    tmp_path, monkeypatch
+):
+    original = rl.validation_poses
+    monkeypatch.setattr(rl, "validation_poses", lambda s, u, g: original(s, u, g, 1))
+    cfg = compose_config([*TINY, "world=proxy", "rl.episodes=1", "rl.curve_points=1"])
+    metrics = run_job(cfg, tmp_path / "job")
+    sim, proxy = read_trials(tmp_path / "job"), read_trials(tmp_path / "job", "proxy")
+    assert metrics.identity.world == "proxy" and len(proxy) == len(sim) == 3
+    assert metrics.evaluation.success_proxy == int(proxy.success.sum())
+    env = InsertionEnv(cfg=cfg)
+    poses, physics, _ = proxy_trials(cfg, env.scene.params, env.scene.params.timestep)
+    np.testing.assert_allclose(proxy.latency_steps, physics.latency)  # each trial's physics
+    np.testing.assert_allclose(proxy[["dx_mm", "dy_mm"]].to_numpy(), poses[:, :2] * 1e3)
+    env.close()
 
 
 def test_a_finished_job_is_skipped(tiny_job, monkeypatch):
