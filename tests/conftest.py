@@ -36,6 +36,10 @@ EXPERIMENTS = (
     "stability",
     "pih_uncalibrated",
     "mmpih_uncalibrated",
+    "pih_baselines",
+    "mmpih_baselines",
+    "pih_rl",
+    "mmpih_rl",
 )
 NO_MUJOCO = "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
 """Python that makes MuJoCo and dm_control unimportable in a fresh interpreter."""
@@ -205,12 +209,31 @@ SMALL = {
 """The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
 
 
+TINY_RL = [
+    "rl.episodes=1",
+    "rl.n_envs=2",
+    "rl.n_steps=15",
+    "rl.batch_size=30",
+    "rl.n_epochs=1",
+    "rl.curve_points=1",
+]
+"""The tiny size of a PPO sweep, which also runs one job only: its first row and seed."""
+
+
+def _tiny_sweep(words: list[str]) -> list[str]:
+    if "method=ppo" not in words:
+        return [*words, *TINY]
+    first = ("seed=", "task.chamfer_ratio=")
+    return [w.split(",")[0] if w.startswith(first) else w for w in words] + TINY + TINY_RL
+
+
 def run_stage(stage: str, root: Path) -> None:
     """A dvc stage at a tiny size in this process: its sweeps through :func:`mcexp_sweep`
-    with :data:`TINY`, its study commands through :func:`mcexp_command` with :data:`SMALL`."""
+    with :data:`TINY` (and a PPO sweep one job with :data:`TINY_RL`), its study commands
+    through :func:`mcexp_command` with :data:`SMALL`."""
     for words in stage_commands(stage, root):
         if words[:3] == ["python", "-m", "mcexp"]:
-            mcexp_sweep([*words[3:], *TINY])
+            mcexp_sweep(_tiny_sweep(words[3:]))
         else:
             assert words[0] == "mcexp", words
             mcexp_command([*words[1:], *SMALL.get(words[1], [])])
@@ -229,7 +252,7 @@ def build_report(results: Path) -> None:
     """The report of the tiny results' experiments into ``results/report``, run in a fresh
     interpreter with MuJoCo and dm_control made unimportable: it reads files, nothing is
     simulated again."""
-    table1 = [s for s in EXPERIMENTS if not s.endswith("_uncalibrated")]
+    table1 = [s for s in EXPERIMENTS if not s.endswith(("_uncalibrated", "_baselines", "_rl"))]
     args = (
         [f"{results}/{s}" for s in table1]
         + ["--maps", f"{results}/maps", "--transfer", f"{results}/transfer"]

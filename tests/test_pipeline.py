@@ -33,6 +33,8 @@ SWEEPS = {
     "mmpih_uncalibrated": 4,
     "pih_baselines": 18,
     "mmpih_baselines": 12,
+    "pih_rl": 9,  # (the tiny pipeline runs only the first: conftest.TINY_RL)
+    "mmpih_rl": 6,
 }
 
 
@@ -180,8 +182,9 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
         for suffix in (".png", ".svg"):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
-    # for their strategy alone)
-    reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith("_uncalibrated"))
+    # for their strategy alone; the baselines are the baselines table's)
+    unread = ("_uncalibrated", "_baselines", "_rl")
+    reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith(unread))
     assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
 
