@@ -316,11 +316,11 @@ stages:
       - results/baselines
   # Learning curves as success on each seed's fixed validation poses against the physics steps
   # simulated: every update's incumbent of the robust PI-BB and CMA-ES jobs replayed (mcexp
-  # validation); PPO's recorded curves join where its sweeps exist.
+  # validation) and PPO's curves as its jobs recorded them.
   validation:
     cmd: >-
       mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
-      --method robust --out results/validation
+      --method robust --method ppo --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
