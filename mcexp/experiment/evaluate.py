@@ -8,11 +8,13 @@ policy evaluated with that seed: base and robust DMPs face identical trials.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
 from mcexp.experiment.config import pose_uncertainty, world_ranges
 from mcexp.experiment.objective import Objective
+from mcexp.experiment.result import Evaluation
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.success import SuccessCriteria, entry_tilt, grasp_mode, judge
 
@@ -22,6 +24,7 @@ __all__ = [
     "VALIDATION_TRIALS",
     "evaluate_policy",
     "evaluate_trials",
+    "evaluation_metrics",
     "proxy_trials",
     "trial_poses",
     "trial_rows",
@@ -128,3 +131,22 @@ def proxy_trials(cfg, geometry, timestep: float) -> tuple[np.ndarray, TrialPhysi
     bias = sample_bias(rng, ranges)
     physics = sample_physics(rng, ranges, cfg.eval.trials, timestep)
     return apply_bias(poses, bias, unc.lever(geometry)), physics, bias
+
+
+def evaluation_metrics(rows: list[dict], proxy_rows: list[dict] | None) -> Evaluation:
+    """The metrics of the test trials (``rows``, and ``proxy_rows`` in the proxy world)."""
+    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
+    tilts = [r["entry_tilt_deg"] for r in rows]
+    return Evaluation(
+        success=int(sum(r["success"] for r in rows)),
+        trials=len(rows),
+        reasons={str(k): int(v) for k, v in reasons.items()},
+        success_proxy=None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
+        success_straight=int(sum(r["straight_success"] for r in rows)),
+        median_entry_tilt_deg=float(np.nanmedian(np.abs(tilts)))
+        if np.any(np.isfinite(tilts))
+        else None,
+        crossed_fraction=float(np.mean([r["crossed_fraction"] for r in rows])),
+        max_rotation_deg=float(np.max([r["max_rotation_deg"] for r in rows])),
+        mean_squeeze_N=float(np.mean([r["mean_squeeze_N"] for r in rows])),
+    )

@@ -25,7 +25,6 @@ import json
 import logging
 import time
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +50,12 @@ from mcexp.experiment.config import (
     validate,
     world_ranges,
 )
-from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
+from mcexp.experiment.evaluate import (
+    evaluate_trials,
+    evaluation_metrics,
+    proxy_trials,
+    trial_poses,
+)
 from mcexp.experiment.jobfolder import (
     JobResult,
     load_training,
@@ -61,9 +65,8 @@ from mcexp.experiment.jobfolder import (
     write_config,
 )
 from mcexp.experiment.objective import Objective
-from mcexp.experiment.provenance import git_commit
+from mcexp.experiment.provenance import git_commit, versions
 from mcexp.experiment.result import (
-    Evaluation,
     Identity,
     Metrics,
     Policy,
@@ -129,16 +132,6 @@ def _resume(out: Path, digest: str) -> tuple[TrainState, float] | None:
     except (checkpoint.CheckpointError, KeyError, TypeError) as err:
         log.warning("unusable checkpoint in %s (%s): starting afresh", out, err)
         return None
-
-
-def _versions() -> dict:
-    out = {}
-    for name in _PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
 
 
 def _evaluate(cfg, scene, sim, dmp, theta, goal, cost, out: Path, proxy: bool = False):
@@ -356,25 +349,6 @@ def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState | None, theta) 
     )
 
 
-def _evaluation(rows: list[dict], proxy_rows: list[dict] | None) -> Evaluation:
-    """The metrics of the test trials (``rows``, and ``proxy_rows`` in the proxy world)."""
-    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
-    tilts = [r["entry_tilt_deg"] for r in rows]
-    return Evaluation(
-        success=int(sum(r["success"] for r in rows)),
-        trials=len(rows),
-        reasons={str(k): int(v) for k, v in reasons.items()},
-        success_proxy=None if proxy_rows is None else int(sum(r["success"] for r in proxy_rows)),
-        success_straight=int(sum(r["straight_success"] for r in rows)),
-        median_entry_tilt_deg=float(np.nanmedian(np.abs(tilts)))
-        if np.any(np.isfinite(tilts))
-        else None,
-        crossed_fraction=float(np.mean([r["crossed_fraction"] for r in rows])),
-        max_rotation_deg=float(np.max([r["max_rotation_deg"] for r in rows])),
-        mean_squeeze_N=float(np.mean([r["mean_squeeze_N"] for r in rows])),
-    )
-
-
 def _training(cfg, state: TrainState, objective: Objective, theta, tested: int) -> Training:
     """The learning curve's summary, the incumbent's cost and the rollouts spent (``tested``:
     the test rollouts)."""
@@ -443,9 +417,11 @@ def job_metrics(cfg, setup: Setup, state, objective, theta, rows, proxy_rows, in
             exploration_mm=o.sigma * 1e3 if trained else None,
             elitist=bool(name == "pibb" and o.elitist) if trained else None,
         ),
-        evaluation=_evaluation(rows, proxy_rows),
+        evaluation=evaluation_metrics(rows, proxy_rows),
         training=_training(cfg, state, objective, theta, tested) if trained else _untrained(tested),
-        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=git_commit()),
+        run=Run(
+            **info, finished_at=time.time(), versions=versions(_PACKAGES), git_commit=git_commit()
+        ),
     )
 
 

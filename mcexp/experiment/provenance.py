@@ -9,9 +9,10 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
+from importlib import metadata
 from pathlib import Path
 
-__all__ = ["git_commit", "machine", "made_by"]
+__all__ = ["git_commit", "machine", "made_by", "versions"]
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -34,3 +35,14 @@ def machine() -> str:
 def made_by(command: str) -> str:
     """One line for a figure: ``command · commit abc1234 · 2-core x86_64 machine``."""
     return f"{command} · commit {git_commit(short=True) or 'unknown'} · {machine()}"
+
+
+def versions(packages) -> dict[str, str | None]:
+    """The installed version of each of ``packages`` (None where one is not installed)."""
+    out = {}
+    for name in packages:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out

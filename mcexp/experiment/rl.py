@@ -28,7 +28,6 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +44,7 @@ from mcexp.experiment.config import (
 from mcexp.experiment.env import InsertionEnv, running_costs
 from mcexp.experiment.evaluate import (
     evaluate_trials,
+    evaluation_metrics,
     proxy_trials,
     trial_poses,
     trial_rows,
@@ -52,8 +52,8 @@ from mcexp.experiment.evaluate import (
 )
 from mcexp.experiment.jobfolder import read_metrics, write_rl_job
 from mcexp.experiment.objective import Objective
-from mcexp.experiment.provenance import git_commit
-from mcexp.experiment.result import Evaluation, Identity, Metrics, Run, Setting, Training
+from mcexp.experiment.provenance import git_commit, versions
+from mcexp.experiment.result import Identity, Metrics, Run, Setting, Training
 
 __all__ = ["Episodes", "SavedPolicy", "physics_budget", "run_episodes", "run_rl_job"]
 
@@ -298,8 +298,6 @@ def _tested(cfg: DictConfig, env: InsertionEnv, act) -> tuple[list[dict], list[d
 
 
 def _metrics(cfg, curve, counter, rows, proxy_rows, info) -> Metrics:
-    reasons = pd.Series([r["reason"] for r in rows]).value_counts().to_dict()
-    tilts = [r["entry_tilt_deg"] for r in rows]
     tested = len(rows) + (len(proxy_rows) if proxy_rows else 0)
     costs = [row["mean_total"] for row in curve if row["mean_total"] is not None]
     start, final = (costs[0], costs[-1]) if costs else (None, None)
@@ -323,21 +321,7 @@ def _metrics(cfg, curve, counter, rows, proxy_rows, info) -> Metrics:
             exploration_mm=float(cfg.rl.max_step * np.exp(cfg.rl.log_std_init) * 1e3),
             elitist=None,
         ),
-        evaluation=Evaluation(
-            success=int(sum(r["success"] for r in rows)),
-            trials=len(rows),
-            reasons={str(k): int(v) for k, v in reasons.items()},
-            success_proxy=None
-            if proxy_rows is None
-            else int(sum(r["success"] for r in proxy_rows)),
-            success_straight=int(sum(r["straight_success"] for r in rows)),
-            median_entry_tilt_deg=float(np.nanmedian(np.abs(tilts)))
-            if np.any(np.isfinite(tilts))
-            else None,
-            crossed_fraction=float(np.mean([r["crossed_fraction"] for r in rows])),
-            max_rotation_deg=float(np.max([r["max_rotation_deg"] for r in rows])),
-            mean_squeeze_N=float(np.mean([r["mean_squeeze_N"] for r in rows])),
-        ),
+        evaluation=evaluation_metrics(rows, proxy_rows),
         training=Training(
             final_cost={"total": float(np.mean([r["cost"] for r in rows]))},
             start_cost=start,
@@ -350,21 +334,13 @@ def _metrics(cfg, curve, counter, rows, proxy_rows, info) -> Metrics:
             rollouts_simulated=int(counter.episodes + tested),
             diverged_rollouts=int(counter.diverged),
         ),
-        run=Run(**info, finished_at=time.time(), versions=_versions(), git_commit=git_commit()),
+        run=Run(
+            **info, finished_at=time.time(), versions=versions(_PACKAGES), git_commit=git_commit()
+        ),
     )
 
 
 _PACKAGES = ("mcexp", "mujoco", "numpy", "gymnasium", "stable-baselines3", "torch")
-
-
-def _versions() -> dict:
-    out = {}
-    for name in _PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
 
 
 def _weights(model, normalizer) -> dict[str, np.ndarray]:
