@@ -218,49 +218,108 @@ def test_episodes_are_the_reference_mj_step_loops_on_table1_trials(env):
     assert 0 < expected.success.sum() < 8  # both outcomes occur, so the comparison can tell
 
 
-def test_a_batch_steps_as_its_environments_alone_on_threads_or_not(env):
-    """:func:`advance_all` over replicas, with a pool of two threads and without one, gives
-    every environment the states it has stepped alone."""
-    from concurrent.futures import ThreadPoolExecutor
+def _alone(e, poses, actions) -> list[np.ndarray]:
+    """Each pose's states after ``actions[i]``, ``e`` stepped alone."""
+    out = []
+    for pose, acts in zip(poses, actions, strict=True):
+        e.reset(options={"hole": pose})
+        for a in acts:
+            e.step(a)
+        out.append(e._state[: len(acts) * e.substeps].copy())
+    return out
 
-    batch = env.replicas(3)
-    assert batch[0] is env and batch[1].scene is env.scene and batch[1].sim is env.sim
+
+def test_a_batch_steps_as_its_environments_alone_on_threads_or_not(env):
+    """:func:`advance_all` over replicas gives every environment the states it has stepped
+    alone: one after another for environments that carry their warm start (a stepper given or
+    not), and in one call on a :class:`Stepper` of one or two threads for those that start
+    each step from zero."""
     actions = np.random.default_rng(7).uniform(-0.5, 0.5, (3, 12, 4))
     poses = [np.array([0.002 * i, 0.0, 0.01 * i]) for i in range(3)]
-    alone = []
-    for i in range(3):
-        env.reset(options={"hole": poses[i]})
-        for a in actions[i]:
-            env.step(a)
-        alone.append(env._state[: 12 * env.substeps].copy())
-    for pool in (None, ThreadPoolExecutor(2)):
-        for e, pose in zip(batch, poses, strict=True):
-            e.reset(options={"hole": pose})
-        for t in range(12):
-            assert envmod.advance_all(batch, actions[:, t], pool) == [False] * 3
-        for e, expected in zip(batch, alone, strict=True):
-            np.testing.assert_array_equal(e._state[: 12 * e.substeps], expected)
+    zero = envmod.InsertionEnv("pih", ROW, carry_warm_start=False)
+    for e, steppers in (
+        (env, (None, envmod.Stepper(2))),
+        (zero, (None, *map(envmod.Stepper, (1, 2)))),
+    ):
+        batch = e.replicas(3)
+        assert batch[0] is e and batch[1].scene is e.scene and batch[1].sim is e.sim
+        alone = _alone(e, poses, actions)
+        for stepper in steppers:
+            for twin, pose in zip(batch, poses, strict=True):
+                twin.reset(options={"hole": pose})
+            for t in range(12):
+                assert envmod.advance_all(batch, actions[:, t], stepper) == [False] * 3
+            for twin, expected in zip(batch, alone, strict=True):
+                np.testing.assert_array_equal(twin._state[: 12 * twin.substeps], expected)
+    # the zero start is a different (and equally converged) stepping from the carried one
+    assert not np.array_equal(alone[0], _alone(env, poses[:1], actions[:1])[0])
+    with pytest.raises(ValueError, match="carry their warm start"):
+        envmod.Stepper(1).simulate(env.replicas(2))
     with pytest.raises(ValueError, match="appears twice"):
         envmod.advance_all([env, env], np.zeros((2, 4)))
     with pytest.raises(ValueError, match=r"must be \(3, 4\)"):
         envmod.advance_all(batch, np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="threads=0: must be at least 1"):
+        envmod.Stepper(0)
+    zero.close()
+
+
+def test_zero_warm_start_episodes_end_as_the_reference_loops_on_table1_trials(env):
+    """Episodes stepped in one call a policy step from a zero warm start (how PPO trains and
+    is tested) against the reference ``mj_step`` loop (the warm start carried through): on 20
+    Table I trials of seed 0 under a DMP with some weights and 8 of seed 1 under the straight
+    insertion, every outcome and reason is the same, and the object ends within 0.5 mm and
+    0.05° of the reference's pose."""
+    from mcexp.experiment.rl import run_episodes
+
+    e = envmod.InsertionEnv("pih", ROW, carry_warm_start=False)
+    dmp = policy_dmp(e.cfg)
+    goal = e.scene.insertion_goal().ravel()
+    rng = np.random.default_rng(0)
+    cases = [
+        ([2024, 0], 20, rng.normal(0.0, 0.02, dmp.shape)),
+        ([2024, 1], 8, np.zeros(dmp.shape)),
+    ]
+    outcomes = []
+    with envmod.Stepper(2) as stepper:
+        for entropy, n, theta in cases:
+            poses = trial_poses(entropy, pose_uncertainty(e.cfg), e.scene.params, n)
+            controls = Objective(e.sim, dmp, poses, goal).controls(theta[None])[0]
+            reference = e.sim.rollout_reference(
+                np.broadcast_to(controls, (n, *controls.shape)), poses
+            )
+            expected = judge(reference, e.scene.params)
+            actions = _dmp_actions(e, dmp, theta)
+
+            def act(obs, actions=actions):
+                k = round(float(obs[0, 15]) * e.horizon)  # every episode is at step k
+                return np.broadcast_to(actions[k], (len(obs), 4))
+
+            got = run_episodes(e, act, poses, stepper=stepper).trajectories
+            judged = judge(got, e.scene.params)
+            np.testing.assert_array_equal(judged.success, expected.success)
+            np.testing.assert_array_equal(judged.reason, expected.reason)
+            gap = np.abs(got.z[:, -1] - reference.z[:, -1])
+            assert gap[:, :2].max() < 5e-4 and np.rad2deg(gap[:, 2].max()) < 0.05
+            assert not np.array_equal(got.state, reference.state)  # not the same bits
+            outcomes.extend(expected.success)
+    assert 0 < sum(outcomes) < len(outcomes)  # both outcomes occur, so the comparison can tell
+    e.close()
 
 
 def test_episodes_stepped_together_are_the_episodes_stepped_alone():
     """:func:`mcexp.experiment.rl.run_episodes` (every pose's episode in lockstep, the policy
     acting on the batch) against the same policy's episodes one at a time."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from mcexp.experiment.rl import run_episodes
 
-    e = envmod.InsertionEnv("pih", ROW, residual=True)
+    e = envmod.InsertionEnv("pih", ROW, residual=True, carry_warm_start=False)
     poses = trial_poses([2024, 0], pose_uncertainty(e.cfg), e.scene.params, 3)
 
     def act(obs):  # a feedback policy: the action depends on what is observed
         return np.clip(np.tanh(np.atleast_2d(obs)[:, 4:8] * 30.0), -1, 1) * 0.2
 
-    with ThreadPoolExecutor(2) as pool:
-        together = run_episodes(e, act, poses, pool=pool)
+    with envmod.Stepper(2) as stepper:
+        together = run_episodes(e, act, poses, stepper=stepper)
     for i, pose in enumerate(poses):
         obs, _ = e.reset(options={"hole": pose})
         total, done = 0.0, False

@@ -169,13 +169,17 @@ def test_a_finished_job_is_skipped(tiny_job, monkeypatch):
 
 def test_the_batched_vector_env_steps_as_the_environments_one_by_one():
     """Each environment's observations, rewards, ends and resets, with the batch's costs
-    priced at once, against the same environments stepped alone (seeds ``seed + i``)."""
+    priced at once and their physics in one call, against the same environments stepped
+    alone (seeds ``seed + i``)."""
+    from mcexp.experiment.env import Stepper
+
     cfg = compose_config(TINY)
     _, _, _, _, _ = rl._sb3()
     from stable_baselines3.common.vec_env import VecEnv
 
-    batch = rl._batched(VecEnv)([InsertionEnv(cfg=cfg, residual=True) for _ in range(3)])
-    alone = [InsertionEnv(cfg=cfg, residual=True) for _ in range(3)]
+    stepper = Stepper(2)
+    batch = rl._batched(VecEnv)(rl._make_env(cfg).replicas(3), stepper)
+    alone = [rl._make_env(cfg) for _ in range(3)]
     batch.seed(7)
     obs = batch.reset()
     expected = [e.reset(seed=7 + i)[0] for i, e in enumerate(alone)]
@@ -192,6 +196,7 @@ def test_the_batched_vector_env_steps_as_the_environments_one_by_one():
             np.testing.assert_array_equal(obs[i], o)
             assert rewards[i] == np.float32(r) and dones[i] == done
     batch.close()
+    stepper.close()
 
 
 def test_episodes_draw_from_the_environments_generator():

@@ -42,12 +42,22 @@ composed from the same ``conf/`` as every job, so the environment is the job's s
   :class:`~mcexp.sim.rollout.Trajectories` are :attr:`InsertionEnv.trajectories`.
 
 Stepping: a policy step's ``policy.dt / timestep`` physics steps are one ``mujoco.rollout``
-call on the episode's own ``MjData``, which carries MuJoCo's warm start from one call to the
-next, so an episode on a DMP's controls is the batched rollout's trial and the reference
-``mj_step`` loop's (:meth:`~mcexp.sim.rollout.Simulator.rollout_reference`), step for step (a
-test checks both on Table I trials).  :func:`advance_all` steps a batch of environments
-(replicas of one, :meth:`InsertionEnv.replicas`) at once: their physics on a pool of threads
-(the rollout releases Python's lock), their running costs in one call of the batched cost.
+call on the episode's own ``MjData``, which carries MuJoCo's warm start (the constraint
+solver's first guess, the last step's accelerations) from one call to the next, so an episode
+on a DMP's controls is the batched rollout's trial and the reference ``mj_step`` loop's
+(:meth:`~mcexp.sim.rollout.Simulator.rollout_reference`), step for step (a test checks both on
+Table I trials).
+
+A batch of environments (replicas of one, :meth:`InsertionEnv.replicas`) steps at once with
+:func:`advance_all`, its running costs priced in one call of the batched cost
+(:func:`running_costs`).  With ``carry_warm_start=False`` every policy step's physics starts
+from a zero warm start instead, which MuJoCo's rollout can take per trajectory but cannot hand
+back, so that the whole batch's physics is **one** ``mujoco.rollout`` call on a
+:class:`Stepper`'s threads, with the states each environment gets stepped alone, whatever the
+threads.  The solver converges from either start to its tolerance, so such an episode differs
+from the exact one by the solver's tolerance, not in outcome: a test checks the outcomes and
+the final poses against the reference loop on Table I trials.  PPO trains and is tested this
+way (:mod:`mcexp.experiment.rl`).
 
 An action outside ``[−1, 1]⁴`` or not finite is refused (``ValueError``), not clipped: a
 learner's actions are clipped to the action space before they reach the environment (as
@@ -58,7 +68,6 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from concurrent.futures import Executor
 from typing import ClassVar
 
 import gymnasium as gym
@@ -89,6 +98,7 @@ __all__ = [
     "ENV_IDS",
     "MAX_STEP",
     "InsertionEnv",
+    "Stepper",
     "advance_all",
     "compose",
     "running_costs",
@@ -126,6 +136,9 @@ class InsertionEnv(gym.Env):
         cfg: a composed config instead of ``task`` and ``overrides``.
         residual: actions are offsets from the straight insertion's set-points.
         max_step: metres at ``|a| = 1``: per policy step, or of offset with ``residual``.
+        carry_warm_start: carry MuJoCo's warm start from one policy step to the next (the
+            batched rollout's trial, bit for bit); ``False``: start each policy step's physics
+            from a zero warm start, so that a batch steps in one call (:func:`advance_all`).
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -138,6 +151,7 @@ class InsertionEnv(gym.Env):
         cfg: DictConfig | None = None,
         residual: bool = False,
         max_step: float = MAX_STEP,
+        carry_warm_start: bool = True,
     ):
         if not (np.isfinite(max_step) and max_step > 0):
             raise ValueError(f"max_step={max_step!r}: must be a positive number of metres")
@@ -153,6 +167,7 @@ class InsertionEnv(gym.Env):
         self.straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)  # (horizon + 1, 4)
         self.horizon = self.straight.shape[0] - 1
         self.residual, self.max_step = bool(residual), float(max_step)
+        self.carry_warm_start = bool(carry_warm_start)
         self.uncertainty = pose_uncertainty(self.cfg)
         self.proxy = self.cfg.world.name == "proxy"
         self.ranges = world_ranges(self.cfg)
@@ -279,14 +294,17 @@ class InsertionEnv(gym.Env):
 
     def _simulate(self) -> None:
         """The step's physics steps: one ``mujoco.rollout`` call from the last state, on the
-        episode's own data and its warm start (the GIL is released while it runs)."""
+        episode's own data, from its warm start or from zero (``carry_warm_start``)."""
         j0, j1 = self.k * self.substeps, (self.k + 1) * self.substeps
-        start = self._start if j0 == 0 else self._state[j0 - 1 : j0]
-        np.copyto(self._warm[0], self._data.qacc_warmstart)
+        start = self._start[0] if j0 == 0 else self._state[j0 - 1]
+        if self.carry_warm_start:
+            np.copyto(self._warm[0], self._data.qacc_warmstart)
+        else:
+            self._warm.fill(0.0)
         self._stepper.rollout(
             self._models,
             self._datas,
-            start,
+            start[None],
             self._applied[None, j0:j1],
             control_spec=_CTRL,
             skip_checks=True,
@@ -383,11 +401,84 @@ class InsertionEnv(gym.Env):
         super().close()
 
 
-def advance_all(envs: Sequence[InsertionEnv], actions, pool: Executor | None = None) -> list[bool]:
+class Stepper:
+    """The physics of a batch of environments' policy step in **one** ``mujoco.rollout`` call:
+    every environment's model, its last state and its step's set-points, from a zero warm
+    start (the environments' ``carry_warm_start=False``), on ``threads`` threads of MuJoCo's
+    own pool.  The trajectories do not depend on the threads or on the batch: each is the one
+    its environment steps alone.  A context manager; :meth:`close` ends its threads."""
+
+    def __init__(self, threads: int = 1):
+        if int(threads) < 1:
+            raise ValueError(f"threads={threads!r}: must be at least 1")
+        self.threads = int(threads)
+        self._rollout = mj_rollout.Rollout(nthread=0 if self.threads == 1 else self.threads)
+        self._datas: list[mujoco.MjData] = []
+        self._sizes: tuple | None = None
+
+    def simulate(self, envs: Sequence[InsertionEnv]) -> None:
+        """Fill each environment's states and sensor data of its step (after ``_begin``)."""
+        first = envs[0]
+        if any(e.carry_warm_start for e in envs):
+            raise ValueError("Stepper: the environments carry their warm start (step them alone)")
+        sizes = {_sizes(e) for e in envs}
+        if len(sizes) != 1:
+            raise ValueError("Stepper: the environments' models differ in size (not replicas)")
+        if sizes != {self._sizes}:
+            self._sizes = next(iter(sizes))
+            self._datas = [mujoco.MjData(first._model) for _ in range(self.threads)]
+        s, b, m = first.substeps, len(envs), first._model
+        start = np.empty((b, first._start.shape[1]))
+        controls = np.empty((b, s, m.nu))
+        for i, e in enumerate(envs):
+            j0 = e.k * s
+            start[i] = e._start[0] if j0 == 0 else e._state[j0 - 1]
+            controls[i] = e._applied[j0 : j0 + s]
+        state = np.empty((b, s, start.shape[1]))
+        sensors = np.empty((b, s, m.nsensordata))
+        self._rollout.rollout(
+            [e._model for e in envs],
+            self._datas,
+            start,
+            controls,
+            control_spec=_CTRL,
+            skip_checks=True,
+            nstep=s,
+            initial_warmstart=np.zeros((b, m.nv)),
+            state=state,
+            sensordata=sensors,
+            chunk_size=None,
+        )
+        for i, e in enumerate(envs):
+            j0 = e.k * s
+            e._state[j0 : j0 + s] = state[i]
+            e._sensors[j0 : j0 + s] = sensors[i]
+
+    def close(self) -> None:
+        self._rollout.close()
+
+    def __enter__(self) -> Stepper:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _sizes(e: InsertionEnv) -> tuple:
+    if e._data is None:
+        raise RuntimeError("step() before reset()")
+    m = e._model
+    return (e.substeps, m.nq, m.nv, m.nu, m.na, m.nsensordata, e._start.shape[1])
+
+
+def advance_all(
+    envs: Sequence[InsertionEnv], actions, stepper: Stepper | None = None
+) -> list[bool]:
     """:meth:`InsertionEnv.advance` for every environment with its row of ``actions``: each
-    one's set-points first, then their physics, on ``pool``'s threads in as many contiguous
-    groups as it has workers (one after another without a pool).  Returns whether each
-    diverged.  The environments must be distinct episodes (replicas, not one twice)."""
+    one's set-points first, then their physics: in one call on ``stepper`` (environments with
+    ``carry_warm_start=False``), or one environment after another (without a stepper, or for
+    environments that carry their warm start).  Returns whether each diverged.  The
+    environments must be distinct episodes (replicas, not one twice)."""
     if len({id(e) for e in envs}) != len(envs):
         raise ValueError("advance_all: an environment appears twice in the batch")
     actions = np.asarray(actions, dtype=float)
@@ -396,13 +487,11 @@ def advance_all(envs: Sequence[InsertionEnv], actions, pool: Executor | None = N
     checked = [e._action(a) for e, a in zip(envs, actions, strict=True)]  # all before any step
     for e, a in zip(envs, checked, strict=True):
         e._begin(a)
-    workers = getattr(pool, "_max_workers", 1) if pool is not None else 1
-    groups = [g for g in np.array_split(np.arange(len(envs)), max(1, workers)) if g.size]
-    if pool is None or len(groups) == 1:
+    if stepper is not None and not any(e.carry_warm_start for e in envs):
+        stepper.simulate(envs)
+    else:
         for e in envs:
             e._simulate()
-    else:
-        list(pool.map(lambda g: [envs[i]._simulate() for i in g], groups))
     return [e._end() for e in envs]
 
 

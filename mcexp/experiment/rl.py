@@ -21,9 +21,14 @@ network's weights and the observation statistics in ``rl_policy.npz`` instead of
 pickles, which the project never writes).
 
 The ``rl.n_envs`` environments are replicas of one scene stepped together
-(:func:`~mcexp.experiment.env.advance_all`: their physics on the job's threads, their running
-costs in one call), and so are the episodes of an evaluation: every validation or test pose's
-episode in lockstep, the policy acting on the batch of observations each step.
+(:func:`~mcexp.experiment.env.advance_all`: their physics in one ``mujoco.rollout`` call on
+the job's threads, their running costs in one call), and so are the episodes of an evaluation:
+every validation or test pose's episode in lockstep, the policy acting on the batch of
+observations each step.  For that, the environments start each policy step's physics from a
+zero warm start (``carry_warm_start=False``): PPO's episodes, its test trials included, differ
+from the exact stepping by the constraint solver's tolerance, and a test checks on Table I
+trials that they end as the reference ``mj_step`` loop's do.  The straight insertion's
+outcome each job records (``straight_success``) is the DMP's exact rollout, as in every job.
 
 Needs the ``rl`` extra (``make install RL=1`` or ``pip install -e '.[rl]'``: stable-baselines3,
 which brings PyTorch).
@@ -34,7 +39,6 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from concurrent.futures import Executor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +52,7 @@ from mcexp.experiment.config import (
     threads_for_job,
     validate,
 )
-from mcexp.experiment.env import InsertionEnv, advance_all, running_costs
+from mcexp.experiment.env import InsertionEnv, Stepper, advance_all, running_costs
 from mcexp.experiment.evaluate import (
     evaluate_trials,
     evaluation_metrics,
@@ -103,11 +107,12 @@ def physics_budget(cfg: DictConfig, horizon: int, substeps: int) -> int:
 
 class Episodes:
     """Episodes of one policy on given hole poses (and physics), all stepped together: one
-    replica of the environment per pose (:func:`~mcexp.experiment.env.advance_all`), the
+    replica of the environment per pose (:func:`~mcexp.experiment.env.advance_all`, on
+    ``stepper`` when given), the
     policy acting on the batch of observations each step; their trajectories stacked as one
     batch, their costs and their outcomes."""
 
-    def __init__(self, env: InsertionEnv, act, poses, physics=None, pool=None):
+    def __init__(self, env: InsertionEnv, act, poses, physics=None, stepper=None):
         poses = np.asarray(poses, dtype=float)
         envs = _replicas(env, len(poses))
         obs = []
@@ -119,7 +124,7 @@ class Episodes:
         while running:
             actions = np.asarray(act(obs), dtype=float).reshape(len(envs), 4)
             batch = [envs[i] for i in running]
-            diverged = advance_all(batch, actions[running], pool)
+            diverged = advance_all(batch, actions[running], stepper)
             paid = running_costs(batch)
             still = []
             for i, gone, cost in zip(running, diverged, paid, strict=True):
@@ -152,10 +157,12 @@ def _replicas(env: InsertionEnv, n: int) -> list[InsertionEnv]:
     return kept[:n]
 
 
-def run_episodes(env: InsertionEnv, act, poses, physics=None, pool=None) -> Episodes:
+def run_episodes(
+    env: InsertionEnv, act, poses, physics=None, stepper: Stepper | None = None
+) -> Episodes:
     """The policy ``act(obs (B, 16)) -> actions (B, 4)`` on ``poses (B, 3)`` (and
-    ``physics``, B trials), every episode stepped together (on ``pool``'s threads)."""
-    return Episodes(env, act, poses, physics, pool)
+    ``physics``, B trials), every episode stepped together (in one call on ``stepper``)."""
+    return Episodes(env, act, poses, physics, stepper)
 
 
 def _acting(model, normalizer):
@@ -169,14 +176,17 @@ def _acting(model, normalizer):
 
 
 def _make_env(cfg: DictConfig) -> InsertionEnv:
-    return InsertionEnv(cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step)
+    """The job's environment, stepped in batches (a zero warm start each policy step)."""
+    return InsertionEnv(
+        cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step, carry_warm_start=False
+    )
 
 
 class _Batched:
     """The methods of :func:`_batched`'s vector environment (a mixin before ``VecEnv``)."""
 
-    def __init__(self, envs: list[InsertionEnv], pool: Executor | None = None):
-        self.envs, self.pool = envs, pool
+    def __init__(self, envs: list[InsertionEnv], stepper: Stepper | None = None):
+        self.envs, self.stepper = envs, stepper
         super().__init__(len(envs), envs[0].observation_space, envs[0].action_space)
         self._actions = None
 
@@ -194,7 +204,7 @@ class _Batched:
         self._actions = actions
 
     def step_wait(self):
-        diverged = advance_all(self.envs, self._actions, self.pool)
+        diverged = advance_all(self.envs, self._actions, self.stepper)
         running = running_costs(self.envs)
         obs, rewards, dones, infos = [], [], [], []
         for i, env in enumerate(self.envs):
@@ -209,7 +219,7 @@ class _Batched:
             infos.append(info)
         return np.stack(obs), np.array(rewards, np.float32), np.array(dones), infos
 
-    def close(self):  # the pool is its owner's (run_rl_job's) to shut down
+    def close(self):  # the stepper is its owner's (run_rl_job's) to close
         for env in self.envs:
             env.close()
 
@@ -259,9 +269,9 @@ def _counter(base):
     return Counter()
 
 
-def ppo_model(cfg: DictConfig, pool: Executor | None = None):
+def ppo_model(cfg: DictConfig, stepper: Stepper | None = None):
     """The job's PPO learner on its vector environment (``rl.n_envs`` replicas, their physics
-    on ``pool``'s threads, observations and rewards normalised): ``(model, normalizer)``."""
+    in one call on ``stepper``, observations and rewards normalised): ``(model, normalizer)``."""
     torch, PPO, _, _, VecNormalize = _sb3()
     # One thread for the 64 × 64 network: a second one only contends with the environments'
     # physics threads (``threads``) on a small machine (rounds of PPO learning 8× slower in
@@ -270,7 +280,7 @@ def ppo_model(cfg: DictConfig, pool: Executor | None = None):
     from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
     r = cfg.rl
-    venv = VecMonitor(_batched(VecEnv)(_make_env(cfg).replicas(r.n_envs), pool))
+    venv = VecMonitor(_batched(VecEnv)(_make_env(cfg).replicas(r.n_envs), stepper))
     normalizer = VecNormalize(venv, gamma=r.gamma)
     model = PPO(
         "MlpPolicy",
@@ -291,13 +301,13 @@ def ppo_model(cfg: DictConfig, pool: Executor | None = None):
     return model, normalizer
 
 
-def _train(cfg: DictConfig, pool: Executor | None = None):
-    """Train PPO on the job's budget, the environments' physics on ``pool``'s threads;
+def _train(cfg: DictConfig, stepper: Stepper | None = None):
+    """Train PPO on the job's budget, the environments' physics on ``stepper``;
     returns the model, its normaliser, the curve, the episode counter and the validation
     environment."""
     _, _, BaseCallback, _, _ = _sb3()
     r = cfg.rl
-    model, normalizer = ppo_model(cfg, pool)
+    model, normalizer = ppo_model(cfg, stepper)
     env = _make_env(cfg)
     poses = validation_poses(cfg.seed, pose_uncertainty(cfg), env.scene.params)
     steps = physics_budget(cfg, env.horizon, env.substeps) // env.substeps
@@ -308,7 +318,7 @@ def _train(cfg: DictConfig, pool: Executor | None = None):
             model.learn(total_timesteps=chunk, reset_num_timesteps=False, callback=counter)
         done = model.num_timesteps
         normalizer.training = False
-        validation = run_episodes(env, _acting(model, normalizer), poses, pool=pool)
+        validation = run_episodes(env, _acting(model, normalizer), poses, stepper=stepper)
         normalizer.training = True
         judged = trial_rows(validation.trajectories, validation.cost, poses, env.scene)
         recent = counter.costs[-100:]
@@ -329,13 +339,13 @@ def _train(cfg: DictConfig, pool: Executor | None = None):
 
 
 def _tested(
-    cfg: DictConfig, env: InsertionEnv, act, pool: Executor | None = None
+    cfg: DictConfig, env: InsertionEnv, act, stepper: Stepper | None = None
 ) -> tuple[list[dict], list[dict] | None]:
     """The policy on the job's paired test trials (with the straight insertion's outcome on
     each, as every job records) and, with ``world=proxy``, on the proxy's trials."""
     params = env.scene.params
     poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), params, cfg.eval.trials)
-    episodes = run_episodes(env, act, poses, pool=pool)
+    episodes = run_episodes(env, act, poses, stepper=stepper)
     rows = trial_rows(episodes.trajectories, episodes.cost, poses, env.scene)
     goal = env.scene.insertion_goal().ravel()
     dmp = policy_dmp(cfg)
@@ -345,7 +355,7 @@ def _tested(
     if not env.proxy:
         return rows, None
     proxy_poses, physics, _ = proxy_trials(cfg, params, params.timestep)
-    episodes = run_episodes(env, act, proxy_poses, physics, pool=pool)
+    episodes = run_episodes(env, act, proxy_poses, physics, stepper=stepper)
     proxy_rows = trial_rows(episodes.trajectories, episodes.cost, proxy_poses, env.scene)
     columns = physics.as_columns()
     for i, row in enumerate(proxy_rows):
@@ -456,9 +466,9 @@ def run_rl_job(cfg: DictConfig, out: str | Path, digest: str, *, parallel_jobs: 
     threads = threads_for_job(cfg, parallel_jobs)
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved.pop("hydra", None)
-    with ThreadPoolExecutor(threads) as pool:  # the environments' physics
-        model, normalizer, curve, counter, env = _train(cfg, pool)
-        rows, proxy_rows = _tested(cfg, env, _acting(model, normalizer), pool)
+    with Stepper(threads) as stepper:  # the environments' physics
+        model, normalizer, curve, counter, env = _train(cfg, stepper)
+        rows, proxy_rows = _tested(cfg, env, _acting(model, normalizer), stepper)
     info = {"threads": threads, "wall_s": time.perf_counter() - started, "config_digest": digest}
     metrics = _metrics(cfg, curve, counter, rows, proxy_rows, info)
     write_rl_job(

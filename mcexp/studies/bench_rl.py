@@ -6,7 +6,8 @@ budget costs.  In one process, on the default ``pih`` row (``+task=pih method=pp
 own config) and with the same threads, this times interleaved rounds of:
 
 (f) PPO learning (:func:`mcexp.experiment.rl.ppo_model`: ``rl.n_envs`` replicas of the
-    environment stepped together, their physics on a pool of threads, the batched cost, then
+    environment stepped together, their physics in one ``mujoco.rollout`` call on the
+    threads, the batched cost, then
     stable-baselines3's gradient epochs) for ``--iterations`` of its rollout-and-update
     iterations, ``rl.n_envs × rl.n_steps`` policy steps each;
 (g) one update of the robust DMP's training (the real loop, :func:`mcexp.experiment.train.
@@ -22,7 +23,6 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from mcexp.experiment.config import (
     pose_uncertainty,
     validate,
 )
+from mcexp.experiment.env import Stepper
 from mcexp.experiment.job import exploration
 from mcexp.experiment.objective import Objective
 from mcexp.experiment.train import TrainState, train
@@ -119,8 +120,8 @@ def ppo_against_dmp(
     threads = threads or os.cpu_count() or 1
     cfg = compose_config(["+task=pih", "method=ppo", *overrides])
     r = cfg.rl
-    with ThreadPoolExecutor(threads) as pool:
-        model, _ = rl.ppo_model(cfg, pool)
+    with Stepper(threads) as stepper:
+        model, _ = rl.ppo_model(cfg, stepper)
         env = model.get_env().venv.envs[0]
         per_round = iterations * r.n_envs * r.n_steps  # policy steps
         ppo_steps = per_round * env.substeps
