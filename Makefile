@@ -5,9 +5,13 @@ PY     := $(VENV)/bin/python
 
 .PHONY: install lock test test-fast lint run repro study book book-results lab clean
 
+# uv installs the locked packages (pip's resolver and serial downloads took about 5 times as
+# long on a fresh clone); it comes from PyPI into the venv, like every other tool here.
+UV := $(VENV)/bin/uv
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+$(UV): | $(PY)
+	$(PY) -m pip install --quiet 'uv>=0.9,<1'
 
 # Every package at the version pinned in the lock (the versions the recorded results were made
 # with); reinstall whenever the package metadata or the lock changes.  The default install is
@@ -18,18 +22,17 @@ LOCK := requirements.lock
 BASE_STAMP := $(VENV)/.installed
 RL_STAMP := $(VENV)/.installed-rl
 STAMP := $(if $(RL),$(RL_STAMP),$(BASE_STAMP))
-$(BASE_STAMP): pyproject.toml $(LOCK) | $(PY)
-	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book]'
+$(BASE_STAMP): pyproject.toml $(LOCK) | $(UV)
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book]'
 	touch $(BASE_STAMP)
-$(RL_STAMP): pyproject.toml $(LOCK) | $(PY)
-	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,rl]'
+$(RL_STAMP): pyproject.toml $(LOCK) | $(UV)
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,rl]'
 	touch $(RL_STAMP) $(BASE_STAMP)
 
 # Refresh the lock from pyproject.toml's ranges (Linux x86_64, this Python), keeping every pin
 # that still fits them; `make lock UPGRADE=1` moves each package to its newest allowed version.
-lock: | $(PY)
-	$(PY) -m pip install --quiet 'uv>=0.9,<1'
-	$(VENV)/bin/uv pip compile pyproject.toml --extra dev --extra pipeline --extra book \
+lock: | $(UV)
+	$(UV) pip compile pyproject.toml --extra dev --extra pipeline --extra book \
 	  --extra rl --extra notebook --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
 	  $(if $(UPGRADE),--upgrade) --quiet -o $(LOCK)
 
@@ -47,7 +50,7 @@ install: $(STAMP)
 LAB_STAMP := $(VENV)/.lab
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 $(LAB_STAMP): pyproject.toml $(LOCK) notebooks/lab-settings.json | $(STAMP)
-	$(PY) -m pip install --quiet -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
 	mkdir -p $(dir $(LAB_SETTINGS)) && cp notebooks/lab-settings.json $(LAB_SETTINGS)
 	touch $(LAB_STAMP)
 
