@@ -301,9 +301,10 @@ def tiny_report(tiny_results, tmp_path_factory):
 
 SLOW_FIXTURES = {"tiny_results", "tiny_report", "basic_sweep", "built"}
 """Fixtures that run sweeps or the book: a test using one is ``slow``."""
-FIRST, LAST = {"built"}, {"tiny_report"}
-"""The suite's longest chain (the tiny results, then the book) starts first; the report's
-tests, which need the tiny results too, come last, when those are built."""
+FIRST, LAST = {"built"}, {"tiny_results", "tiny_report"}
+"""The suite's longest chain (the tiny results, then the book) starts first; every other test
+that needs the tiny results (the report's among them) comes last, when those are built, so
+that no worker sits waiting on them while other tests are still queued."""
 
 
 def pytest_collection_modifyitems(items):

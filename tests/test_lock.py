@@ -94,11 +94,14 @@ def test_make_installs_from_the_lock_and_says_how_to_refresh_it():
     for name in ("BASE_STAMP", "RL_STAMP"):  # the default install and RL=1's
         stamp = re.search(rf"^\$\({name}\): (.*)$", make, flags=re.M).group(1)
         assert "$(LOCK)" in stamp.split("|")[0] and "LOCK := requirements.lock" in make
-    installs = re.findall(r"pip install --quiet (.*)$", make, flags=re.M)
-    project = [i for i in installs if "-e '." in i]
-    assert project and all(i.startswith("-c $(LOCK) ") for i in project), project
+    installs = re.findall(r"^\t(.*)pip install --quiet (.*)$", make, flags=re.M)
+    project = [(tool, i) for tool, i in installs if "-e '." in i]
+    # uv into the venv's python, every project install constrained by the lock
+    assert project and all(t == "$(UV) " for t, _ in project), project
+    assert all(i.startswith("--python $(PY) -c $(LOCK) ") for _, i in project), project
+    assert "$(UV): | $(PY)" in make and "pip install --quiet 'uv>=" in make
     assert "-c $(LOCK) -e '.[dev,pipeline,book]'" in make  # no PyTorch by default
     assert "-c $(LOCK) -e '.[dev,pipeline,book,rl]'" in make
-    assert re.search(r"^lock: ", make, flags=re.M) and "uv pip compile pyproject.toml" in make
+    assert re.search(r"^lock: ", make, flags=re.M) and "$(UV) pip compile pyproject.toml" in make
     for extra in EXTRAS:
         assert f"--extra {extra}" in make, extra

@@ -18,7 +18,6 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
-import cma
 import numpy as np
 
 from mcexp.core.optim._common import checked_batch, checked_start
@@ -60,6 +59,11 @@ class CMAES:
         opts = {**self.options, **_QUIET, "popsize": self.popsize, "randn": self._randn}
         if np.ptp(sigma) > 0:
             opts["CMA_stds"] = sigma / sigma.max()
+        # pycma is imported here, not with the module: it brings SciPy's statistics and
+        # Matplotlib's pyplot (2.3 s of every process's start on a 2-core VM), which a
+        # process that never builds a CMA-ES (a PI-BB job, the CLI, a notebook) does not need.
+        import cma
+
         try:
             self.es = cma.CMAEvolutionStrategy(mean, float(sigma.max()), opts)
         except ValueError as err:
