@@ -211,6 +211,7 @@ SMALL = {
     "fidelity": ["--random", "1", "--trials", "2"],
     "calibration": ["--quick", "--trials", "2"],
     "sensitivity": ["--quick", "--trials", "2"],
+    "terminal": ["--trials", "2"],
 }
 """The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
 
