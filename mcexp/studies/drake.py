@@ -1,0 +1,668 @@
+"""The planar scenes in Drake, the paper's own simulator: a cross-simulator check of MuJoCo's.
+
+The paper ran its experiments in Drake (Section V).  This module builds the same planar scene
+as :mod:`mcexp.sim.scene`, from the same :class:`~mcexp.core.params.SceneParams`, as a
+discrete :class:`pydrake.multibody.plant.MultibodyPlant`, drives it with the same set points
+``u = (u1x, u1z, u2x, u2z)`` and judges its last state with the project's own
+:func:`mcexp.sim.success.judge`.  It needs the ``drake`` extra (``pip install -e
+'.[drake]'``); without it, building a scene raises a one-line :class:`DrakeMissing`.
+
+The plane.  Drake's world ``x–y`` plane is the paper's ``(x, y)`` plane (MuJoCo's ``x–z``),
+with gravity along ``−y`` and ``θ`` about ``+z`` (counter-clockwise, the paper's).  The
+extrusion (``thickness``) runs along ``z``; nothing moves out of the plane.
+
+Bodies.
+
+- ``object``: the grasp block and its peg(s), one rigid body on a :class:`PlanarJoint`
+  ``(x, y, θ)`` whose frame is the grasp centre, so the model's contact points are
+  ``(∓r, 0)`` (Eq. arm2center).  Its mass and rotational inertia are those of the boxes at one
+  uniform density, as MuJoCo computes them.
+- ``pad1``, ``pad2``: a flat pad on a prismatic ``x`` joint, a prismatic ``y`` joint and a free
+  revolute joint, all at the pad's pivot on its outer face (the paper's ``c_i``).  The two
+  prismatic joints carry PD-controlled actuators of gain ``k_c`` and damping ``damping``, whose
+  desired positions are the controls ``u_i`` and desired velocities zero: the impedance spring
+  ``f_i = k_c (u_i − c_i) − d ċ_i`` of Eq. f_i, integrated implicitly by Drake's SAP solver as
+  MuJoCo's ``implicitfast`` integrates its position servos.  The pads feel no gravity (MuJoCo's
+  ``gravcomp``).  Two carriage bodies of :data:`CARRIAGE_MASS` sit between the joints (Drake
+  needs a body per joint); the hinge's damping and armature are the MuJoCo scene's, the
+  armature added to the pad's rotational inertia (the hinge is the pad's only rotation, so the
+  two are the same inertia in joint space).
+- the fixture: the same boxes as :func:`mcexp.sim.scene._add_fixture`'s (per wall a lower
+  block, an upper block and a 45° slab whose face is the chamfer, a floor), welded to the world
+  at the hole pose, with the bore entrance at the fixture frame; and a ground below that
+  catches a dropped object.
+
+Contact.  Drake's **hydroelastic** contact (``kHydroelasticWithFallback``) with the SAP
+discrete solver: the object's boxes are compliant (modulus :data:`HYDROELASTIC_MODULUS`), the
+pads, the fixture and the ground rigid.  Every contact of this scene is box on box, and most
+are face on face: a pad flat on the grasp face, a peg's side flat on a bore wall.  Point
+contact reduces a face-on-face box pair to one point per pair, wherever the penetration query
+puts it, so a pad on its free hinge feels a torque that depends on that choice and rocks;
+hydroelastic contact spreads the force over the overlap as a pressure field, its centre of
+pressure where the overlap is, so a pad rests flat and a peg's side presses along its length,
+as a face does.  The modulus makes the pads sink about a tenth of a millimetre into the grasp
+(MuJoCo's ``contact_timeconst`` asks for "well under a millimetre").  Friction: Drake combines
+two geometries' coefficients as ``2 μ1 μ2 / (μ1 + μ2)``; the grasp block and the pads both
+carry ``mu`` and the pegs and the fixture ``mu_hole``, and collision filters let the pads touch
+the grasp block only and the fixture the pegs only (as MuJoCo's contact bits do), so every
+contact gets exactly the scene's coefficient.
+
+A rollout, like :meth:`mcexp.sim.rollout.Simulator.rollout`'s, starts from a settled grasp:
+the object locked at :meth:`~mcexp.sim.scene.Scene.start_pose` while the pads, pushed toward
+controls ``squeeze`` inside the grasp faces, come to rest against it for ``settle_time``; then
+the object is released and each physics step applies one set point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from mcexp.core import model as quasistatic
+from mcexp.core.params import TASKS, SceneParams
+from mcexp.sim.rollout import MAX_CONTROL, MAX_SPEED
+from mcexp.sim.scene import Scene, build_scene
+from mcexp.sim.success import Outcome, SuccessCriteria, judge
+
+__all__ = [
+    "CARRIAGE_MASS",
+    "HYDROELASTIC_MODULUS",
+    "INSTALL",
+    "DrakeMissing",
+    "DrakeScene",
+    "DrakeTrajectories",
+    "job_controls",
+    "physics_controls",
+    "straight_controls",
+]
+
+INSTALL = "pip install -e '.[drake]'"
+"""What installs the ``drake`` extra."""
+
+HYDROELASTIC_MODULUS = 5e6
+"""Pa: the compliant object's hydroelastic modulus.  A pad presses about ``k_c · squeeze =
+25 N`` on a 30 mm × 40 mm face, 2·10⁴ Pa; the pressure field of a box rises from the surface
+to ``E`` at its medial axis, 20 mm (half the 40 mm thickness) inside, so the pad sinks about
+``2·10⁴ Pa × 20 mm / E = 0.08 mm``."""
+
+HUNT_CROSSLEY_DISSIPATION = 10.0
+"""s/m: every contact's Hunt–Crossley dissipation (Drake's own default is not relied on)."""
+
+CARRIAGE_MASS = 1e-3
+"""kg: each of the two bodies between a pad's joints (2 % of a pad; the pad's ``x`` motion
+moves 4 % more mass than MuJoCo's, its ``y`` motion 2 %).  At 1e-4 kg SAP failed to converge
+in the straight insertion on the 0.385 chamfer (the mass ratio ill-conditions it)."""
+
+_PERP_AXIS = np.array([0.0, 0.0, 1.0])
+
+
+class DrakeMissing(ImportError):
+    """The ``drake`` extra is not installed; the message says how to install it."""
+
+
+def _pydrake():
+    """The pydrake modules this file uses, or a one-line :class:`DrakeMissing`."""
+    try:
+        import pydrake.geometry
+        import pydrake.math
+        import pydrake.multibody.plant
+        import pydrake.multibody.tree
+        import pydrake.systems.analysis
+        import pydrake.systems.framework
+    except ImportError:
+        raise DrakeMissing(f"the Drake scene needs the drake extra (pydrake): {INSTALL}") from None
+    return pydrake
+
+
+# --------------------------------------------------------------------------------------------
+# Controls: the straight insertion and a job folder's policy, at the physics rate.
+
+
+def physics_controls(dmp, theta, u0, goal, timestep: float) -> np.ndarray:
+    """Set points ``(n, 4)`` at the physics rate of ``dmp`` (a DMP or a set-point policy) at
+    weights ``theta``: ``u(t_1) … u(T)``, each held for ``dt / timestep`` steps, as
+    :meth:`mcexp.experiment.objective.Objective.controls` applies them."""
+    ratio = dmp.dt / timestep
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(
+            f"policy dt ({dmp.dt}) must be a whole multiple of the timestep ({timestep})"
+        )
+    u = dmp.rollout(np.asarray(theta, dtype=float), np.ravel(u0), np.ravel(goal))[1:]
+    return np.repeat(u, round(ratio), axis=0)
+
+
+def straight_controls(params: SceneParams, policy: dict | None = None) -> np.ndarray:
+    """The straight insertion's set points ``(n, 4)``: the DMP at Θ = 0 (``method=straight``)
+    from the settled grasp's controls to :meth:`~mcexp.sim.scene.Scene.insertion_goal` at the
+    estimate, the policy's keys (``policy``: ``n_basis``, ``duration``, ``dt``, …) as in the
+    app's config (default: its defaults)."""
+    from omegaconf import OmegaConf
+
+    from mcexp.experiment.config import compose_config, policy_dmp
+
+    cfg = compose_config(["+task=pih"])
+    if policy:
+        cfg.policy = OmegaConf.merge(cfg.policy, policy)
+    dmp = policy_dmp(cfg)
+    scene = _mujoco_scene(params)
+    u0 = scene.grasp_controls(scene.start_pose())
+    goal = scene.insertion_goal(scene.nominal_pose())
+    return physics_controls(dmp, np.zeros(dmp.shape), u0, goal, params.timestep)
+
+
+def job_controls(job_dir: str | Path):
+    """``(params, controls (n, 4), poses (B, 3))`` of a finished job folder: its test world's
+    scene parameters, its policy's set points at the physics rate, and its held-out trials'
+    hole poses (the estimate is the origin), as ``mcexp replay`` reads them."""
+    from mcexp.experiment.config import scene_params
+    from mcexp.experiment.jobfolder import hole_offsets, load_policy, read_config, read_trials
+
+    cfg = read_config(job_dir)
+    params = scene_params(cfg)
+    if cfg.eval.mu is not None:
+        params = params.with_(mu=cfg.eval.mu)
+    dmp, theta, u0, goal = load_policy(job_dir)
+    controls = physics_controls(dmp, theta, u0, goal, params.timestep)
+    return params, controls, hole_offsets(read_trials(job_dir))
+
+
+def _mujoco_scene(params: SceneParams) -> Scene:
+    return build_scene(params)
+
+
+# --------------------------------------------------------------------------------------------
+# What a rollout records, in the shape judge() reads.
+
+
+@dataclass
+class DrakeTrajectories:
+    """What ``B`` Drake rollouts of ``n`` steps recorded after each step, with the names of
+    :class:`mcexp.sim.rollout.Trajectories` that :func:`~mcexp.sim.success.judge` reads:
+    ``time (n,)``, ``controls (B, n, 2, 2)``, ``fixture (B, 3)``, ``diverged (B,)``, ``z (B,
+    n, 3)`` the object pose, ``pivots (B, n, 2, 2)`` the pad pivots, ``velocity (B, n, 3)``
+    the object's, and, where recorded, ``pad_force (B, n, 2, 2)``: the force (N, world frame)
+    each pad's contact exerts on the object (NaN where not recorded).  Derived:
+    ``contacts (B, n, 2, 2)`` the model's ``c_i(z)`` (Eq. arm2center), ``slip (B, n, 2)``,
+    ``normal_force`` and ``tangential_force (B, n, 2)`` against the grasp faces' normals."""
+
+    time: np.ndarray
+    controls: np.ndarray
+    fixture: np.ndarray
+    diverged: np.ndarray
+    z: np.ndarray
+    pivots: np.ndarray
+    velocity: np.ndarray
+    pad_force: np.ndarray
+    points: np.ndarray
+
+    @cached_property
+    def contacts(self) -> np.ndarray:
+        return quasistatic.contact_points(self.z, self.points)
+
+    @cached_property
+    def slip(self) -> np.ndarray:
+        d = self.pivots - self.contacts
+        with np.errstate(invalid="ignore", over="ignore"):
+            return np.hypot(d[..., 0], d[..., 1])
+
+    @cached_property
+    def _normals(self) -> np.ndarray:
+        return quasistatic.contact_normals(self.z, quasistatic.dual_arm_normals())
+
+    @cached_property
+    def normal_force(self) -> np.ndarray:
+        """Each pad's push into its grasp face (N): ``−f · n_i``."""
+        return -np.sum(self.pad_force * self._normals, axis=-1)
+
+    @cached_property
+    def tangential_force(self) -> np.ndarray:
+        n = self._normals
+        t = np.stack([-n[..., 1], n[..., 0]], axis=-1)
+        return np.abs(np.sum(self.pad_force * t, axis=-1))
+
+
+# --------------------------------------------------------------------------------------------
+# The scene.
+
+
+def _object_inertia(p: SceneParams):
+    """Mass and rotational inertia about the grasp centre (``z`` axis) of the grasp block and
+    the pegs at one uniform density, and the centre of mass ``(x, y)``."""
+    boxes = [(0.0, 0.0, p.grasp, p.grasp_height)]
+    boxes += [
+        (x, -0.5 * p.grasp_height - 0.5 * p.peg_length, p.peg_width, p.peg_length)
+        for x in p.peg_offsets
+    ]
+    areas = np.array([w * h for _, _, w, h in boxes])
+    masses = p.mass * areas / areas.sum()
+    centres = np.array([(x, y) for x, y, _, _ in boxes])
+    com = masses @ centres / p.mass
+    izz = sum(
+        m * ((w**2 + h**2) / 12 + np.sum((np.array([x, y]) - com) ** 2))
+        for m, (x, y, w, h) in zip(masses, boxes, strict=True)
+    )
+    ixx = iyy = 0.0
+    for mk, (x, y, w, h) in zip(masses, boxes, strict=True):
+        ixx += mk * ((h**2 + p.thickness**2) / 12 + (y - com[1]) ** 2)
+        iyy += mk * ((w**2 + p.thickness**2) / 12 + (x - com[0]) ** 2)
+    return masses, com, (ixx, iyy, izz)
+
+
+def _fixture_boxes(p: SceneParams):
+    """The fixture's boxes in its frame (the bore entrance): ``(name, x, y, angle, half_x,
+    half_y)``, the boxes of :func:`mcexp.sim.scene._add_fixture` (geometry from ``p``)."""
+    c, w = p.chamfer, p.wall_width
+    depth = c + p.insertion_depth + 0.01
+    half_hole = p.hole_width / 2
+    edges = np.concatenate(
+        [
+            [p.peg_offsets[0] - half_hole - w],
+            np.repeat(p.peg_offsets, 2) + np.tile([-half_hole, half_hole], p.n_pegs),
+            [p.peg_offsets[-1] + half_hole + w],
+        ]
+    )
+    boxes = []
+    # The MuJoCo scene nests these in a body c above the fixture frame: add c to every y.
+    for i, (left, right) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        cham_left, cham_right = i > 0, i < p.n_pegs
+        boxes.append(
+            (
+                f"wall{i}_lower",
+                (left + right) / 2,
+                c - (c + depth) / 2,
+                0.0,
+                (right - left) / 2,
+                (depth - c) / 2,
+            )
+        )
+        top_l = left + (c if cham_left else 0.0)
+        top_r = right - (c if cham_right else 0.0)
+        boxes.append(
+            (f"wall{i}_upper", (top_l + top_r) / 2, c - c / 2, 0.0, (top_r - top_l) / 2, c / 2)
+        )
+        for name, on, x0, sign in (
+            ("left", cham_left, left, 1.0),
+            ("right", cham_right, right, -1.0),
+        ):
+            if on:
+                slab = c / 2
+                mid = np.array([x0 + sign * c / 2, -c / 2])
+                centre = mid + np.array([sign, -1.0]) / math.sqrt(2) * slab / 2
+                boxes.append(
+                    (
+                        f"wall{i}_chamfer_{name}",
+                        centre[0],
+                        c + centre[1],
+                        sign * math.pi / 4,
+                        c / math.sqrt(2),
+                        slab / 2,
+                    )
+                )
+    boxes.append(
+        (
+            "floor",
+            (edges[0] + edges[-1]) / 2,
+            c - depth - 0.005,
+            0.0,
+            (edges[-1] - edges[0]) / 2,
+            0.005,
+        )
+    )
+    return boxes
+
+
+class DrakeScene:
+    """The planar scene of ``params`` (a :class:`SceneParams` or a task name of
+    :data:`~mcexp.core.params.TASKS`) in Drake, and its rollouts.
+
+    Each fixture pose gets its own plant (the fixture is welded to the world), built on first
+    use and kept; every rollout starts from the one settled grasp (:meth:`settle`).
+    """
+
+    def __init__(self, params: SceneParams | str = "pih"):
+        if isinstance(params, str):
+            if params not in TASKS:
+                raise ValueError(f"unknown task {params!r}; accepted: {sorted(TASKS)}")
+            params = TASKS[params]
+        if not isinstance(params, SceneParams):
+            raise TypeError(f"params must be SceneParams or a task name, got {type(params)}")
+        _pydrake()
+        self.params = params
+        self.scene = _mujoco_scene(params)  # the geometry's helpers and the hinge's constants
+        self._built: dict[bytes, tuple] = {}
+        self.u0 = self.scene.grasp_controls(self.scene.start_pose())
+        self.initial_state = self._settle()
+
+    # -- building ----------------------------------------------------------------------------
+
+    def _build(self, pose):
+        """``(diagram, plant, handles)`` with the fixture at ``pose = (x, y, θ)``."""
+        pose = np.asarray(pose, dtype=float)
+        key = pose.tobytes()
+        if key in self._built:
+            return self._built[key]
+        from pydrake.geometry import (
+            AddCompliantHydroelasticProperties,
+            AddContactMaterial,
+            AddRigidHydroelasticProperties,
+            Box,
+            CollisionFilterDeclaration,
+            GeometrySet,
+            ProximityProperties,
+        )
+        from pydrake.math import RigidTransform, RollPitchYaw
+        from pydrake.multibody.plant import (
+            AddMultibodyPlantSceneGraph,
+            ContactModel,
+            CoulombFriction,
+            DiscreteContactApproximation,
+        )
+        from pydrake.multibody.tree import (
+            PdControllerGains,
+            PlanarJoint,
+            PrismaticJoint,
+            RevoluteJoint,
+            RotationalInertia,
+            SpatialInertia,
+            UnitInertia,
+        )
+        from pydrake.systems.framework import DiagramBuilder
+
+        p, m = self.params, self.scene.model
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=p.timestep)
+        plant.set_contact_model(ContactModel.kHydroelasticWithFallback)
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+        plant.mutable_gravity_field().set_gravity_vector([0.0, -p.gravity, 0.0])
+
+        def props(mu: float, compliant: bool, size: float) -> ProximityProperties:
+            prop = ProximityProperties()
+            AddContactMaterial(HUNT_CROSSLEY_DISSIPATION, None, CoulombFriction(mu, mu), prop)
+            if compliant:
+                AddCompliantHydroelasticProperties(size, HYDROELASTIC_MODULUS, prop)
+            else:
+                AddRigidHydroelasticProperties(size, prop)
+            return prop
+
+        def xy(x, y, angle=0.0) -> RigidTransform:
+            return RigidTransform(RollPitchYaw(0.0, 0.0, angle), [x, y, 0.0])
+
+        # The object: one body at the grasp centre, on a planar joint.
+        obj_inst = plant.AddModelInstance("object")
+        _, com, (ixx, iyy, izz) = _object_inertia(p)
+        inertia = SpatialInertia(
+            p.mass,
+            [com[0], com[1], 0.0],
+            UnitInertia(ixx / p.mass, iyy / p.mass, izz / p.mass).ShiftFromCenterOfMass(
+                [-com[0], -com[1], 0.0]
+            ),
+        )
+        body = plant.AddRigidBody("object", obj_inst, inertia)
+        planar = plant.AddJoint(
+            PlanarJoint("object_planar", plant.world_frame(), body.body_frame(), [0.0, 0.0, 0.0])
+        )
+        grasp = plant.RegisterCollisionGeometry(
+            body,
+            xy(0, 0),
+            Box(p.grasp, p.grasp_height, p.thickness),
+            "grasp",
+            props(p.mu, True, p.grasp_height),
+        )
+        pegs = [
+            plant.RegisterCollisionGeometry(
+                body,
+                xy(x, -0.5 * p.grasp_height - 0.5 * p.peg_length),
+                Box(p.peg_width, p.peg_length, p.thickness),
+                f"peg{j}",
+                props(p.mu_hole, True, p.peg_width),
+            )
+            for j, x in enumerate(p.peg_offsets)
+        ]
+
+        # The pads: carriage x, carriage y, then the pad on a free hinge at its pivot.
+        pads_inst = plant.AddModelInstance("pads")
+        plant.set_gravity_enabled(pads_inst, False)
+        pad_geoms, pad_joints = [], []
+        tiny = SpatialInertia.SolidBoxWithMass(CARRIAGE_MASS, 0.01, 0.01, 0.01)
+        for k, side in ((1, -1.0), (2, 1.0)):
+            hinge = self.scene.qvel_index(f"pad{k}_theta")
+            armature, hinge_damping = float(m.dof_armature[hinge]), float(m.dof_damping[hinge])
+            cx = plant.AddRigidBody(f"pad{k}_carriage_x", pads_inst, tiny)
+            cy = plant.AddRigidBody(f"pad{k}_carriage_y", pads_inst, tiny)
+            t, h = p.pad_thickness, p.pad_height
+            # The pad's inertia about its pivot: the box at its centre (−side·t/2, 0) plus the
+            # hinge's armature about z.
+            box = RotationalInertia(
+                p.pad_mass * (h**2 + p.thickness**2) / 12,
+                p.pad_mass * (t**2 + p.thickness**2) / 12,
+                p.pad_mass * (t**2 + h**2) / 12 + armature,
+            )
+            pad_inertia = SpatialInertia.MakeFromCentralInertia(
+                p.pad_mass, [-side * t / 2, 0.0, 0.0], box
+            )
+            pad = plant.AddRigidBody(f"pad{k}", pads_inst, pad_inertia)
+            jx = plant.AddJoint(
+                PrismaticJoint(f"pad{k}_x", plant.world_frame(), cx.body_frame(), [1, 0, 0])
+            )
+            jy = plant.AddJoint(
+                PrismaticJoint(f"pad{k}_y", cx.body_frame(), cy.body_frame(), [0, 1, 0])
+            )
+            plant.AddJoint(
+                RevoluteJoint(
+                    f"pad{k}_theta",
+                    cy.body_frame(),
+                    pad.body_frame(),
+                    _PERP_AXIS,
+                    hinge_damping,
+                )
+            )
+            for joint in (jx, jy):
+                actuator = plant.AddJointActuator(joint.name(), joint)
+                actuator.set_controller_gains(PdControllerGains(p=p.kc, d=p.damping))
+            pad_joints.append((jx, jy))
+            pad_geoms.append(
+                plant.RegisterCollisionGeometry(
+                    pad,
+                    xy(-side * t / 2, 0),
+                    Box(t, h, p.thickness),
+                    f"pad{k}",
+                    props(p.mu, False, t),
+                )
+            )
+
+        # The fixture at the hole pose, and the ground.
+        world = plant.world_body()
+        x_wf = xy(*pose)
+        fixture = [
+            plant.RegisterCollisionGeometry(
+                world,
+                x_wf.multiply(xy(x, y, a)),
+                Box(2 * hx, 2 * hy, p.thickness),
+                name,
+                props(p.mu_hole, False, min(hx, hy)),
+            )
+            for name, x, y, a, hx, hy in _fixture_boxes(p)
+        ]
+        ground = plant.RegisterCollisionGeometry(
+            world,
+            xy(0.0, -p.insertion_depth - 0.12 - 0.05),
+            Box(2.0, 0.1, 1.0),
+            "ground",
+            props(p.mu_hole, False, 0.05),
+        )
+        plant.Finalize()
+
+        # Who touches whom: pads the grasp block, the fixture the pegs, the ground the object.
+        manager = scene_graph.collision_filter_manager()
+        pad_set, peg_set = GeometrySet(pad_geoms), GeometrySet(pegs)
+        fixture_set, grasp_set = GeometrySet(fixture), GeometrySet([grasp])
+        declaration = CollisionFilterDeclaration()
+        declaration.ExcludeBetween(pad_set, peg_set)
+        declaration.ExcludeBetween(pad_set, fixture_set)
+        declaration.ExcludeBetween(pad_set, GeometrySet([ground]))
+        declaration.ExcludeBetween(grasp_set, fixture_set)
+        declaration.ExcludeWithin(pad_set)
+        if not p.with_hole:
+            declaration.ExcludeBetween(peg_set, fixture_set)
+        manager.Apply(declaration)
+
+        diagram = builder.Build()
+        handles = _Handles(
+            plant=plant,
+            planar=planar,
+            pad_joints=pad_joints,
+            pads_inst=pads_inst,
+            pad_geoms=pad_geoms,
+            obj_geoms=[grasp, *pegs],
+        )
+        self._built[key] = (diagram, handles)
+        return self._built[key]
+
+    # -- stepping ----------------------------------------------------------------------------
+
+    def _new(self, pose):
+        from pydrake.systems.analysis import Simulator
+
+        diagram, h = self._build(pose)
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        return simulator, context, h.plant.GetMyMutableContextFromRoot(context), h
+
+    def _set_controls(self, h, plant_context, u) -> None:
+        desired = np.concatenate([np.ravel(u), np.zeros(4)])
+        h.plant.get_desired_state_input_port(h.pads_inst).FixValue(plant_context, desired)
+
+    def _settle(self) -> np.ndarray:
+        """The settled grasp's state vector: the object locked at the start pose while the
+        pads, started at the contact points ``c_i``, press toward ``u0`` for ``settle_time``."""
+        p = self.params
+        simulator, _, pc, h = self._new(self.scene.nominal_pose())
+        z0 = self.scene.start_pose()
+        h.planar.set_pose(pc, z0[:2], z0[2])
+        c = quasistatic.contact_points(z0, self.scene.points)
+        for (jx, jy), ck in zip(h.pad_joints, c, strict=True):
+            jx.set_translation(pc, ck[0])
+            jy.set_translation(pc, ck[1])
+        self._set_controls(h, pc, self.u0)
+        h.planar.Lock(pc)
+        steps = max(1, round(p.settle_time / p.timestep))
+        simulator.Initialize()
+        simulator.AdvanceTo(steps * p.timestep)
+        h.planar.Unlock(pc)
+        state = h.plant.GetPositionsAndVelocities(pc).copy()
+        nq = h.plant.num_positions()
+        state[nq:] = 0.0
+        return state
+
+    def rollout(
+        self, controls, fixture_poses=(0.0, 0.0, 0.0), *, forces: bool = False
+    ) -> DrakeTrajectories:
+        """Simulate set points ``controls`` (``(n, 4)`` or ``(B, n, 4)``, one per physics step,
+        ``(u1x, u1y, u2x, u2y)``) with the fixture at ``fixture_poses`` (``(3,)`` or ``(B,
+        3)``) from the settled grasp.  ``forces``: also record each pad's contact force (an
+        extra contact query per step)."""
+        u = np.asarray(controls, dtype=float)
+        if u.ndim == 2:
+            u = u[None]
+        if u.ndim != 3 or u.shape[-1] != 4 or u.shape[1] < 1:
+            raise ValueError(
+                f"controls must have shape (n_steps, 4) or (B, n_steps, 4), "
+                f"got {np.shape(controls)}"
+            )
+        b, n, _ = u.shape
+        poses = np.asarray(fixture_poses, dtype=float)
+        if poses.shape not in ((3,), (b, 3)):
+            raise ValueError(f"fixture_poses must have shape (3,) or ({b}, 3), got {poses.shape}")
+        poses = np.array(np.broadcast_to(poses, (b, 3)))
+        z = np.full((b, n, 3), np.nan)
+        vel = np.full((b, n, 3), np.nan)
+        pivots = np.full((b, n, 2, 2), np.nan)
+        force = np.full((b, n, 2, 2), np.nan)
+        diverged = np.zeros(b, dtype=bool)
+        dt = self.params.timestep
+        settle = max(1, round(self.params.settle_time / dt))
+        for i in range(b):
+            diverged[i] = self._run(
+                u[i], poses[i], settle, dt, forces, z[i], vel[i], pivots[i], force[i]
+            )
+        return DrakeTrajectories(
+            time=(np.arange(n) + 1) * dt,
+            controls=u.reshape(b, n, 2, 2),
+            fixture=poses,
+            diverged=diverged,
+            z=z,
+            pivots=pivots,
+            velocity=vel,
+            pad_force=force,
+            points=self.scene.points,
+        )
+
+    def _run(self, u, pose, settle, dt, forces, z, vel, pivots, force) -> bool:
+        simulator, context, pc, h = self._new(pose)
+        plant = h.plant
+        plant.SetPositionsAndVelocities(pc, self.initial_state)
+        context.SetTime(settle * dt)
+        simulator.Initialize()
+        port = plant.get_desired_state_input_port(h.pads_inst)
+        desired = np.zeros(8)
+        bad = not (np.abs(u) <= MAX_CONTROL).all()
+        for k in range(u.shape[0]):
+            desired[:4] = u[k]
+            port.FixValue(pc, desired)
+            try:
+                simulator.AdvanceTo((settle + k + 1) * dt)
+            except RuntimeError as err:  # SAP gave up: the state is lost from here on
+                self.last_error = str(err)
+                return True
+            q = h.planar.get_translation(pc)
+            z[k] = (*q, h.planar.get_rotation(pc))
+            vel[k] = (*h.planar.get_translational_velocity(pc), h.planar.get_angular_velocity(pc))
+            for j, (jx, jy) in enumerate(h.pad_joints):
+                pivots[k, j] = jx.get_translation(pc), jy.get_translation(pc)
+            if forces:
+                force[k] = self._pad_forces(h, pc)
+            if not (np.isfinite(z[k]).all() and np.abs(vel[k]).max() <= MAX_SPEED):
+                return True
+        return bad
+
+    def _pad_forces(self, h, pc) -> np.ndarray:
+        """The force (N, world ``x, y``) each pad's contact exerts on the object."""
+        results = h.plant.get_contact_results_output_port().Eval(pc)
+        out = np.zeros((2, 2))
+        pads = {g: j for j, g in enumerate(h.pad_geoms)}
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            a, b = surface.id_M(), surface.id_N()
+            f = np.asarray(info.F_Ac_W().translational())[:2]  # on the body of geometry M
+            if a in pads and b not in pads:
+                out[pads[a]] -= f
+            elif b in pads and a not in pads:
+                out[pads[b]] += f
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            f = np.asarray(info.contact_force())[:2]  # on body B
+            if pair.id_A in pads:
+                out[pads[pair.id_A]] += f
+            elif pair.id_B in pads:
+                out[pads[pair.id_B]] -= f
+        return out
+
+    def judge(self, traj: DrakeTrajectories, criteria: SuccessCriteria | None = None) -> Outcome:
+        """The project's own judgement (:func:`mcexp.sim.success.judge`) of Drake's states."""
+        return judge(traj, self.params, SuccessCriteria() if criteria is None else criteria)
+
+
+@dataclass
+class _Handles:
+    plant: object
+    planar: object
+    pad_joints: list
+    pads_inst: object
+    pad_geoms: list
+    obj_geoms: list

@@ -1,0 +1,151 @@
+"""The planar scenes in Drake (:mod:`mcexp.studies.drake`): the grasp at rest against the
+quasi-static model, a straight insertion, a deterministic replay, and the missing extra."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mcexp.core import model as quasistatic
+from mcexp.core.dmp import DMP
+from mcexp.core.params import TASKS
+
+HAVE_DRAKE = importlib.util.find_spec("pydrake") is not None
+needs_drake = pytest.mark.skipif(not HAVE_DRAKE, reason="needs the drake extra (pydrake)")
+
+
+def test_missing_extra_says_what_to_install():
+    """Without pydrake, building a scene fails in one line that names the install."""
+    code = (
+        "import sys; sys.modules['pydrake'] = None\n"
+        "from mcexp.studies.drake import DrakeMissing, DrakeScene\n"
+        "try:\n    DrakeScene('pih')\nexcept DrakeMissing as err:\n    print(err)\n"
+        "else:\n    raise SystemExit('no error')\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 1
+    assert "pip install -e '.[drake]'" in lines[0]
+
+
+@pytest.fixture(scope="module")
+def pih():
+    if not HAVE_DRAKE:
+        pytest.skip("needs the drake extra (pydrake)")
+    from mcexp.studies.drake import DrakeScene
+
+    return DrakeScene("pih")
+
+
+@needs_drake
+def test_rest_holds_the_peg_with_the_models_squeeze(pih):
+    """Held at the start's controls ``u0`` for 0.4 s, the object rests where the quasi-static
+    model's equilibrium (Eq. W_z) puts it, lowered by its weight on the two springs, and the
+    pads press with the model's ``k_c · squeeze``.
+
+    Independent calculation: :func:`mcexp.core.model.solve_equilibrium` of ``W`` (no
+    gravity), then one Newton step of ``W + m g y`` with ``∂zzW`` (Eq. Hessian; exact, since
+    ``W`` is quadratic in the translation): ``Δy = −m g / (2 k_c)``.  The model's pad forces
+    are ``f_i = k_c (u_i − c_i(z))`` (Eq. f_i).
+
+    Tolerances: the model's rigid contact puts the pad pivots at ``c_i``; Drake's compliant
+    contact lets them sink by the penetration ``δ``, which the scene asks to be well under a
+    millimetre (:class:`~mcexp.core.params.SceneParams`: ``contact_timeconst``): so the
+    pose within 1 mm and 1 mrad, the normal force within ``k_c · 1 mm`` = 1 N (4 %).  The
+    tangential force carries the weight, ``m g / 2`` per pad, within 2 %: the springs'
+    vertical share is exact, only the pads' tilt moves it.  The contact solver's reported
+    force chatters from step to step about the springs' (a pad rocks on its hinge), so it
+    is averaged over the last 0.1 s and held to 5 % of the spring's.
+    """
+    p = pih.params
+    n = round(0.4 / p.timestep)
+    traj = pih.rollout(np.broadcast_to(pih.u0.ravel(), (n, 4)), forces=True)
+    assert not traj.diverged[0]
+    z0 = pih.scene.start_pose()
+    points = pih.scene.points
+    z_star = quasistatic.solve_equilibrium(pih.u0, points, p.kc, z0)
+    h = quasistatic.hessian_zz(z_star, pih.u0, points, p.kc)
+    load = np.array([0.0, p.mass * p.gravity, 0.0])  # ∂z of the weight's potential m g y
+    z_model = z_star - np.linalg.solve(h, quasistatic.grad_z(z_star, pih.u0, points, p.kc) + load)
+    f_model = p.kc * (pih.u0 - quasistatic.contact_points(z_model, points))
+
+    z = traj.z[0, -1]
+    np.testing.assert_allclose(z[:2], z_model[:2], atol=1e-3)
+    assert abs(z[2] - z_model[2]) < 1e-3
+    assert np.abs(traj.velocity[0, -1, :2]).max() < 1e-3  # at rest: no creep through the pads
+
+    normals = quasistatic.contact_normals(z_model, pih.scene.normals)
+    normal_model = -np.sum(f_model * normals, axis=-1)  # the pads push into the faces
+    np.testing.assert_allclose(normal_model, p.kc * p.squeeze, rtol=1e-9)
+    spring = p.kc * (traj.controls[0, -1] - traj.pivots[0, -1])  # the springs on the pads
+    np.testing.assert_allclose(-np.sum(spring * normals, axis=-1), normal_model, atol=p.kc * 1e-3)
+    np.testing.assert_allclose(spring[:, 1], f_model[:, 1], rtol=0.02)
+    np.testing.assert_allclose(f_model[:, 1], 0.5 * p.mass * p.gravity, rtol=1e-9)
+
+    window = slice(-round(0.1 / p.timestep), None)
+    reported = traj.pad_force[0, window].mean(axis=0)
+    np.testing.assert_allclose(reported, spring, rtol=0.05, atol=0.05)
+
+
+@needs_drake
+@pytest.mark.parametrize("task", ["pih", "mmpih"])
+def test_straight_insertion_at_zero_offset_succeeds(task, pih):
+    """The DMP at Θ = 0 into a hole exactly where it is estimated ends inside the bore,
+    upright and held, by the project's own judgement."""
+    from mcexp.studies.drake import DrakeScene, straight_controls
+
+    scene = pih if task == "pih" else DrakeScene(task)
+    controls = straight_controls(scene.params)
+    outcome = scene.judge(scene.rollout(controls, np.zeros(3)))
+    assert outcome.reason.tolist() == ["success"]
+    p = scene.params
+    # The goal puts the tips a full insertion deep: within 1 mm of it (the pads sink into the
+    # grasp block by under a millimetre, so the tips reach a little less far).
+    np.testing.assert_allclose(outcome.depth[0], p.insertion_depth, atol=1e-3)
+
+
+@needs_drake
+def test_replay_is_deterministic(pih):
+    """A shaped policy (random weights) replays bit for bit, in the same scene and in a fresh
+    one, with the fixture off its estimate."""
+    from mcexp.studies.drake import DrakeScene, physics_controls
+
+    p = pih.params
+    dmp = DMP(4, 4, duration=0.3, dt=0.01)
+    theta = np.random.default_rng(0).normal(0.0, 0.01, dmp.shape)
+    goal = pih.scene.insertion_goal()
+    controls = physics_controls(dmp, theta, pih.u0, goal, p.timestep)
+    pose = np.array([0.002, 0.0, 0.01])
+    first = pih.rollout(controls, pose)
+    again = pih.rollout(controls, pose)
+    fresh = DrakeScene(p).rollout(controls, pose)
+    for other in (again, fresh):
+        for name in ("z", "pivots", "velocity", "controls"):
+            np.testing.assert_array_equal(getattr(first, name), getattr(other, name))
+    assert np.isfinite(first.z).all()
+
+
+@needs_drake
+def test_bad_controls_say_so_in_one_line(pih):
+    with pytest.raises(ValueError, match=r"controls must have shape") as err:
+        pih.rollout(np.zeros((5, 3)))
+    assert "\n" not in str(err.value)
+    with pytest.raises(ValueError, match=r"fixture_poses must have shape"):
+        pih.rollout(np.zeros((5, 4)), np.zeros(2))
+
+
+def test_unknown_task_is_refused():
+    if not HAVE_DRAKE:
+        pytest.skip("needs the drake extra (pydrake)")
+    from mcexp.studies.drake import DrakeScene
+
+    with pytest.raises(ValueError, match="unknown task 'nope'"):
+        DrakeScene("nope")
+    assert "mmpih" in TASKS
