@@ -27,9 +27,10 @@ Bodies.
   needs a body per joint); the hinge's damping and armature are the MuJoCo scene's, the
   armature added to the pad's rotational inertia (the hinge is the pad's only rotation, so the
   two are the same inertia in joint space).
-- the fixture: the same boxes as :func:`mcexp.sim.scene._add_fixture`'s (per wall a lower
-  block, an upper block and a 45° slab whose face is the chamfer, a floor), welded to the world
-  at the hole pose, with the bore entrance at the fixture frame; and a ground below that
+- the fixture: the boxes of :func:`mcexp.sim.scene._add_fixture` (per wall a lower block, an
+  upper block and a 45° slab whose face is the chamfer, a floor), read from the compiled
+  MuJoCo model so that both simulators collide the same boxes, welded to the world at the
+  hole pose, with the bore entrance at the fixture frame; and MuJoCo's ground, below, that
   catches a dropped object.
 
 Contact.  Drake's **hydroelastic** contact (``kHydroelasticWithFallback``) with the SAP
@@ -55,6 +56,7 @@ the object is released and each physics step applies one set point.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -252,67 +254,30 @@ def _object_inertia(p: SceneParams):
     return masses, com, (ixx, iyy, izz)
 
 
-def _fixture_boxes(p: SceneParams):
-    """The fixture's boxes in its frame (the bore entrance): ``(name, x, y, angle, half_x,
-    half_y)``, the boxes of :func:`mcexp.sim.scene._add_fixture` (geometry from ``p``)."""
-    c, w = p.chamfer, p.wall_width
-    depth = c + p.insertion_depth + 0.01
-    half_hole = p.hole_width / 2
-    edges = np.concatenate(
-        [
-            [p.peg_offsets[0] - half_hole - w],
-            np.repeat(p.peg_offsets, 2) + np.tile([-half_hole, half_hole], p.n_pegs),
-            [p.peg_offsets[-1] + half_hole + w],
-        ]
-    )
+def _fixture_boxes(scene: Scene):
+    """The fixture's boxes in its frame (the bore entrance), read from the compiled MuJoCo
+    model (:func:`mcexp.sim.scene._add_fixture`'s walls, chamfer slabs and floor, whose
+    geometry comes from the scene's parameters): ``(name, x, y, angle, half_x, half_y)`` in
+    the paper's plane (MuJoCo's ``x–z``, angles about ``−y``); and the ground's height."""
+    import mujoco
+
+    from mcexp.sim.scene import _fixture_geoms
+
+    model = copy.copy(scene.model)
+    scene.set_fixture(model, scene.nominal_pose())
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
     boxes = []
-    # The MuJoCo scene nests these in a body c above the fixture frame: add c to every y.
-    for i, (left, right) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
-        cham_left, cham_right = i > 0, i < p.n_pegs
-        boxes.append(
-            (
-                f"wall{i}_lower",
-                (left + right) / 2,
-                c - (c + depth) / 2,
-                0.0,
-                (right - left) / 2,
-                (depth - c) / 2,
-            )
-        )
-        top_l = left + (c if cham_left else 0.0)
-        top_r = right - (c if cham_right else 0.0)
-        boxes.append(
-            (f"wall{i}_upper", (top_l + top_r) / 2, c - c / 2, 0.0, (top_r - top_l) / 2, c / 2)
-        )
-        for name, on, x0, sign in (
-            ("left", cham_left, left, 1.0),
-            ("right", cham_right, right, -1.0),
-        ):
-            if on:
-                slab = c / 2
-                mid = np.array([x0 + sign * c / 2, -c / 2])
-                centre = mid + np.array([sign, -1.0]) / math.sqrt(2) * slab / 2
-                boxes.append(
-                    (
-                        f"wall{i}_chamfer_{name}",
-                        centre[0],
-                        c + centre[1],
-                        sign * math.pi / 4,
-                        c / math.sqrt(2),
-                        slab / 2,
-                    )
-                )
-    boxes.append(
-        (
-            "floor",
-            (edges[0] + edges[-1]) / 2,
-            c - depth - 0.005,
-            0.0,
-            (edges[-1] - edges[0]) / 2,
-            0.005,
-        )
-    )
-    return boxes
+    for g in _fixture_geoms(model):
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+            raise ValueError(f"fixture geom {model.geom(g).name!r} is not a box")
+        x, _, y = data.geom_xpos[g]
+        rot = data.geom_xmat[g].reshape(3, 3)
+        half = model.geom_size[g]
+        angle = math.atan2(rot[2, 0], rot[0, 0])
+        boxes.append((model.geom(g).name, x, y, angle, half[0], half[2]))
+    ground = float(data.geom_xpos[model.geom("ground").id][2])
+    return boxes, ground
 
 
 class DrakeScene:
@@ -477,6 +442,7 @@ class DrakeScene:
         # The fixture at the hole pose, and the ground.
         world = plant.world_body()
         x_wf = xy(*pose)
+        boxes, ground_height = _fixture_boxes(self.scene)
         fixture = [
             plant.RegisterCollisionGeometry(
                 world,
@@ -485,11 +451,11 @@ class DrakeScene:
                 name,
                 props(p.mu_hole, False, min(hx, hy)),
             )
-            for name, x, y, a, hx, hy in _fixture_boxes(p)
+            for name, x, y, a, hx, hy in boxes
         ]
         ground = plant.RegisterCollisionGeometry(
             world,
-            xy(0.0, -p.insertion_depth - 0.12 - 0.05),
+            xy(0.0, ground_height - 0.05),  # MuJoCo's ground plane as a slab's top face
             Box(2.0, 0.1, 1.0),
             "ground",
             props(p.mu_hole, False, 0.05),
