@@ -149,3 +149,38 @@ def test_unknown_task_is_refused():
     with pytest.raises(ValueError, match="unknown task 'nope'"):
         DrakeScene("nope")
     assert "mmpih" in TASKS
+
+
+@pytest.fixture(scope="module")
+def smoke_job(tmp_path_factory):
+    """A finished smoke job (2 updates, 2 held-out trials, a 0.4 s DMP)."""
+    if not HAVE_DRAKE:
+        pytest.skip("needs the drake extra (pydrake)")
+    from mcexp.experiment.config import compose_config
+    from mcexp.experiment.job import run_job
+
+    out = tmp_path_factory.mktemp("drake") / "job"
+    run_job(compose_config(["+task=pih", "+experiment=smoke"]), out, progress=False)
+    return out
+
+
+@needs_drake
+def test_job_folder_replays_deterministically(smoke_job, pih):
+    """A job folder's policy: its set points are those MuJoCo's objective applies, and its
+    Drake replay on its held-out trials gives identical arrays twice."""
+    from mcexp.experiment.jobfolder import load_policy
+    from mcexp.experiment.objective import Objective
+    from mcexp.sim.rollout import Simulator
+    from mcexp.studies.drake import job_controls, simulate_job
+
+    params, controls, poses = job_controls(smoke_job)
+    assert params == pih.params and poses.shape == (2, 3)
+    dmp, theta, _, goal = load_policy(smoke_job)
+    with Simulator(pih.scene, nthread=1) as sim:
+        expected = Objective(sim, dmp, poses, goal).controls(theta[None])[0]
+    np.testing.assert_array_equal(controls, expected)
+    _, first, outcome = simulate_job(smoke_job, pih)
+    _, again, _ = simulate_job(smoke_job, pih)
+    for name in ("z", "pivots", "velocity", "controls", "diverged"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(again, name))
+    assert outcome.reason.shape == (2,)

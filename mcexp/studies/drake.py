@@ -79,6 +79,7 @@ __all__ = [
     "DrakeTrajectories",
     "job_controls",
     "physics_controls",
+    "simulate_job",
     "straight_controls",
 ]
 
@@ -170,6 +171,24 @@ def job_controls(job_dir: str | Path):
     dmp, theta, u0, goal = load_policy(job_dir)
     controls = physics_controls(dmp, theta, u0, goal, params.timestep)
     return params, controls, hole_offsets(read_trials(job_dir))
+
+
+def simulate_job(job_dir: str | Path, scene: DrakeScene | None = None):
+    """A finished job's policy in Drake on its held-out trials: ``(scene, trajectories,
+    outcome)``, judged by the job's own criteria (``scene``: a Drake scene of the job's test
+    world to reuse; built when omitted)."""
+    from mcexp.experiment.config import criteria
+    from mcexp.experiment.jobfolder import read_config
+
+    params, controls, poses = job_controls(job_dir)
+    if scene is None:
+        scene = DrakeScene(params)
+    elif scene.params != params:
+        raise ValueError(f"{job_dir}: the scene given is not the job's test world")
+    if not np.allclose(scene.u0.ravel(), controls[0], atol=0.05):
+        raise ValueError(f"{job_dir}: the policy does not start at the scene's grasp")
+    traj = scene.rollout(np.broadcast_to(controls, (len(poses), *controls.shape)), poses)
+    return scene, traj, scene.judge(traj, criteria(read_config(job_dir)))
 
 
 def _mujoco_scene(params: SceneParams) -> Scene:
