@@ -36,16 +36,30 @@ def test_missing_extra_says_what_to_install():
 
 
 @pytest.fixture(scope="module")
-def pih():
+def scenes():
+    """The Drake scene of each task, built (and settled) once per module."""
     if not HAVE_DRAKE:
         pytest.skip("needs the drake extra (pydrake)")
     from mcexp.studies.drake import DrakeScene
 
-    return DrakeScene("pih")
+    built = {}
+
+    def scene(task):
+        if task not in built:
+            built[task] = DrakeScene(task)
+        return built[task]
+
+    return scene
+
+
+@pytest.fixture(scope="module")
+def pih(scenes):
+    return scenes("pih")
 
 
 @needs_drake
-def test_rest_holds_the_peg_with_the_models_squeeze(pih):
+@pytest.mark.parametrize("task", ["pih", "mmpih"])
+def test_rest_holds_the_peg_with_the_models_squeeze(task, scenes):
     """Held at the start's controls ``u0`` for 0.4 s, the object rests where the quasi-static
     model's equilibrium (Eq. W_z) puts it, lowered by its weight on the two springs, and the
     pads press with the model's ``k_c · squeeze``.
@@ -57,31 +71,36 @@ def test_rest_holds_the_peg_with_the_models_squeeze(pih):
 
     Tolerances: the model's rigid contact puts the pad pivots at ``c_i``; Drake's compliant
     contact lets them sink by the penetration ``δ``, which the scene asks to be well under a
-    millimetre (:class:`~mcexp.core.params.SceneParams`: ``contact_timeconst``): so the
-    pose within 1 mm and 1 mrad, the normal force within ``k_c · 1 mm`` = 1 N (4 %).  The
+    millimetre (:class:`~mcexp.core.params.SceneParams`: ``contact_timeconst``), so the
+    normal force within ``k_c · 1 mm`` = 1 N (4 %).  Both pads sink alike and move with the
+    object, so the sink leaves the pose where the model puts it: within 0.1 mm (a tenth of
+    the sink's bound: what is left is the friction's regularised creep and the pads' tilt)
+    and 0.5 mrad (0.1 mm over the pads' 94 mm or more apart).  The
     tangential force carries the weight, ``m g / 2`` per pad, within 2 %: the springs'
-    vertical share is exact, only the pads' tilt moves it.  The contact solver's reported
-    force chatters from step to step about the springs' (a pad rocks on its hinge), so it
-    is averaged over the last 0.1 s and held to 5 % of the spring's.
+    vertical share is exact, only the pads' tilt moves it.  Drake's contact results,
+    evaluated after each step, scatter by about 0.7 N (one standard deviation) about the
+    springs' force while the pivots stay still to a micrometre, so they are averaged over
+    the last 0.1 s and held to 5 % of the springs'.
     """
-    p = pih.params
+    scene = scenes(task)
+    p = scene.params
     n = round(0.4 / p.timestep)
-    traj = pih.rollout(np.broadcast_to(pih.u0.ravel(), (n, 4)), forces=True)
+    traj = scene.rollout(np.broadcast_to(scene.u0.ravel(), (n, 4)), forces=True)
     assert not traj.diverged[0]
-    z0 = pih.scene.start_pose()
-    points = pih.scene.points
-    z_star = quasistatic.solve_equilibrium(pih.u0, points, p.kc, z0)
-    h = quasistatic.hessian_zz(z_star, pih.u0, points, p.kc)
+    z0 = scene.scene.start_pose()
+    points = scene.scene.points
+    z_star = quasistatic.solve_equilibrium(scene.u0, points, p.kc, z0)
+    h = quasistatic.hessian_zz(z_star, scene.u0, points, p.kc)
     load = np.array([0.0, p.mass * p.gravity, 0.0])  # ∂z of the weight's potential m g y
-    z_model = z_star - np.linalg.solve(h, quasistatic.grad_z(z_star, pih.u0, points, p.kc) + load)
-    f_model = p.kc * (pih.u0 - quasistatic.contact_points(z_model, points))
+    z_model = z_star - np.linalg.solve(h, quasistatic.grad_z(z_star, scene.u0, points, p.kc) + load)
+    f_model = p.kc * (scene.u0 - quasistatic.contact_points(z_model, points))
 
     z = traj.z[0, -1]
-    np.testing.assert_allclose(z[:2], z_model[:2], atol=1e-3)
-    assert abs(z[2] - z_model[2]) < 1e-3
-    assert np.abs(traj.velocity[0, -1, :2]).max() < 1e-3  # at rest: no creep through the pads
+    np.testing.assert_allclose(z[:2], z_model[:2], atol=1e-4)
+    assert abs(z[2] - z_model[2]) < 5e-4
+    assert np.abs(traj.velocity[0, -1, :2]).max() < 1e-3  # at rest (measured: 1e-4 m/s)
 
-    normals = quasistatic.contact_normals(z_model, pih.scene.normals)
+    normals = quasistatic.contact_normals(z_model, scene.scene.normals)
     normal_model = -np.sum(f_model * normals, axis=-1)  # the pads push into the faces
     np.testing.assert_allclose(normal_model, p.kc * p.squeeze, rtol=1e-9)
     spring = p.kc * (traj.controls[0, -1] - traj.pivots[0, -1])  # the springs on the pads
@@ -96,12 +115,12 @@ def test_rest_holds_the_peg_with_the_models_squeeze(pih):
 
 @needs_drake
 @pytest.mark.parametrize("task", ["pih", "mmpih"])
-def test_straight_insertion_at_zero_offset_succeeds(task, pih):
+def test_straight_insertion_at_zero_offset_succeeds(task, scenes):
     """The DMP at Θ = 0 into a hole exactly where it is estimated ends inside the bore,
     upright and held, by the project's own judgement."""
-    from mcexp.studies.drake import DrakeScene, straight_controls
+    from mcexp.studies.drake import straight_controls
 
-    scene = pih if task == "pih" else DrakeScene(task)
+    scene = scenes(task)
     controls = straight_controls(scene.params)
     outcome = scene.judge(scene.rollout(controls, np.zeros(3)))
     assert outcome.reason.tolist() == ["success"]

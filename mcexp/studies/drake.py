@@ -41,8 +41,8 @@ contact reduces a face-on-face box pair to one point per pair, wherever the pene
 puts it, so a pad on its free hinge feels a torque that depends on that choice and rocks;
 hydroelastic contact spreads the force over the overlap as a pressure field, its centre of
 pressure where the overlap is, so a pad rests flat and a peg's side presses along its length,
-as a face does.  The modulus makes the pads sink about a tenth of a millimetre into the grasp
-(MuJoCo's ``contact_timeconst`` asks for "well under a millimetre").  Friction: Drake combines
+as a face does.  The modulus lets the pads sink 0.5 mm into the grasp (MuJoCo's
+``contact_timeconst`` asks for "well under a millimetre").  Friction: Drake combines
 two geometries' coefficients as ``2 μ1 μ2 / (μ1 + μ2)``; the grasp block and the pads both
 carry ``mu`` and the pegs and the fixture ``mu_hole``, and collision filters let the pads touch
 the grasp block only and the fixture the pegs only (as MuJoCo's contact bits do), so every
@@ -87,10 +87,11 @@ INSTALL = "pip install -e '.[drake]'"
 """What installs the ``drake`` extra."""
 
 HYDROELASTIC_MODULUS = 5e6
-"""Pa: the compliant object's hydroelastic modulus.  A pad presses about ``k_c · squeeze =
-25 N`` on a 30 mm × 40 mm face, 2·10⁴ Pa; the pressure field of a box rises from the surface
-to ``E`` at its medial axis, 20 mm (half the 40 mm thickness) inside, so the pad sinks about
-``2·10⁴ Pa × 20 mm / E = 0.08 mm``."""
+"""Pa: the compliant object's hydroelastic modulus.  Measured at rest on pih (2.5 ms step):
+each pad's pivot sits 0.52 mm inside its contact point ``c_i``, under the millimetre the
+scene's contacts ask for; five times stiffer (2.5e7 Pa) only brought it to 0.41 mm (SAP
+regularises contacts this stiff towards its near-rigid limit) and made the reported contact
+forces chatter more, so the softer value stays."""
 
 HUNT_CROSSLEY_DISSIPATION = 10.0
 """s/m: every contact's Hunt–Crossley dissipation (Drake's own default is not relied on)."""
