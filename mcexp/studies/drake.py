@@ -23,8 +23,9 @@ Bodies.
   desired positions are the controls ``u_i`` and desired velocities zero: the impedance spring
   ``f_i = k_c (u_i − c_i) − d ċ_i`` of Eq. f_i, integrated implicitly by Drake's SAP solver as
   MuJoCo's ``implicitfast`` integrates its position servos.  The pads feel no gravity (MuJoCo's
-  ``gravcomp``).  Two carriage bodies of :data:`CARRIAGE_MASS` sit between the joints (Drake
-  needs a body per joint); the hinge's damping and armature are the MuJoCo scene's, the
+  ``gravcomp``).  Two carriage bodies of
+  :data:`~mcexp.studies.drake_plant.CARRIAGE_MASS` sit between the joints (Drake needs a body
+  per joint); the hinge's damping and armature are the MuJoCo scene's, the
   armature added to the pad's rotational inertia (the hinge is the pad's only rotation, so the
   two are the same inertia in joint space).
 - the fixture: the boxes of :func:`mcexp.sim.scene._add_fixture` (per wall a lower block, an
@@ -34,8 +35,9 @@ Bodies.
   catches a dropped object.
 
 Contact.  Drake's **hydroelastic** contact (``kHydroelasticWithFallback``) with the SAP
-discrete solver: the object's boxes are compliant (modulus :data:`HYDROELASTIC_MODULUS`), the
-pads, the fixture and the ground rigid.  Every contact of this scene is box on box, and most
+discrete solver: the object's boxes are compliant (modulus
+:data:`~mcexp.studies.drake_plant.HYDROELASTIC_MODULUS`), the pads, the fixture and the ground
+rigid.  Every contact of this scene is box on box, and most
 are face on face: a pad flat on the grasp face, a peg's side flat on a bore wall.  Point
 contact reduces a face-on-face box pair to one point per pair, wherever the penetration query
 puts it, so a pad on its free hinge feels a torque that depends on that choice and rocks;
@@ -51,13 +53,12 @@ contact gets exactly the scene's coefficient.
 A rollout, like :meth:`mcexp.sim.rollout.Simulator.rollout`'s, starts from a settled grasp:
 the object locked at :meth:`~mcexp.sim.scene.Scene.start_pose` while the pads, pushed toward
 controls ``squeeze`` inside the grasp faces, come to rest against it for ``settle_time``; then
-the object is released and each physics step applies one set point.
+the object is released and each physics step applies one set point.  The plant itself is
+built in :mod:`mcexp.studies.drake_plant`.
 """
 
 from __future__ import annotations
 
-import copy
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -71,8 +72,6 @@ from mcexp.sim.scene import Scene, build_scene
 from mcexp.sim.success import Outcome, SuccessCriteria, judge
 
 __all__ = [
-    "CARRIAGE_MASS",
-    "HYDROELASTIC_MODULUS",
     "INSTALL",
     "DrakeMissing",
     "DrakeScene",
@@ -85,23 +84,6 @@ __all__ = [
 
 INSTALL = "pip install -e '.[drake]'"
 """What installs the ``drake`` extra."""
-
-HYDROELASTIC_MODULUS = 5e6
-"""Pa: the compliant object's hydroelastic modulus.  Measured at rest on pih (2.5 ms step):
-each pad's pivot sits 0.52 mm inside its contact point ``c_i``, under the millimetre the
-scene's contacts ask for; five times stiffer (2.5e7 Pa) only brought it to 0.41 mm (SAP
-regularises contacts this stiff towards its near-rigid limit) and made the reported contact
-forces chatter more, so the softer value stays."""
-
-HUNT_CROSSLEY_DISSIPATION = 10.0
-"""s/m: every contact's Hunt–Crossley dissipation (Drake's own default is not relied on)."""
-
-CARRIAGE_MASS = 1e-3
-"""kg: each of the two bodies between a pad's joints (2 % of a pad; the pad's ``x`` motion
-moves 4 % more mass than MuJoCo's, its ``y`` motion 2 %).  At 1e-4 kg SAP failed to converge
-in the straight insertion on the 0.385 chamfer (the mass ratio ill-conditions it)."""
-
-_PERP_AXIS = np.array([0.0, 0.0, 1.0])
 
 
 class DrakeMissing(ImportError):
@@ -251,61 +233,12 @@ class DrakeTrajectories:
 # The scene.
 
 
-def _object_inertia(p: SceneParams):
-    """Mass and rotational inertia about the grasp centre (``z`` axis) of the grasp block and
-    the pegs at one uniform density, and the centre of mass ``(x, y)``."""
-    boxes = [(0.0, 0.0, p.grasp, p.grasp_height)]
-    boxes += [
-        (x, -0.5 * p.grasp_height - 0.5 * p.peg_length, p.peg_width, p.peg_length)
-        for x in p.peg_offsets
-    ]
-    areas = np.array([w * h for _, _, w, h in boxes])
-    masses = p.mass * areas / areas.sum()
-    centres = np.array([(x, y) for x, y, _, _ in boxes])
-    com = masses @ centres / p.mass
-    izz = sum(
-        m * ((w**2 + h**2) / 12 + np.sum((np.array([x, y]) - com) ** 2))
-        for m, (x, y, w, h) in zip(masses, boxes, strict=True)
-    )
-    ixx = iyy = 0.0
-    for mk, (x, y, w, h) in zip(masses, boxes, strict=True):
-        ixx += mk * ((h**2 + p.thickness**2) / 12 + (y - com[1]) ** 2)
-        iyy += mk * ((w**2 + p.thickness**2) / 12 + (x - com[0]) ** 2)
-    return masses, com, (ixx, iyy, izz)
-
-
-def _fixture_boxes(scene: Scene):
-    """The fixture's boxes in its frame (the bore entrance), read from the compiled MuJoCo
-    model (:func:`mcexp.sim.scene._add_fixture`'s walls, chamfer slabs and floor, whose
-    geometry comes from the scene's parameters): ``(name, x, y, angle, half_x, half_y)`` in
-    the paper's plane (MuJoCo's ``x–z``, angles about ``−y``); and the ground's height."""
-    import mujoco
-
-    from mcexp.sim.scene import _fixture_geoms
-
-    model = copy.copy(scene.model)
-    scene.set_fixture(model, scene.nominal_pose())
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    boxes = []
-    for g in _fixture_geoms(model):
-        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
-            raise ValueError(f"fixture geom {model.geom(g).name!r} is not a box")
-        x, _, y = data.geom_xpos[g]
-        rot = data.geom_xmat[g].reshape(3, 3)
-        half = model.geom_size[g]
-        angle = math.atan2(rot[2, 0], rot[0, 0])
-        boxes.append((model.geom(g).name, x, y, angle, half[0], half[2]))
-    ground = float(data.geom_xpos[model.geom("ground").id][2])
-    return boxes, ground
-
-
 class DrakeScene:
     """The planar scene of ``params`` (a :class:`SceneParams` or a task name of
     :data:`~mcexp.core.params.TASKS`) in Drake, and its rollouts.
 
     Each fixture pose gets its own plant (the fixture is welded to the world), built on first
-    use and kept; every rollout starts from the one settled grasp (:meth:`settle`).
+    use and kept; every rollout starts from the one settled grasp (:meth:`_settle`).
     """
 
     def __init__(self, params: SceneParams | str = "pih"):
@@ -322,198 +255,18 @@ class DrakeScene:
         self.u0 = self.scene.grasp_controls(self.scene.start_pose())
         self.initial_state = self._settle()
 
-    # -- building ----------------------------------------------------------------------------
-
-    def _build(self, pose):
-        """``(diagram, plant, handles)`` with the fixture at ``pose = (x, y, θ)``."""
-        pose = np.asarray(pose, dtype=float)
-        key = pose.tobytes()
-        if key in self._built:
-            return self._built[key]
-        from pydrake.geometry import (
-            AddCompliantHydroelasticProperties,
-            AddContactMaterial,
-            AddRigidHydroelasticProperties,
-            Box,
-            CollisionFilterDeclaration,
-            GeometrySet,
-            ProximityProperties,
-        )
-        from pydrake.math import RigidTransform, RollPitchYaw
-        from pydrake.multibody.plant import (
-            AddMultibodyPlantSceneGraph,
-            ContactModel,
-            CoulombFriction,
-            DiscreteContactApproximation,
-        )
-        from pydrake.multibody.tree import (
-            PdControllerGains,
-            PlanarJoint,
-            PrismaticJoint,
-            RevoluteJoint,
-            RotationalInertia,
-            SpatialInertia,
-            UnitInertia,
-        )
-        from pydrake.systems.framework import DiagramBuilder
-
-        p, m = self.params, self.scene.model
-        builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=p.timestep)
-        plant.set_contact_model(ContactModel.kHydroelasticWithFallback)
-        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
-        plant.mutable_gravity_field().set_gravity_vector([0.0, -p.gravity, 0.0])
-
-        def props(mu: float, compliant: bool, size: float) -> ProximityProperties:
-            prop = ProximityProperties()
-            AddContactMaterial(HUNT_CROSSLEY_DISSIPATION, None, CoulombFriction(mu, mu), prop)
-            if compliant:
-                AddCompliantHydroelasticProperties(size, HYDROELASTIC_MODULUS, prop)
-            else:
-                AddRigidHydroelasticProperties(size, prop)
-            return prop
-
-        def xy(x, y, angle=0.0) -> RigidTransform:
-            return RigidTransform(RollPitchYaw(0.0, 0.0, angle), [x, y, 0.0])
-
-        # The object: one body at the grasp centre, on a planar joint.
-        obj_inst = plant.AddModelInstance("object")
-        _, com, (ixx, iyy, izz) = _object_inertia(p)
-        inertia = SpatialInertia(
-            p.mass,
-            [com[0], com[1], 0.0],
-            UnitInertia(ixx / p.mass, iyy / p.mass, izz / p.mass).ShiftFromCenterOfMass(
-                [-com[0], -com[1], 0.0]
-            ),
-        )
-        body = plant.AddRigidBody("object", obj_inst, inertia)
-        planar = plant.AddJoint(
-            PlanarJoint("object_planar", plant.world_frame(), body.body_frame(), [0.0, 0.0, 0.0])
-        )
-        grasp = plant.RegisterCollisionGeometry(
-            body,
-            xy(0, 0),
-            Box(p.grasp, p.grasp_height, p.thickness),
-            "grasp",
-            props(p.mu, True, p.grasp_height),
-        )
-        pegs = [
-            plant.RegisterCollisionGeometry(
-                body,
-                xy(x, -0.5 * p.grasp_height - 0.5 * p.peg_length),
-                Box(p.peg_width, p.peg_length, p.thickness),
-                f"peg{j}",
-                props(p.mu_hole, True, p.peg_width),
-            )
-            for j, x in enumerate(p.peg_offsets)
-        ]
-
-        # The pads: carriage x, carriage y, then the pad on a free hinge at its pivot.
-        pads_inst = plant.AddModelInstance("pads")
-        plant.set_gravity_enabled(pads_inst, False)
-        pad_geoms, pad_joints = [], []
-        tiny = SpatialInertia.SolidBoxWithMass(CARRIAGE_MASS, 0.01, 0.01, 0.01)
-        for k, side in ((1, -1.0), (2, 1.0)):
-            hinge = self.scene.qvel_index(f"pad{k}_theta")
-            armature, hinge_damping = float(m.dof_armature[hinge]), float(m.dof_damping[hinge])
-            cx = plant.AddRigidBody(f"pad{k}_carriage_x", pads_inst, tiny)
-            cy = plant.AddRigidBody(f"pad{k}_carriage_y", pads_inst, tiny)
-            t, h = p.pad_thickness, p.pad_height
-            # The pad's inertia about its pivot: the box at its centre (−side·t/2, 0) plus the
-            # hinge's armature about z.
-            box = RotationalInertia(
-                p.pad_mass * (h**2 + p.thickness**2) / 12,
-                p.pad_mass * (t**2 + p.thickness**2) / 12,
-                p.pad_mass * (t**2 + h**2) / 12 + armature,
-            )
-            pad_inertia = SpatialInertia.MakeFromCentralInertia(
-                p.pad_mass, [-side * t / 2, 0.0, 0.0], box
-            )
-            pad = plant.AddRigidBody(f"pad{k}", pads_inst, pad_inertia)
-            jx = plant.AddJoint(
-                PrismaticJoint(f"pad{k}_x", plant.world_frame(), cx.body_frame(), [1, 0, 0])
-            )
-            jy = plant.AddJoint(
-                PrismaticJoint(f"pad{k}_y", cx.body_frame(), cy.body_frame(), [0, 1, 0])
-            )
-            plant.AddJoint(
-                RevoluteJoint(
-                    f"pad{k}_theta",
-                    cy.body_frame(),
-                    pad.body_frame(),
-                    _PERP_AXIS,
-                    hinge_damping,
-                )
-            )
-            for joint in (jx, jy):
-                actuator = plant.AddJointActuator(joint.name(), joint)
-                actuator.set_controller_gains(PdControllerGains(p=p.kc, d=p.damping))
-            pad_joints.append((jx, jy))
-            pad_geoms.append(
-                plant.RegisterCollisionGeometry(
-                    pad,
-                    xy(-side * t / 2, 0),
-                    Box(t, h, p.thickness),
-                    f"pad{k}",
-                    props(p.mu, False, t),
-                )
-            )
-
-        # The fixture at the hole pose, and the ground.
-        world = plant.world_body()
-        x_wf = xy(*pose)
-        boxes, ground_height = _fixture_boxes(self.scene)
-        fixture = [
-            plant.RegisterCollisionGeometry(
-                world,
-                x_wf.multiply(xy(x, y, a)),
-                Box(2 * hx, 2 * hy, p.thickness),
-                name,
-                props(p.mu_hole, False, min(hx, hy)),
-            )
-            for name, x, y, a, hx, hy in boxes
-        ]
-        ground = plant.RegisterCollisionGeometry(
-            world,
-            xy(0.0, ground_height - 0.05),  # MuJoCo's ground plane as a slab's top face
-            Box(2.0, 0.1, 1.0),
-            "ground",
-            props(p.mu_hole, False, 0.05),
-        )
-        plant.Finalize()
-
-        # Who touches whom: pads the grasp block, the fixture the pegs, the ground the object.
-        manager = scene_graph.collision_filter_manager()
-        pad_set, peg_set = GeometrySet(pad_geoms), GeometrySet(pegs)
-        fixture_set, grasp_set = GeometrySet(fixture), GeometrySet([grasp])
-        declaration = CollisionFilterDeclaration()
-        declaration.ExcludeBetween(pad_set, peg_set)
-        declaration.ExcludeBetween(pad_set, fixture_set)
-        declaration.ExcludeBetween(pad_set, GeometrySet([ground]))
-        declaration.ExcludeBetween(grasp_set, fixture_set)
-        declaration.ExcludeWithin(pad_set)
-        if not p.with_hole:
-            declaration.ExcludeBetween(peg_set, fixture_set)
-        manager.Apply(declaration)
-
-        diagram = builder.Build()
-        handles = _Handles(
-            plant=plant,
-            planar=planar,
-            pad_joints=pad_joints,
-            pads_inst=pads_inst,
-            pad_geoms=pad_geoms,
-            obj_geoms=[grasp, *pegs],
-        )
-        self._built[key] = (diagram, handles)
-        return self._built[key]
-
     # -- stepping ----------------------------------------------------------------------------
 
     def _new(self, pose):
         from pydrake.systems.analysis import Simulator
 
-        diagram, h = self._build(pose)
+        pose = np.asarray(pose, dtype=float)
+        key = pose.tobytes()
+        if key not in self._built:
+            from mcexp.studies.drake_plant import build_plant
+
+            self._built[key] = build_plant(self.scene, pose)
+        diagram, h = self._built[key]
         simulator = Simulator(diagram)
         context = simulator.get_mutable_context()
         return simulator, context, h.plant.GetMyMutableContextFromRoot(context), h
@@ -642,13 +395,3 @@ class DrakeScene:
     def judge(self, traj: DrakeTrajectories, criteria: SuccessCriteria | None = None) -> Outcome:
         """The project's own judgement (:func:`mcexp.sim.success.judge`) of Drake's states."""
         return judge(traj, self.params, SuccessCriteria() if criteria is None else criteria)
-
-
-@dataclass
-class _Handles:
-    plant: object
-    planar: object
-    pad_joints: list
-    pads_inst: object
-    pad_geoms: list
-    obj_geoms: list
