@@ -37,18 +37,21 @@ Bodies.
 Contact.  Drake's **hydroelastic** contact (``kHydroelasticWithFallback``) with the SAP
 discrete solver: the object's boxes are compliant (modulus
 :data:`~mcexp.studies.drake_plant.HYDROELASTIC_MODULUS`), the pads, the fixture and the ground
-rigid.  Every contact of this scene is box on box, and most
-are face on face: a pad flat on the grasp face, a peg's side flat on a bore wall.  Point
-contact reduces a face-on-face box pair to one point per pair, wherever the penetration query
-puts it, so a pad on its free hinge feels a torque that depends on that choice and rocks;
-hydroelastic contact spreads the force over the overlap as a pressure field, its centre of
-pressure where the overlap is, so a pad rests flat and a peg's side presses along its length,
-as a face does.  The modulus lets the pads sink 0.5 mm into the grasp (MuJoCo's
-``contact_timeconst`` asks for "well under a millimetre").  Friction: Drake combines
-two geometries' coefficients as ``2 μ1 μ2 / (μ1 + μ2)``; the grasp block and the pads both
-carry ``mu`` and the pegs and the fixture ``mu_hole``, and collision filters let the pads touch
-the grasp block only and the fixture the pegs only (as MuJoCo's contact bits do), so every
-contact gets exactly the scene's coefficient.
+rigid.  Every contact of this scene is box on box, and most are face on face: a pad flat on
+the grasp face, a peg's side flat on a bore wall.  Point contact reduces a face-on-face box
+pair to one point, wherever the penetration query puts it, so a pad on its free hinge gets a
+torque that depends on that choice; hydroelastic contact spreads the force over the overlap as
+a pressure field whose centre of pressure lies where the overlap is, as a face's does.
+Measured with point contact instead (Drake's default point stiffness, everything else equal):
+each pad sinks 20.5 mm into the grasp block and presses 4.5 N instead of 25 N, and the
+straight insertion at zero offset ends ``dropped`` on all three pih chamfers and on mmpih; a
+stiffness could be tuned, but the one-point pair would stay.  The modulus lets the pads sink
+0.5 mm into the grasp (MuJoCo's ``contact_timeconst`` asks for "well under a millimetre").
+Friction: Drake combines two geometries' coefficients as ``2 μ1 μ2 / (μ1 + μ2)``; the grasp
+block and the pads both carry ``mu`` and the pegs and the fixture ``mu_hole``, and collision
+filters let the pads touch the grasp block only and the fixture the pegs only (as MuJoCo's
+contact bits do), so every such contact gets exactly the scene's coefficient.  The ground,
+which only a dropped object reaches, carries ``mu_hole``.
 
 A rollout, like :meth:`mcexp.sim.rollout.Simulator.rollout`'s, starts from a settled grasp:
 the object locked at :meth:`~mcexp.sim.scene.Scene.start_pose` while the pads, pushed toward
