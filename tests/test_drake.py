@@ -122,6 +122,9 @@ def test_straight_insertion_at_zero_offset_succeeds(task, scenes):
 
     scene = scenes(task)
     controls = straight_controls(scene.params)
+    # The default DMP (T = 2 s) at Θ = 0 ends exactly at the goal: a full insertion's grasp.
+    assert controls.shape == (round(2.0 / scene.params.timestep), 4)
+    np.testing.assert_array_equal(controls[-1], scene.scene.insertion_goal().ravel())
     outcome = scene.judge(scene.rollout(controls, np.zeros(3)))
     assert outcome.reason.tolist() == ["success"]
     p = scene.params

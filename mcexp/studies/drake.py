@@ -128,15 +128,13 @@ def straight_controls(params: SceneParams, policy: dict | None = None) -> np.nda
     """The straight insertion's set points ``(n, 4)``: the DMP at Θ = 0 (``method=straight``)
     from the settled grasp's controls to :meth:`~mcexp.sim.scene.Scene.insertion_goal` at the
     estimate, the policy's keys (``policy``: ``n_basis``, ``duration``, ``dt``, …) as in the
-    app's config (default: its defaults)."""
+    config's schema (default: its defaults, :data:`mcexp.experiment.config.PolicyConfig`)."""
     from omegaconf import OmegaConf
 
-    from mcexp.experiment.config import compose_config, policy_dmp
+    from mcexp.experiment.config import PolicyConfig, policy_dmp
 
-    cfg = compose_config(["+task=pih"])
-    if policy:
-        cfg.policy = OmegaConf.merge(cfg.policy, policy)
-    dmp = policy_dmp(cfg)
+    keys = OmegaConf.merge(OmegaConf.structured(PolicyConfig), policy or {})
+    dmp = policy_dmp(OmegaConf.create({"policy": keys}))
     scene = _mujoco_scene(params)
     u0 = scene.grasp_controls(scene.start_pose())
     goal = scene.insertion_goal(scene.nominal_pose())
@@ -155,6 +153,12 @@ def job_controls(job_dir: str | Path):
     if cfg.eval.mu is not None:
         params = params.with_(mu=cfg.eval.mu)
     dmp, theta, u0, goal = load_policy(job_dir)
+    scene = _mujoco_scene(params)
+    if not np.allclose(scene.grasp_controls(scene.start_pose()).ravel(), u0, atol=1e-12):
+        raise ValueError(
+            f"{job_dir}: the policy starts from other controls than the scene's grasp: "
+            "the scene changed since the job ran"
+        )
     controls = physics_controls(dmp, theta, u0, goal, params.timestep)
     return params, controls, hole_offsets(read_trials(job_dir))
 
@@ -171,8 +175,6 @@ def simulate_job(job_dir: str | Path, scene: DrakeScene | None = None):
         scene = DrakeScene(params)
     elif scene.params != params:
         raise ValueError(f"{job_dir}: the scene given is not the job's test world")
-    if not np.allclose(scene.u0.ravel(), controls[0], atol=0.05):
-        raise ValueError(f"{job_dir}: the policy does not start at the scene's grasp")
     traj = scene.rollout(np.broadcast_to(controls, (len(poses), *controls.shape)), poses)
     return scene, traj, scene.judge(traj, criteria(read_config(job_dir)))
 
@@ -255,6 +257,7 @@ class DrakeScene:
         self.params = params
         self.scene = _mujoco_scene(params)  # the geometry's helpers and the hinge's constants
         self._built: dict[bytes, tuple] = {}
+        self.last_error: str | None = None  # SAP's message, when a rollout's solve failed
         self.u0 = self.scene.grasp_controls(self.scene.start_pose())
         self.initial_state = self._settle()
 
@@ -363,11 +366,16 @@ class DrakeScene:
             q = h.planar.get_translation(pc)
             z[k] = (*q, h.planar.get_rotation(pc))
             vel[k] = (*h.planar.get_translational_velocity(pc), h.planar.get_angular_velocity(pc))
+            speed = np.abs(vel[k]).max()
             for j, (jx, jy) in enumerate(h.pad_joints):
                 pivots[k, j] = jx.get_translation(pc), jy.get_translation(pc)
+                rate = max(abs(jx.get_translation_rate(pc)), abs(jy.get_translation_rate(pc)))
+                speed = max(speed, rate)
             if forces:
                 force[k] = self._pad_forces(h, pc)
-            if not (np.isfinite(z[k]).all() and np.abs(vel[k]).max() <= MAX_SPEED):
+            # Diverged as MuJoCo's rollouts are: NaN, or the object or a pad pivot faster
+            # than MAX_SPEED (the pads' free hinges are not watched).
+            if not (np.isfinite(z[k]).all() and speed <= MAX_SPEED):
                 return True
         return bad
 
