@@ -210,13 +210,14 @@ def test_job_folder_replays_deterministically(smoke_job, pih):
 
 @needs_drake
 def test_straight_insertion_beyond_the_chamfer_fails(pih):
-    """A hole offset by more than the chamfer and half the clearance puts the tip on the
-    wall's flat top: the straight insertion cannot enter, and the judgement says so (the peg
-    ends above the bore entrance)."""
+    """A hole offset by the chamfer, half the clearance and half the peg puts the peg's axis
+    over the chamfer's outer edge, its near corner 9 mm short of the bore: it comes down on
+    the wall's flat top, cannot enter, and the judgement says so (the tip ends above the bore
+    entrance)."""
     from mcexp.studies.drake import straight_controls
 
     p = pih.params
-    offset = p.chamfer + 0.5 * p.clearance + 0.5 * p.peg_width  # the tip's centre past the edge
+    offset = p.chamfer + 0.5 * p.clearance + 0.5 * p.peg_width
     outcome = pih.judge(pih.rollout(straight_controls(p), np.array([offset, 0.0, 0.0])))
     assert not outcome.success[0]
     assert outcome.reason[0] in ("jammed", "misaligned")
