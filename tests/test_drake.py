@@ -211,7 +211,7 @@ def test_job_folder_replays_deterministically(smoke_job, pih):
 @needs_drake
 def test_straight_insertion_beyond_the_chamfer_fails(pih):
     """A hole offset by the chamfer, half the clearance and half the peg puts the peg's axis
-    over the chamfer's outer edge, its near corner 9 mm short of the bore: it comes down on
+    over the chamfer's outer edge (its near corner 9 mm inside the bore's edge): it comes down on
     the wall's flat top, cannot enter, and the judgement says so (the tip ends above the bore
     entrance)."""
     from mcexp.studies.drake import straight_controls
