@@ -89,6 +89,11 @@ INSTALL = "pip install -e '.[drake]'"
 """What installs the ``drake`` extra."""
 
 
+_MAX_PLANTS = 256
+"""Plants (one per fixture pose) a scene keeps before it starts afresh: building one takes
+about 20 ms, so a grid of poses need not hold them all."""
+
+
 class DrakeMissing(ImportError):
     """The ``drake`` extra is not installed; the message says how to install it."""
 
@@ -270,6 +275,9 @@ class DrakeScene:
         key = pose.tobytes()
         if key not in self._built:
             from mcexp.studies.drake_plant import build_plant
+
+            if len(self._built) >= _MAX_PLANTS:
+                self._built.clear()
 
             self._built[key] = build_plant(self.scene, pose)
         diagram, h = self._built[key]
