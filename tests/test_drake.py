@@ -222,3 +222,19 @@ def test_straight_insertion_beyond_the_chamfer_fails(pih):
     assert not outcome.success[0]
     assert outcome.reason[0] in ("jammed", "misaligned")
     assert outcome.depth[0, 0] < 0
+
+
+@needs_drake
+@pytest.mark.parametrize("task", ["pih", "mmpih"])
+def test_object_inertia_is_mujocos(task):
+    """The Drake object's centre of mass and principal inertias are those MuJoCo compiles
+    from the same boxes at one density (MuJoCo's ``x, y, z`` are Drake's ``x, −z, y``)."""
+    from mcexp.sim.scene import build_scene
+    from mcexp.studies.drake_plant import object_inertia
+
+    p = TASKS[task]
+    model = build_scene(p).model
+    body = model.body("object").id
+    com, inertia = object_inertia(p)
+    np.testing.assert_allclose(com, model.body_ipos[body][[0, 2]], atol=1e-12)
+    np.testing.assert_allclose(sorted(inertia), sorted(model.body_inertia[body]), rtol=1e-9)
