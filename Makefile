@@ -21,19 +21,24 @@ $(UV): | $(PY)
 LOCK := requirements.lock
 BASE_STAMP := $(VENV)/.installed
 RL_STAMP := $(VENV)/.installed-rl
-STAMP := $(if $(RL),$(RL_STAMP),$(BASE_STAMP))
+DRAKE_STAMP := $(VENV)/.installed-drake
+STAMP := $(if $(RL),$(RL_STAMP),$(BASE_STAMP)) $(if $(DRAKE),$(DRAKE_STAMP))
 $(BASE_STAMP): pyproject.toml $(LOCK) | $(UV)
 	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book]'
 	touch $(BASE_STAMP)
 $(RL_STAMP): pyproject.toml $(LOCK) | $(UV)
 	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,rl]'
 	touch $(RL_STAMP) $(BASE_STAMP)
+# `DRAKE=1` adds the drake extra (pydrake, about 210 MB): the planar scenes in Drake.
+$(DRAKE_STAMP): pyproject.toml $(LOCK) | $(BASE_STAMP)
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[drake]'
+	touch $(DRAKE_STAMP)
 
 # Refresh the lock from pyproject.toml's ranges (Linux x86_64, this Python), keeping every pin
 # that still fits them; `make lock UPGRADE=1` moves each package to its newest allowed version.
 lock: | $(UV)
 	$(UV) pip compile pyproject.toml --extra dev --extra pipeline --extra book \
-	  --extra rl --extra notebook --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
+	  --extra rl --extra notebook --extra drake --python $(PY) --annotation-style line --custom-compile-command 'make lock' \
 	  $(if $(UPGRADE),--upgrade) --quiet -o $(LOCK)
 
 # MathJax from the npm registry, served from the book's own static files (no CDN).

@@ -14,7 +14,7 @@ from packaging.version import Version
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 # The extras `make install` and `make lab` install, all constrained by the one lock.
-EXTRAS = ("dev", "pipeline", "book", "rl", "notebook")
+EXTRAS = ("dev", "pipeline", "book", "rl", "notebook", "drake")
 
 
 def read_lock(text: str) -> dict[str, Version]:
