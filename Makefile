@@ -17,7 +17,8 @@ $(UV): | $(PY)
 # with); reinstall whenever the package metadata or the lock changes.  The default install is
 # the paper's pipeline, its tests and the book; `RL=1` (make install RL=1, make test RL=1) adds
 # the reinforcement-learning baseline's extra, stable-baselines3 with PyTorch (about 5 GB with
-# its CUDA libraries), which `make repro` always installs because its baselines stage trains PPO.
+# its CUDA libraries), which `make repro` always installs because its baselines stage trains PPO
+# (and the drake extra, for its Drake stage).
 LOCK := requirements.lock
 BASE_STAMP := $(VENV)/.installed
 RL_STAMP := $(VENV)/.installed-rl
@@ -81,9 +82,9 @@ lint: $(STAMP)
 run: $(STAMP)
 	$(PY) -m mcexp +task=mmpih -m
 
-# The whole paper: every experiment sweep, the sensitivity study, the success maps, the report
-# and the book (dvc.yaml); `study` adds the training study.
-repro: $(RL_STAMP) $(MATHJAX)
+# The whole paper: every experiment sweep, the sensitivity study, the success maps, the Drake
+# check, the report and the book (dvc.yaml); `study` adds the training study.
+repro: $(RL_STAMP) $(DRAKE_STAMP) $(MATHJAX)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro report book
 
 study: $(STAMP)

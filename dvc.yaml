@@ -428,6 +428,29 @@ stages:
       - results/friction
     outs:
       - results/transfer
+  # Drake, the paper's simulator, beside MuJoCo (the drake extra; mcexp drake): the straight
+  # insertion on a grid of entrance offsets and tilts per chamfer (the capture law) and on the
+  # calibration's pose trials (a second base deviance), and every Table I, literal-cost and
+  # friction policy replayed on its own held-out trials.
+  drake:
+    cmd: >-
+      mcexp drake results/pih results/mmpih results/pih_paper results/mmpih_paper
+      results/friction --out results/drake
+    deps:
+      - mcexp/cli.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
+      - conf/calibration.yaml
+      - results/pih
+      - results/mmpih
+      - results/pih_paper
+      - results/mmpih_paper
+      - results/friction
+    outs:
+      - results/drake
   report:
     cmd: >-
       mcexp report results/pih results/mmpih results/pih_dr results/mmpih_dr
@@ -488,5 +511,6 @@ stages:
       - results/terminal
       - results/pih_paper
       - results/mmpih_paper
+      - results/drake
     outs:
       - book/_build/html

@@ -18,6 +18,7 @@ parts:
       - file: notebooks/10_reality_gap
       - file: notebooks/12_baselines
       - file: notebooks/13_terminal
+      - file: notebooks/14_drake
       - file: findings
       - file: performance
   - caption: Using mcexp

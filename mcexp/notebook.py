@@ -24,6 +24,7 @@ from mcexp.experiment.provenance import made_by
 
 __all__ = [
     "BASELINES",
+    "DRAKE_SMALL",
     "SMALL",
     "TERMINAL",
     "baselines",
@@ -31,6 +32,7 @@ __all__ = [
     "calibration_results",
     "convergence",
     "coverage",
+    "drake_results",
     "fidelity",
     "project_root",
     "results_dir",
@@ -339,6 +341,36 @@ def terminal_study() -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
         "terminal.csv",
     )
     return terminal.read(folder)
+
+
+DRAKE_SMALL = ["--grid", "5", "--tilts", "1", "--trials", "10", "--workers", "1"]
+"""The size of the Drake stand-in: 5 offsets at zero tilt, 10 calibration poses per row."""
+
+
+def drake_results() -> dict | None:
+    """``mcexp drake``'s tables (:func:`mcexp.studies.crosssim.read`): from ``results/drake``,
+    or where absent and the drake extra is installed a small run of the command
+    (:data:`DRAKE_SMALL`) on the pih and mmpih sweeps at hand (stand-ins where those are
+    absent too); None, saying so, where neither is possible."""
+    import importlib.util
+
+    from mcexp.studies import crosssim
+
+    folder = results_dir() / "drake"
+    if not (folder / "drake.json").exists() and importlib.util.find_spec("pydrake") is None:
+        print(
+            f"{shown(folder)} is not in this build and the drake extra is not installed "
+            "(make install DRAKE=1, then dvc repro drake): this page shows no Drake results"
+        )
+        return None
+    sweeps = [] if (folder / "drake.json").exists() else [str(sweep(s)) for s in ("pih", "mmpih")]
+    folder = _study(
+        "drake",
+        ["mcexp.studies.crosssim", *sweeps, *DRAKE_SMALL],
+        f"ran a small Drake check ({' '.join(DRAKE_SMALL)}) of the sweeps above",
+        "drake.json",
+    )
+    return crosssim.read(folder)
 
 
 def coverage(jobs: pd.DataFrame) -> str:

@@ -47,6 +47,9 @@ EXPERIMENTS = (
 HAS_RL = importlib.util.find_spec("stable_baselines3") is not None
 """Whether the rl extra is installed (``make install RL=1``): the tiny pipeline's PPO stages
 run only then (``make test`` without it leaves PPO out of the tiny results; CI installs it)."""
+HAS_DRAKE = importlib.util.find_spec("pydrake") is not None
+"""Whether the drake extra is installed (``make install DRAKE=1``): the tiny pipeline's Drake
+stage runs only then (CI installs it)."""
 NO_MUJOCO = "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control'] = None; "
 """Python that makes MuJoCo and dm_control unimportable in a fresh interpreter."""
 
@@ -212,6 +215,7 @@ SMALL = {
     "calibration": ["--quick", "--trials", "2"],
     "sensitivity": ["--quick", "--trials", "2"],
     "terminal": ["--trials", "2"],
+    "drake": ["--grid", "3", "--tilts", "1", "--trials", "2", "--workers", "1"],
 }
 """The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
 
@@ -252,9 +256,9 @@ def build_tiny_results(root: Path) -> None:
     """Every dvc stage of the paper at a tiny size but the report (and the training study),
     in this process: ``root/results``."""
     studies = ("cmaes", "convergence", "sensitivity", "maps", "fidelity", "transfer", "calibration")
-    studies += ("baselines", "validation", "terminal")
+    studies += ("baselines", "validation", "terminal", "drake")
     for stage in (*EXPERIMENTS, *studies):
-        if stage.endswith("_rl") and not HAS_RL:
+        if (stage.endswith("_rl") and not HAS_RL) or (stage == "drake" and not HAS_DRAKE):
             continue
         run_stage(stage, root)
 

@@ -28,6 +28,7 @@ CHAPTERS = [
     "notebooks/10_reality_gap",
     "notebooks/12_baselines",
     "notebooks/13_terminal",
+    "notebooks/14_drake",
     "findings",
     "performance",
     "usage",

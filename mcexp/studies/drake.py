@@ -76,6 +76,7 @@ from mcexp.sim.success import Outcome, SuccessCriteria, judge
 
 __all__ = [
     "INSTALL",
+    "REFINE",
     "DrakeMissing",
     "DrakeScene",
     "DrakeTrajectories",
@@ -88,6 +89,12 @@ __all__ = [
 INSTALL = "pip install -e '.[drake]'"
 """What installs the ``drake`` extra."""
 
+
+REFINE = 2
+"""How many times a trial whose SAP solve fails is run again at half the step (2: down to a
+quarter).  Measured on the robust pih 0.128 seed 0 policy: 2 of its 20 held-out trials failed
+to converge at the scene's 2.5 ms (the peg slow, at the bore's wall); both ran through at
+1.25 ms, to MuJoCo's outcomes."""
 
 _MAX_PLANTS = 256
 """Plants (one per fixture pose) a scene keeps before it starts afresh: building one takes
@@ -199,7 +206,10 @@ class DrakeTrajectories:
     ``time (n,)``, ``controls (B, n, 2, 2)``, ``fixture (B, 3)``, ``diverged (B,)``, ``z (B,
     n, 3)`` the object pose, ``pivots (B, n, 2, 2)`` the pad pivots, ``velocity (B, n, 3)``
     the object's, and, where recorded, ``pad_force (B, n, 2, 2)``: the force (N, world frame)
-    each pad's contact exerts on the object (NaN where not recorded).  Derived:
+    each pad's contact exerts on the object (NaN where not recorded); ``substeps (B,)`` the
+    physics steps per set point each trial ran at (1, or more where SAP failed at the
+    scene's step, :meth:`DrakeScene.rollout`), ``solver_failed (B,)`` where SAP failed at
+    every step tried.  Derived:
     ``contacts (B, n, 2, 2)`` the model's ``c_i(z)`` (Eq. arm2center), ``slip (B, n, 2)``,
     ``normal_force`` and ``tangential_force (B, n, 2)`` against the grasp faces' normals."""
 
@@ -212,6 +222,8 @@ class DrakeTrajectories:
     velocity: np.ndarray
     pad_force: np.ndarray
     points: np.ndarray
+    substeps: np.ndarray
+    solver_failed: np.ndarray
 
     @cached_property
     def contacts(self) -> np.ndarray:
@@ -263,6 +275,7 @@ class DrakeScene:
         self.scene = _mujoco_scene(params)  # the geometry's helpers and the hinge's constants
         self._built: dict[bytes, tuple] = {}
         self.last_error: str | None = None  # SAP's message, when a rollout's solve failed
+        self._finer: DrakeScene | None = None
         self.u0 = self.scene.grasp_controls(self.scene.start_pose())
         self.initial_state = self._settle()
 
@@ -312,12 +325,24 @@ class DrakeScene:
         return state
 
     def rollout(
-        self, controls, fixture_poses=(0.0, 0.0, 0.0), *, forces: bool = False
+        self,
+        controls,
+        fixture_poses=(0.0, 0.0, 0.0),
+        *,
+        forces: bool = False,
+        refine: int = REFINE,
     ) -> DrakeTrajectories:
         """Simulate set points ``controls`` (``(n, 4)`` or ``(B, n, 4)``, one per physics step,
         ``(u1x, u1y, u2x, u2y)``) with the fixture at ``fixture_poses`` (``(3,)`` or ``(B,
         3)``) from the settled grasp.  ``forces``: also record each pad's contact force (an
-        extra contact query per step)."""
+        extra contact query per step).
+
+        A trial whose SAP solve fails (Drake's "failed to converge") is simulated again from
+        its start at half the step, each set point held for two steps and the states recorded
+        at this scene's steps, up to ``refine`` times (:data:`REFINE`; 0: never); the
+        trajectories' ``substeps`` says which step each trial was run at and
+        ``solver_failed`` where even the finest failed (the trial then counts as
+        diverged)."""
         u = np.asarray(controls, dtype=float)
         if u.ndim == 2:
             u = u[None]
@@ -336,12 +361,23 @@ class DrakeScene:
         pivots = np.full((b, n, 2, 2), np.nan)
         force = np.full((b, n, 2, 2), np.nan)
         diverged = np.zeros(b, dtype=bool)
+        failed = np.zeros(b, dtype=bool)
+        substeps = np.ones(b, dtype=int)
         dt = self.params.timestep
         settle = max(1, round(self.params.settle_time / dt))
         for i in range(b):
-            diverged[i] = self._run(
+            diverged[i], failed[i] = self._run(
                 u[i], poses[i], settle, dt, forces, z[i], vel[i], pivots[i], force[i]
             )
+            if failed[i] and refine > 0:
+                fine = self.finer().rollout(
+                    np.repeat(u[i], 2, axis=0), poses[i], forces=forces, refine=refine - 1
+                )
+                for mine, theirs in ((z, fine.z), (vel, fine.velocity), (pivots, fine.pivots)):
+                    mine[i] = theirs[0, 1::2]
+                force[i] = fine.pad_force[0, 1::2]
+                diverged[i], failed[i] = fine.diverged[0], fine.solver_failed[0]
+                substeps[i] = 2 * fine.substeps[0]
         return DrakeTrajectories(
             time=(np.arange(n) + 1) * dt,
             controls=u.reshape(b, n, 2, 2),
@@ -352,9 +388,19 @@ class DrakeScene:
             velocity=vel,
             pad_force=force,
             points=self.scene.points,
+            substeps=substeps,
+            solver_failed=failed,
         )
 
-    def _run(self, u, pose, settle, dt, forces, z, vel, pivots, force) -> bool:
+    def finer(self) -> DrakeScene:
+        """This scene at half the physics step (built on first use and kept): where SAP fails
+        to converge, :meth:`rollout` runs the trial again here."""
+        if self._finer is None:
+            self._finer = DrakeScene(self.params.with_(timestep=0.5 * self.params.timestep))
+        return self._finer
+
+    def _run(self, u, pose, settle, dt, forces, z, vel, pivots, force) -> tuple[bool, bool]:
+        """One trial into the arrays given: ``(diverged, SAP failed)``."""
         simulator, context, pc, h = self._new(pose)
         plant = h.plant
         plant.SetPositionsAndVelocities(pc, self.initial_state)
@@ -370,7 +416,7 @@ class DrakeScene:
                 simulator.AdvanceTo((settle + k + 1) * dt)
             except RuntimeError as err:  # SAP gave up: the state is lost from here on
                 self.last_error = str(err)
-                return True
+                return True, True
             q = h.planar.get_translation(pc)
             z[k] = (*q, h.planar.get_rotation(pc))
             vel[k] = (*h.planar.get_translational_velocity(pc), h.planar.get_angular_velocity(pc))
@@ -384,8 +430,8 @@ class DrakeScene:
             # Diverged as MuJoCo's rollouts are: NaN, or the object or a pad pivot faster
             # than MAX_SPEED (the pads' free hinges are not watched).
             if not (np.isfinite(z[k]).all() and speed <= MAX_SPEED):
-                return True
-        return bad
+                return True, False
+        return bad, False
 
     def _pad_forces(self, h, pc) -> np.ndarray:
         """The force (N, world ``x, y``) each pad's contact exerts on the object."""

@@ -22,9 +22,15 @@ from mcexp.experiment.objective import Objective
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import SceneParams, build_scene
 
-__all__ = ["ROWS", "straight_insertion", "straight_trials"]
+__all__ = ["ROWS", "straight_dmp", "straight_insertion", "straight_trials"]
 
 ROWS = TABLE1_ROWS
+
+
+def straight_dmp() -> DMP:
+    """The straight insertion's DMP, 2 s at 10 ms, run at Θ = 0: straight from the grasp's
+    controls to the goal (its basis functions carry no weight, so their number is moot)."""
+    return DMP(4, 2, 2.0, 0.01)
 
 
 def straight_insertion(
@@ -50,7 +56,7 @@ def straight_trials(sim: Simulator, poses: np.ndarray) -> list[dict]:
     poses ``(n, 3)`` in ``sim``'s scene: the part of :func:`straight_insertion` that a grid of
     cells reuses with one scene and one simulator."""
     scene = sim.scene
-    dmp = DMP(4, 2, 2.0, 0.01)
+    dmp = straight_dmp()
     goal = scene.insertion_goal().ravel()
     return evaluate_policy(Objective(sim, dmp, poses, goal), np.zeros(dmp.shape))
 
