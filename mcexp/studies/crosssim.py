@@ -250,6 +250,7 @@ def _rows_of(task, ratio, simulator, rows) -> list[dict]:
             "task": task,
             "chamfer_ratio": ratio,
             **{k: r[k] for k in ("dx_mm", "dtheta_deg", "success", "reason", "depth_mm")},
+            **{k: r.get(k, math.nan) for k in ("substeps", "solver_failed")},
         }
         for r in rows
     ]
@@ -258,7 +259,8 @@ def _rows_of(task, ratio, simulator, rows) -> list[dict]:
 def capture(n: int = GRID, tilts: int = TILTS, workers: int = 1) -> pd.DataFrame:
     """The straight insertion on the capture grid of every Table I row, in MuJoCo and in
     Drake: one row per simulator and grid point (``simulator, task, chamfer_ratio, dx_mm,
-    dtheta_deg, success, reason, depth_mm``)."""
+    dtheta_deg, success, reason, depth_mm``, and Drake's ``substeps`` and
+    ``solver_failed``)."""
     out, tasks, keys = [], [], []
     for task, ratio in ROWS:
         params = _row_params(task, ratio)
@@ -316,11 +318,13 @@ def straight(trials: int, workers: int = 1) -> tuple[pd.DataFrame, pd.DataFrame,
     """The straight insertion on the calibration's pose trials of every Table I row
     (``trials`` per row), in both simulators on the same poses: ``(per trial, per row,
     deviance)``.  Per trial: ``simulator, task, chamfer_ratio, trial, dx_mm, dy_mm,
-    dtheta_deg, success, reason``.  Per row: each simulator's successes, the trials where one
-    alone succeeds with the exact McNemar p, the paper's base count and the law's expected
-    count.  The deviance: each simulator's against the paper's five base counts."""
+    dtheta_deg, success, reason`` (and Drake's ``substeps``, ``solver_failed``).  Per row:
+    each simulator's successes, the trials where one alone succeeds with the exact McNemar
+    p, the paper's base count and the law's expected count.  The deviance: each simulator's
+    against the paper's five base counts."""
     grid = load_grid()
     keep = ("trial", "dx_mm", "dy_mm", "dtheta_deg", "success", "reason")
+    drake_only = ("substeps", "solver_failed")
     per_trial, tasks, spans = [], [], []
     for i, (task, ratio) in enumerate(ROWS):
         params = _row_params(task, ratio)
@@ -348,7 +352,7 @@ def straight(trials: int, workers: int = 1) -> tuple[pd.DataFrame, pd.DataFrame,
                     "simulator": "drake",
                     "task": task,
                     "chamfer_ratio": ratio,
-                    **{c: r[c] for c in keep},
+                    **{c: r[c] for c in (*keep, *drake_only)},
                     "trial": k,
                 }
             )

@@ -92,9 +92,9 @@ INSTALL = "pip install -e '.[drake]'"
 
 REFINE = 2
 """How many times a trial whose SAP solve fails is run again at half the step (2: down to a
-quarter).  Measured on the robust pih 0.128 seed 0 policy: 2 of its 20 held-out trials failed
-to converge at the scene's 2.5 ms (the peg slow, at the bore's wall); both ran through at
-1.25 ms, to MuJoCo's outcomes."""
+quarter): a fallback, so that a solver failure is not read as the policy's.  With the
+carriages of :data:`~mcexp.studies.drake_plant.CARRIAGE_MASS` the trials that had failed ran
+through at the scene's step; the study's tables count the trials that needed it."""
 
 _MAX_PLANTS = 256
 """Plants (one per fixture pose) a scene keeps before it starts afresh: building one takes

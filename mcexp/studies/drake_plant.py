@@ -64,10 +64,13 @@ reported contact forces scatter more, so the softer value stays."""
 HUNT_CROSSLEY_DISSIPATION = 10.0
 """s/m: every contact's Hunt–Crossley dissipation, set rather than left to Drake's default."""
 
-CARRIAGE_MASS = 1e-3
-"""kg: each of the two bodies between a pad's joints (2 % of a pad: the pad's ``x`` motion
-moves 4 % more mass than MuJoCo's, its ``y`` motion 2 %).  At 1e-4 kg SAP failed to converge
-in the straight insertion on the 0.385 chamfer."""
+CARRIAGE_MASS = 3e-3
+"""kg: each of the two bodies between a pad's joints (6 % of a pad: the pad's ``x`` motion
+moves 12 % more mass than MuJoCo's, its ``y`` motion 6 %).  Lighter carriages make SAP fail
+to converge: at 1e-4 kg in the straight insertion on the 0.385 chamfer; at 1e-3 kg on 2 of
+the 20 held-out trials of the robust pih 0.128 seed 0 policy and on a straight insertion 6 mm
+off centre on pih 0.385 (there at 1.25 and 0.625 ms too), the peg slow against a bore wall;
+at 3e-3 kg all three run through at 2.5 ms, to MuJoCo's outcomes."""
 
 _Z = [0.0, 0.0, 1.0]  # the plane's normal: every hinge turns about it
 

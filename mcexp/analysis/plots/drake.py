@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -16,64 +17,89 @@ import pandas as pd
 __all__ = ["agreement_figure", "capture_figure", "capture_law_figure"]
 
 _STYLE = {"mujoco": ("-", "MuJoCo"), "drake": ("--", "Drake")}
-_TILT_COLOURS = ("#7570b3", "#1b9e77", "#d95f02", "#e7298a", "#66a61e")
 
 
 def _rows(table: pd.DataFrame) -> list[tuple[str, float]]:
     return list(dict.fromkeys(zip(table["task"], table["chamfer_ratio"], strict=True)))
 
 
+_REASON_COLOURS = {
+    "success": "#1b9e77",
+    "jammed": "#d95f02",
+    "misaligned": "#7570b3",
+    "other": "#bbbbbb",
+}
+"""Outcome colours of the capture grid: success, jammed, misaligned and every other reason
+(diverged, unstable, dropped)."""
+
+
 def capture_figure(grid: pd.DataFrame, law: pd.DataFrame | None = None):
-    """One panel per Table I row: the straight insertion's success (0 or 1) against the bore
-    entrance's offset ``δx``, a line per tilt ``δθ`` and simulator (MuJoCo solid, Drake
-    dashed, Drake drawn a little lower so that equal curves stay apart); the band is the
-    law's capture ``|δx| < c``."""
+    """One panel per Table I row: the straight insertion's outcome at each offset ``δx`` of
+    the bore entrance (columns) for each tilt ``δθ`` and simulator (a strip each, MuJoCo
+    above Drake), coloured by outcome; the dashed lines are the law's capture edges ``±c``."""
     rows = _rows(grid)
-    fig, axes = plt.subplots(
-        1, len(rows), figsize=(2.9 * len(rows) + 0.6, 3.3), sharey=True, squeeze=False
-    )
     tilts = sorted(grid["dtheta_deg"].round(6).unique())
-    colour = {t: _TILT_COLOURS[i % len(_TILT_COLOURS)] for i, t in enumerate(tilts)}
+    sims = [s for s in _STYLE if (grid["simulator"] == s).any()]
+    classes = list(_REASON_COLOURS)
+    cmap = matplotlib.colors.ListedColormap([_REASON_COLOURS[c] for c in classes])
+    fig, axes = plt.subplots(
+        1,
+        len(rows),
+        figsize=(2.9 * len(rows) + 1.2, 0.42 * len(tilts) * len(sims) + 1.9),
+        sharey=True,
+        squeeze=False,
+    )
+    labels = [f"δθ {t:+.1f}° {_STYLE[sim][1]}" for t in tilts for sim in sims]
     for ax, (task, ratio) in zip(axes[0], rows, strict=True):
         here = grid[(grid["task"] == task) & np.isclose(grid["chamfer_ratio"], ratio)]
+        dx = np.sort(here["dx_mm"].unique())
+        image = np.full((len(labels), len(dx)), np.nan)
+        for i, (t, sim) in enumerate((t, sim) for t in tilts for sim in sims):
+            g = here[(here["simulator"] == sim) & np.isclose(here["dtheta_deg"], t)]
+            reason = g.set_index("dx_mm")["reason"].reindex(dx)
+            image[i] = [
+                classes.index(r if r in classes else "other") if isinstance(r, str) else np.nan
+                for r in reason
+            ]
+        step = np.diff(dx).mean() if len(dx) > 1 else 1.0
+        edges = np.concatenate([dx - step / 2, [dx[-1] + step / 2]])
+        ax.pcolormesh(
+            edges,
+            np.arange(len(labels) + 1),
+            image,
+            cmap=cmap,
+            vmin=-0.5,
+            vmax=len(classes) - 0.5,
+            edgecolors="white",
+            linewidth=0.3,
+        )
+        for k in range(len(sims), len(labels), len(sims)):
+            ax.axhline(k, color="k", lw=1.0)
         if law is not None and len(law):
             c = law[(law["task"] == task) & np.isclose(law["chamfer_ratio"], ratio)]
             if len(c):
-                chamfer = float(c["chamfer_mm"].iloc[0])
-                ax.axvspan(-chamfer, chamfer, color="0.85", zorder=0)
-        for sim, (ls, _) in _STYLE.items():
-            shift = -0.06 if sim == "drake" else 0.0
-            for t in tilts:
-                g = here[(here["simulator"] == sim) & np.isclose(here["dtheta_deg"], t)]
-                g = g.sort_values("dx_mm")
-                ax.step(
-                    g["dx_mm"],
-                    g["success"].astype(float) + shift,
-                    where="mid",
-                    ls=ls,
-                    color=colour[t],
-                    lw=1.3,
-                )
+                for x in (-1, 1):
+                    ax.axvline(x * float(c["chamfer_mm"].iloc[0]), color="k", ls="--", lw=0.9)
         ax.set_title(f"{task} {ratio:g}", fontsize=9)
         ax.set_xlabel(r"entrance offset $\delta x$ (mm)")
-        ax.set_ylim(-0.2, 1.15)
-    axes[0, 0].set_yticks([0, 1], ["fails", "inserts"])
-    handles = [plt.Line2D([], [], color=colour[t], lw=1.3, label=f"δθ = {t:+.1f}°") for t in tilts]
-    handles += [plt.Line2D([], [], color="k", ls=ls, label=name) for ls, name in _STYLE.values()]
-    handles.append(plt.Rectangle((0, 0), 1, 1, color="0.85", label="|δx| < c (the law)"))
+        ax.grid(False)
+    axes[0, 0].set_yticks(np.arange(len(labels)) + 0.5, labels, fontsize=7)
+    axes[0, 0].invert_yaxis()
+    handles = [plt.Rectangle((0, 0), 1, 1, color=_REASON_COLOURS[c], label=c) for c in classes]
+    handles.append(plt.Line2D([], [], color="k", ls="--", label="±c (the law's capture)"))
     fig.legend(
         handles=handles,
         loc="lower center",
         ncol=len(handles),
         fontsize=8,
         frameon=False,
-        bbox_to_anchor=(0.5, -0.04),
+        bbox_to_anchor=(0.5, -0.02),
     )
     fig.suptitle(
         "The straight insertion against the bore entrance's offset and tilt: MuJoCo and Drake",
         fontsize=10,
     )
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
