@@ -53,10 +53,10 @@ import numpy as np
 import pandas as pd
 
 from mcexp.analysis import plots
-from mcexp.analysis.baselines import PAPER_COST, method_label
+from mcexp.analysis.baselines import method_label
 from mcexp.analysis.plots.drake import agreement_figure, capture_figure, capture_law_figure
-from mcexp.analysis.predictions import CHI2_5DF_95, deviance
-from mcexp.analysis.stats import ALPHA, mcnemar
+from mcexp.analysis.predictions import deviance
+from mcexp.analysis.stats import mcnemar
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
 from mcexp.experiment import checkpoint
@@ -75,6 +75,17 @@ from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import SuccessCriteria
 from mcexp.studies.calibration import calibration_poses, load_grid
+from mcexp.studies.crossverdicts import (
+    GROUP,
+    SIMULATORS,
+    agreement,
+    base_deviance,
+    capture_edges,
+    conclusions,
+    curve_rate,
+    law,
+    reasons,
+)
 from mcexp.studies.drake import DrakeMissing, DrakeScene, _pydrake, job_controls, physics_controls
 from mcexp.studies.probe import ROWS, straight_dmp, straight_trials
 
@@ -114,48 +125,7 @@ COMPARED = (
     "mean_squeeze_N",
 )
 """What a replay compares per trial (columns of ``trials.csv`` and of Drake's trial rows)."""
-GROUP = ("study", "task", "chamfer_ratio", "method", "mu", "eval_mu")
-"""The keys of a group of jobs in the agreement table (one group: a row's seeds)."""
-SIMULATORS = ("mujoco", "drake")
-
-
-# -------------------------------------------------------------------------------- the law
-
-
-def law(chamfer: float, sigma: float) -> float:
-    """The capture law's success rate ``P = 2Φ(c/σ) − 1 = erf(c / (σ√2))``: the chance that
-    an entrance offset ``δx ~ N(0, σ²)`` lies within the chamfer ``c``."""
-    return math.erf(chamfer / (sigma * math.sqrt(2.0)))
-
-
-def curve_rate(dx, success, sigma: float) -> float:
-    """A capture curve's success rate under ``δx ~ N(0, σ²)``: each grid point's success
-    weighted by the normal's mass over its cell (cells between midpoints, the outer ones half
-    a step wide; past the grid counts as failure)."""
-    dx = np.asarray(dx, dtype=float)
-    order = np.argsort(dx)
-    dx, s = dx[order], np.asarray(success, dtype=float)[order]
-    step = np.diff(dx)
-    edges = np.concatenate([[dx[0] - step[0] / 2], dx[:-1] + step / 2, [dx[-1] + step[-1] / 2]])
-    cdf = np.array([0.5 * (1 + math.erf(e / (sigma * math.sqrt(2)))) for e in edges])
-    return float(np.sum(s * np.diff(cdf)))
-
-
-def capture_edges(dx, success) -> tuple[float, float]:
-    """The ends ``(lo, hi)`` of the run of successes that holds the grid point nearest
-    ``δx = 0`` (NaN, NaN where that point fails)."""
-    dx = np.asarray(dx, dtype=float)
-    order = np.argsort(dx)
-    dx, s = dx[order], np.asarray(success, dtype=bool)[order]
-    i = int(np.argmin(np.abs(dx)))
-    if not s[i]:
-        return math.nan, math.nan
-    lo = hi = i
-    while lo > 0 and s[lo - 1]:
-        lo -= 1
-    while hi < len(s) - 1 and s[hi + 1]:
-        hi += 1
-    return float(dx[lo]), float(dx[hi])
+PROG = "mcexp drake"
 
 
 # ------------------------------------------------------------------------------ simulating
@@ -357,36 +327,36 @@ def straight(trials: int, workers: int = 1) -> tuple[pd.DataFrame, pd.DataFrame,
                 }
             )
     per_trial = pd.DataFrame(per_trial)
-    summary = []
-    for task, ratio in ROWS:
-        here = per_trial[(per_trial["task"] == task) & (per_trial["chamfer_ratio"] == ratio)]
-        ok = {
-            sim: here[here["simulator"] == sim].sort_values("trial")["success"].to_numpy(bool)
-            for sim in SIMULATORS
-        }
-        params = _row_params(task, ratio)
-        sigma = entrance_lateral_std(PoseUncertainty(), params)
-        only_m = int(np.sum(ok["mujoco"] & ~ok["drake"]))
-        only_d = int(np.sum(~ok["mujoco"] & ok["drake"]))
-        summary.append(
-            {
-                "task": task,
-                "chamfer_ratio": ratio,
-                "trials": trials,
-                "mujoco": int(ok["mujoco"].sum()),
-                "drake": int(ok["drake"].sum()),
-                "mujoco_only": only_m,
-                "drake_only": only_d,
-                "p": mcnemar(only_m, only_d),
-                "paper_base": TABLE1[(task, ratio)][0],
-                "chamfer_mm": params.chamfer * 1e3,
-                "sigma_mm": sigma * 1e3,
-                "law_expected": trials * law(params.chamfer, sigma),
-            }
-        )
-    summary = pd.DataFrame(summary)
+    summary = pd.DataFrame([_straight_row(per_trial, task, ratio, trials) for task, ratio in ROWS])
     dev = {sim: deviance(summary[sim].tolist(), trials) for sim in SIMULATORS}
     return per_trial, summary, dev
+
+
+def _straight_row(per_trial: pd.DataFrame, task: str, ratio: float, trials: int) -> dict:
+    """One Table I row of :func:`straight`'s summary, from its per-trial table."""
+    here = per_trial[(per_trial["task"] == task) & (per_trial["chamfer_ratio"] == ratio)]
+    ok = {
+        sim: here[here["simulator"] == sim].sort_values("trial")["success"].to_numpy(bool)
+        for sim in SIMULATORS
+    }
+    params = _row_params(task, ratio)
+    sigma = entrance_lateral_std(PoseUncertainty(), params)
+    only_m = int(np.sum(ok["mujoco"] & ~ok["drake"]))
+    only_d = int(np.sum(~ok["mujoco"] & ok["drake"]))
+    return {
+        "task": task,
+        "chamfer_ratio": ratio,
+        "trials": trials,
+        "mujoco": int(ok["mujoco"].sum()),
+        "drake": int(ok["drake"].sum()),
+        "mujoco_only": only_m,
+        "drake_only": only_d,
+        "p": mcnemar(only_m, only_d),
+        "paper_base": TABLE1[(task, ratio)][0],
+        "chamfer_mm": params.chamfer * 1e3,
+        "sigma_mm": sigma * 1e3,
+        "law_expected": trials * law(params.chamfer, sigma),
+    }
 
 
 # ------------------------------------------------------------------------------ the replay
@@ -437,217 +407,6 @@ def replay(paths, workers: int = 1) -> tuple[pd.DataFrame, list[str]]:
     return pd.DataFrame(rows), notes
 
 
-def _median_abs(values) -> float:
-    v = np.abs(np.asarray(values, dtype=float))
-    v = v[np.isfinite(v)]
-    return float(np.median(v)) if v.size else math.nan
-
-
-def agreement(table: pd.DataFrame) -> pd.DataFrame:
-    """Per group (:data:`GROUP`): trials, seeds, successes in each simulator, the trials where
-    both or one succeed (``mujoco_only``: MuJoCo's success that Drake fails), the exact
-    McNemar p of the disagreements, the share that agree, and per simulator the medians of
-    the strategy's magnitudes over the trials and the mean squeeze."""
-    rows = []
-    for key, g in table.groupby(list(GROUP), sort=False):
-        a = g["success_mujoco"].astype(bool).to_numpy()
-        b = g["success_drake"].astype(bool).to_numpy()
-        b_only, c_only = int(np.sum(a & ~b)), int(np.sum(~a & b))
-        row = dict(zip(GROUP, key, strict=True))
-        row.update(
-            trials=len(g),
-            seeds=int(g["seed"].nunique()),
-            mujoco=int(a.sum()),
-            drake=int(b.sum()),
-            both=int(np.sum(a & b)),
-            mujoco_only=b_only,
-            drake_only=c_only,
-            p=mcnemar(b_only, c_only),
-            agree=float(np.mean(a == b)),
-        )
-        for sim in SIMULATORS:
-            for col in ("entry_tilt_deg", "lateral_travel_mm", "max_rotation_deg"):
-                row[f"{col}_{sim}"] = _median_abs(g[f"{col}_{sim}"])
-            row[f"mean_squeeze_N_{sim}"] = float(np.nanmean(g[f"mean_squeeze_N_{sim}"]))
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def reasons(table: pd.DataFrame) -> pd.DataFrame:
-    """Per group (:data:`GROUP`) and simulator, how many trials ended for each reason."""
-    parts = []
-    for sim in SIMULATORS:
-        counts = (
-            table.groupby([*GROUP, f"reason_{sim}"], sort=False)
-            .size()
-            .reset_index(name="trials")
-            .rename(columns={f"reason_{sim}": "reason"})
-        )
-        parts.append(counts.assign(simulator=sim))
-    return pd.concat(parts, ignore_index=True)[["simulator", *GROUP, "reason", "trials"]]
-
-
-def base_deviance(agree: pd.DataFrame) -> dict[str, float]:
-    """Each simulator's deviance of the Table I base rows (study ``table1``, method ``base``,
-    pooled over seeds) against the paper's five base counts; NaN where a row is missing."""
-    base = agree[(agree["study"] == "table1") & (agree["method"] == "base")]
-    out = {}
-    for sim in SIMULATORS:
-        ks, ns = [], []
-        for task, ratio in ROWS:
-            r = base[(base["task"] == task) & np.isclose(base["chamfer_ratio"], ratio)]
-            ks.append(int(r[sim].sum()))
-            ns.append(int(r["trials"].sum()))
-        out[sim] = deviance(ks, ns) if all(ns) else math.nan
-    return out
-
-
-# ------------------------------------------------------------------------- the conclusions
-
-
-def _paired(first: pd.DataFrame, second: pd.DataFrame, sim: str):
-    """``(b, c)`` of two job groups' trials paired on (seed, trial): ``b`` where ``second``
-    succeeds and ``first`` fails in simulator ``sim``, ``c`` the reverse."""
-    col = f"success_{sim}"
-    pairs = first[["seed", "trial", col]].merge(
-        second[["seed", "trial", col]], on=["seed", "trial"], validate="1:1"
-    )
-    a, b = pairs[f"{col}_x"].astype(bool), pairs[f"{col}_y"].astype(bool)
-    return int((b & ~a).sum()), int((a & ~b).sum())
-
-
-def conclusions(
-    table: pd.DataFrame | None, deviances: dict[str, float] | None = None
-) -> pd.DataFrame:
-    """The project's conclusions, each tested the same way on MuJoCo's and on Drake's
-    outcomes: one row per conclusion with its test, the measured value and whether it holds
-    in each simulator (``holds_mujoco``, ``holds_drake``); a conclusion whose data are not in
-    ``table`` (the replay) or ``deviances`` (the straight insertion's) is left out.
-
-    - ``capture law``: the straight insertion on the calibration's poses is consistent with
-      the paper's five base counts, deviance ≤ χ²₅(95 %) = 11.07.
-    - ``robust beats base``: on every Table I row, robust succeeds more often than base on
-      the same trials, exact McNemar p < 0.05 (seeds pooled).
-    - ``the literal cost stops short``: the literal-cost (paper Φ) robust policies insert on
-      at most 5 % of their trials and most of their failures are ``misaligned``.
-    - ``tilted entry``: on every Table I row the robust successes meet the fixture more
-      tilted than the base successes (median |tilt at entry|).
-    - ``friction: DMP_low squeezes harder``: the policy trained at the lower pads' μ presses
-      harder on average than the one trained at the higher, in each test world.
-    - ``friction cross-test``: in the low-μ world the low-μ policy succeeds more often than
-      the high-μ one on the same trials, McNemar p < 0.05.
-    """
-    rows = []
-
-    def add(name, test, values: dict, holds: dict):
-        rows.append(
-            {
-                "conclusion": name,
-                "test": test,
-                **{f"value_{s}": values[s] for s in SIMULATORS},
-                **{f"holds_{s}": bool(holds[s]) for s in SIMULATORS},
-            }
-        )
-
-    if deviances:
-        add(
-            "capture law",
-            "straight insertion on the calibration's poses: deviance against the paper's "
-            "base counts <= 11.07",
-            {s: f"deviance {deviances[s]:.2f}" for s in SIMULATORS},
-            {s: deviances[s] <= CHI2_5DF_95 for s in SIMULATORS},
-        )
-    if table is None or table.empty:
-        return pd.DataFrame(rows)
-    t1 = table[table["study"] == "table1"]
-    base_rows = t1[t1["method"] == "base"]
-    robust_rows = t1[t1["method"] == "robust"]
-    values, holds = {s: [] for s in SIMULATORS}, dict.fromkeys(SIMULATORS, True)
-    tilts, tilt_holds = {s: [] for s in SIMULATORS}, dict.fromkeys(SIMULATORS, True)
-    seen = False
-    for task, ratio in ROWS:
-        where = (base_rows["task"] == task) & np.isclose(base_rows["chamfer_ratio"], ratio)
-        there = (robust_rows["task"] == task) & np.isclose(robust_rows["chamfer_ratio"], ratio)
-        b_rows, r_rows = base_rows[where], robust_rows[there]
-        if b_rows.empty or r_rows.empty:
-            continue
-        seen = True
-        for sim in SIMULATORS:
-            b, c = _paired(b_rows, r_rows, sim)
-            p = mcnemar(b, c)
-            values[sim].append(f"{task} {ratio:g} {b}:{c}")
-            holds[sim] &= b > c and p < ALPHA
-            col, ok = f"entry_tilt_deg_{sim}", f"success_{sim}"
-            med_b = _median_abs(b_rows.loc[b_rows[ok].astype(bool), col])
-            med_r = _median_abs(r_rows.loc[r_rows[ok].astype(bool), col])
-            tilts[sim].append(f"{task} {ratio:g} {med_r:.1f}° vs {med_b:.1f}°")
-            tilt_holds[sim] &= bool(med_r > med_b)
-    if seen:
-        add(
-            "robust beats base",
-            "per Table I row, robust:base discordant trials b:c with b > c and McNemar p < 0.05",
-            {s: "; ".join(values[s]) for s in SIMULATORS},
-            holds,
-        )
-        add(
-            "tilted entry",
-            "per Table I row, median |tilt at entry| of robust successes > base successes'",
-            {s: "; ".join(tilts[s]) for s in SIMULATORS},
-            tilt_holds,
-        )
-    literal = table[table["method"] == f"robust{PAPER_COST}"]
-    if len(literal):
-        vals, ok = {}, {}
-        for sim in SIMULATORS:
-            won = int(literal[f"success_{sim}"].astype(bool).sum())
-            failed = literal[~literal[f"success_{sim}"].astype(bool)]
-            short = int((failed[f"reason_{sim}"] == "misaligned").sum())
-            vals[sim] = f"{won}/{len(literal)} inserted, {short}/{len(failed)} failures misaligned"
-            ok[sim] = won <= 0.05 * len(literal) and short > 0.5 * len(failed)
-        add(
-            "the literal cost stops short",
-            "literal-cost robust policies insert on <= 5 % of trials, most failures misaligned",
-            vals,
-            ok,
-        )
-    friction = table[table["study"] == "friction"]
-    if friction["mu"].nunique() == 2 and friction["eval_mu"].nunique() == 2:
-        low, high = sorted(friction["mu"].unique())
-        squeeze_vals, squeeze_ok = {s: [] for s in SIMULATORS}, dict.fromkeys(SIMULATORS, True)
-        for world in sorted(friction["eval_mu"].unique()):
-            here = friction[np.isclose(friction["eval_mu"], world)]
-            for sim in SIMULATORS:
-                col = f"mean_squeeze_N_{sim}"
-                lo = float(np.nanmean(here.loc[np.isclose(here["mu"], low), col]))
-                hi = float(np.nanmean(here.loc[np.isclose(here["mu"], high), col]))
-                squeeze_vals[sim].append(f"at μ {world:g}: {lo:.1f} N vs {hi:.1f} N")
-                squeeze_ok[sim] &= lo > hi
-        add(
-            f"friction: DMP_{low:g} squeezes harder",
-            f"mean squeeze of the policy trained at μ {low:g} > at μ {high:g}, each world",
-            {s: "; ".join(squeeze_vals[s]) for s in SIMULATORS},
-            squeeze_ok,
-        )
-        world = friction[np.isclose(friction["eval_mu"], low)]
-        first = world[np.isclose(world["mu"], high)]
-        second = world[np.isclose(world["mu"], low)]
-        vals, ok = {}, {}
-        for sim in SIMULATORS:
-            b, c = _paired(first, second, sim)
-            k_lo = int(second[f"success_{sim}"].astype(bool).sum())
-            k_hi = int(first[f"success_{sim}"].astype(bool).sum())
-            p = mcnemar(b, c)
-            vals[sim] = f"DMP_{low:g} {k_lo}, DMP_{high:g} {k_hi} of {len(second)}, p = {p:.2g}"
-            ok[sim] = b > c and p < ALPHA
-        add(
-            "friction cross-test",
-            f"at μ {low:g}, DMP_{low:g} succeeds more than DMP_{high:g}, McNemar p < 0.05",
-            vals,
-            ok,
-        )
-    return pd.DataFrame(rows)
-
-
 # ------------------------------------------------------------------------------ the command
 
 
@@ -672,10 +431,8 @@ def read(folder: str | Path) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> None:
-    prog = "mcexp drake"
-    argv = sys.argv[1:] if argv is None else list(argv)
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="*", help="sweep folders whose jobs to replay")
     parser.add_argument("--out", required=True, help="folder for the tables and figures")
     parser.add_argument("--grid", type=int, default=GRID, help="capture offsets per tilt (0: none)")
@@ -686,73 +443,76 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="processes for Drake"
     )
-    args = parser.parse_args(argv)
-    check_out(prog, args.out)
+    return parser
 
-    def refuse(what: str) -> None:
-        print(f"{prog}: error: {what}", file=sys.stderr)
-        sys.exit(2)
 
+def _refuse(what: str) -> None:
+    print(f"{PROG}: error: {what}", file=sys.stderr)
+    sys.exit(2)
+
+
+def _checked(args: argparse.Namespace) -> int:
+    """The calibration poses per row, once the arguments and the extra are checked (a
+    refusal exits with status 2 and one line)."""
     try:
         _pydrake()
     except DrakeMissing as err:
-        refuse(str(err))
+        _refuse(str(err))
     missing = [p for p in args.paths if not Path(p).is_dir()]
     if missing:
-        refuse(f"no such folder: {missing[0]}")
+        _refuse(f"no such folder: {missing[0]}")
     if args.grid == 1 or args.grid < 0 or (args.grid and args.tilts < 1):
-        refuse(f"--grid {args.grid} --tilts {args.tilts}: a grid needs >= 2 offsets, >= 1 tilt")
+        _refuse(f"--grid {args.grid} --tilts {args.tilts}: a grid needs >= 2 offsets, >= 1 tilt")
     trials = load_grid().trials if args.trials is None else args.trials
     if trials < 0 or args.workers < 1:
-        refuse(f"--trials {trials} --workers {args.workers}: trials >= 0, workers >= 1")
-    out = Path(args.out)
-    summary: dict = {"wall_s": {}, "workers": args.workers}
-    started = time.perf_counter()
-    grid = law_table = None
-    if args.grid:
-        t0 = time.perf_counter()
-        grid = capture(args.grid, args.tilts, args.workers)
-        law_table = capture_law(grid)
-        summary["wall_s"]["capture"] = time.perf_counter() - t0
-        write_csv(out / "capture.csv", grid)
-        write_csv(out / "capture_law.csv", law_table)
-        print(law_table.round(3).to_string(index=False))
-    straight_table = None
-    if trials:
-        t0 = time.perf_counter()
-        per_trial, straight_table, dev = straight(trials, args.workers)
-        summary["wall_s"]["straight"] = time.perf_counter() - t0
-        summary["straight_deviance"] = dev
-        write_csv(out / "straight_trials.csv", per_trial)
-        write_csv(out / "straight.csv", straight_table)
-        print(straight_table.to_string(index=False))
-        print("straight insertion's deviance: " + ", ".join(f"{s} {d:.2f}" for s, d in dev.items()))
-    agree = None
-    if args.paths:
-        t0 = time.perf_counter()
-        table, notes = replay(args.paths, args.workers)
-        for note in notes:
-            print(note)
-        if table.empty:
-            refuse(f"no set-point job to replay under {', '.join(args.paths)}")
-        agree = agreement(table)
-        summary["wall_s"]["replay"] = time.perf_counter() - t0
-        summary["replayed_trials"] = len(table)
-        summary["base_deviance"] = base_deviance(agree)
-        write_csv(out / "replay.csv", table)
-        write_csv(out / "agreement.csv", agree)
-        write_csv(out / "reasons.csv", reasons(table))
-        cols = [*GROUP, "trials", "mujoco", "drake", "mujoco_only", "drake_only", "p"]
-        print(agree[cols].round(4).to_string(index=False))
-    verdicts = conclusions(table if args.paths else None, summary.get("straight_deviance"))
-    if len(verdicts):
-        write_csv(out / "conclusions.csv", verdicts)
-        print(verdicts[["conclusion", "holds_mujoco", "holds_drake"]].to_string(index=False))
-    summary["wall_s"]["total"] = time.perf_counter() - started
-    summary["versions"] = versions(["drake", "mujoco"])
-    summary["made_by"] = made_by(shlex.join(["mcexp", "drake", *argv]))
-    checkpoint.save_json(out / "drake.json", summary)
-    with plots.stamping(summary["made_by"]):
+        _refuse(f"--trials {trials} --workers {args.workers}: trials >= 0, workers >= 1")
+    return trials
+
+
+def _capture_part(args, out: Path, summary: dict):
+    t0 = time.perf_counter()
+    grid = capture(args.grid, args.tilts, args.workers)
+    law_table = capture_law(grid)
+    summary["wall_s"]["capture"] = time.perf_counter() - t0
+    write_csv(out / "capture.csv", grid)
+    write_csv(out / "capture_law.csv", law_table)
+    print(law_table.round(3).to_string(index=False))
+    return grid, law_table
+
+
+def _straight_part(trials: int, workers: int, out: Path, summary: dict) -> pd.DataFrame:
+    t0 = time.perf_counter()
+    per_trial, table, dev = straight(trials, workers)
+    summary["wall_s"]["straight"] = time.perf_counter() - t0
+    summary["straight_deviance"] = dev
+    write_csv(out / "straight_trials.csv", per_trial)
+    write_csv(out / "straight.csv", table)
+    print(table.to_string(index=False))
+    print("straight insertion's deviance: " + ", ".join(f"{s} {d:.2f}" for s, d in dev.items()))
+    return table
+
+
+def _replay_part(paths, workers: int, out: Path, summary: dict):
+    t0 = time.perf_counter()
+    table, notes = replay(paths, workers)
+    for note in notes:
+        print(note)
+    if table.empty:
+        _refuse(f"no set-point job to replay under {', '.join(paths)}")
+    agree = agreement(table)
+    summary["wall_s"]["replay"] = time.perf_counter() - t0
+    summary["replayed_trials"] = len(table)
+    summary["base_deviance"] = base_deviance(agree)
+    write_csv(out / "replay.csv", table)
+    write_csv(out / "agreement.csv", agree)
+    write_csv(out / "reasons.csv", reasons(table))
+    cols = [*GROUP, "trials", "mujoco", "drake", "mujoco_only", "drake_only", "p"]
+    print(agree[cols].round(4).to_string(index=False))
+    return table, agree
+
+
+def _figures(out: Path, made: str, grid, law_table, straight_table, agree) -> None:
+    with plots.stamping(made):
         if grid is not None:
             plots.save(capture_figure(grid, law_table), out / "figures" / "capture")
         if law_table is not None or straight_table is not None:
@@ -761,7 +521,33 @@ def main(argv: list[str] | None = None) -> None:
             )
         if agree is not None:
             plots.save(agreement_figure(agree), out / "figures" / "agreement")
-    print(f"{prog}: {summary['wall_s']['total']:.0f} s on {args.workers} workers into {out}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parser().parse_args(argv)
+    check_out(PROG, args.out)
+    trials = _checked(args)
+    out = Path(args.out)
+    summary: dict = {"wall_s": {}, "workers": args.workers}
+    started = time.perf_counter()
+    grid = law_table = straight_table = table = agree = None
+    if args.grid:
+        grid, law_table = _capture_part(args, out, summary)
+    if trials:
+        straight_table = _straight_part(trials, args.workers, out, summary)
+    if args.paths:
+        table, agree = _replay_part(args.paths, args.workers, out, summary)
+    verdicts = conclusions(table, summary.get("straight_deviance"))
+    if len(verdicts):
+        write_csv(out / "conclusions.csv", verdicts)
+        print(verdicts[["conclusion", "holds_mujoco", "holds_drake"]].to_string(index=False))
+    summary["wall_s"]["total"] = time.perf_counter() - started
+    summary["versions"] = versions(["drake", "mujoco"])
+    summary["made_by"] = made_by(shlex.join(["mcexp", "drake", *argv]))
+    checkpoint.save_json(out / "drake.json", summary)
+    _figures(out, summary["made_by"], grid, law_table, straight_table, agree)
+    print(f"{PROG}: {summary['wall_s']['total']:.0f} s on {args.workers} workers into {out}")
 
 
 if __name__ == "__main__":

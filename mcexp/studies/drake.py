@@ -255,6 +255,23 @@ class DrakeTrajectories:
 # The scene.
 
 
+def _batch(controls, fixture_poses) -> tuple[np.ndarray, np.ndarray]:
+    """``controls`` as ``(B, n, 4)`` and ``fixture_poses`` as ``(B, 3)``, or a one-line
+    ValueError naming the shape given and the ones accepted."""
+    u = np.asarray(controls, dtype=float)
+    if u.ndim == 2:
+        u = u[None]
+    if u.ndim != 3 or u.shape[-1] != 4 or u.shape[1] < 1:
+        raise ValueError(
+            f"controls must have shape (n_steps, 4) or (B, n_steps, 4), got {np.shape(controls)}"
+        )
+    b = u.shape[0]
+    poses = np.asarray(fixture_poses, dtype=float)
+    if poses.shape not in ((3,), (b, 3)):
+        raise ValueError(f"fixture_poses must have shape (3,) or ({b}, 3), got {poses.shape}")
+    return u, np.array(np.broadcast_to(poses, (b, 3)))
+
+
 class DrakeScene:
     """The planar scene of ``params`` (a :class:`SceneParams` or a task name of
     :data:`~mcexp.core.params.TASKS`) in Drake, and its rollouts.
@@ -343,23 +360,10 @@ class DrakeScene:
         trajectories' ``substeps`` says which step each trial was run at and
         ``solver_failed`` where even the finest failed (the trial then counts as
         diverged)."""
-        u = np.asarray(controls, dtype=float)
-        if u.ndim == 2:
-            u = u[None]
-        if u.ndim != 3 or u.shape[-1] != 4 or u.shape[1] < 1:
-            raise ValueError(
-                f"controls must have shape (n_steps, 4) or (B, n_steps, 4), "
-                f"got {np.shape(controls)}"
-            )
+        u, poses = _batch(controls, fixture_poses)
         b, n, _ = u.shape
-        poses = np.asarray(fixture_poses, dtype=float)
-        if poses.shape not in ((3,), (b, 3)):
-            raise ValueError(f"fixture_poses must have shape (3,) or ({b}, 3), got {poses.shape}")
-        poses = np.array(np.broadcast_to(poses, (b, 3)))
-        z = np.full((b, n, 3), np.nan)
-        vel = np.full((b, n, 3), np.nan)
-        pivots = np.full((b, n, 2, 2), np.nan)
-        force = np.full((b, n, 2, 2), np.nan)
+        z, vel = np.full((b, n, 3), np.nan), np.full((b, n, 3), np.nan)
+        pivots, force = np.full((b, n, 2, 2), np.nan), np.full((b, n, 2, 2), np.nan)
         diverged = np.zeros(b, dtype=bool)
         failed = np.zeros(b, dtype=bool)
         substeps = np.ones(b, dtype=int)
@@ -373,9 +377,10 @@ class DrakeScene:
                 fine = self.finer().rollout(
                     np.repeat(u[i], 2, axis=0), poses[i], forces=forces, refine=refine - 1
                 )
-                for mine, theirs in ((z, fine.z), (vel, fine.velocity), (pivots, fine.pivots)):
-                    mine[i] = theirs[0, 1::2]
-                force[i] = fine.pad_force[0, 1::2]
+                z[i], vel[i], pivots[i], force[i] = (  # its states at this scene's steps
+                    getattr(fine, name)[0, 1::2]
+                    for name in ("z", "velocity", "pivots", "pad_force")
+                )
                 diverged[i], failed[i] = fine.diverged[0], fine.solver_failed[0]
                 substeps[i] = 2 * fine.substeps[0]
         return DrakeTrajectories(
