@@ -232,6 +232,8 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read.add("results/validation")
         if "terminal_study()" in text:
             read |= {"results/terminal", *(f"results/{s}" for s in TERMINAL)}
+        if "drake_results()" in text:
+            read.add("results/drake")
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
         assert optional <= {"training"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
