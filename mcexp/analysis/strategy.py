@@ -18,16 +18,18 @@ import pandas as pd
 from mcexp.analysis.baselines import method_label
 from mcexp.experiment.jobfolder import find_jobs, read_config, read_metrics, read_trials
 
-__all__ = ["STRATEGY", "strategy_table", "summary"]
+__all__ = ["STRATEGY", "median_abs", "strategy_table", "summary"]
 
 STRATEGY = ("entry_tilt_deg", "lateral_travel_mm", "max_rotation_deg")
 """The trials' columns a strategy is read from (a folder older than a column has NaN)."""
 
 
-def _median_abs(values: pd.Series) -> float:
-    values = values.to_numpy(dtype=float)
+def median_abs(values) -> float:
+    """The median magnitude of the finite ``values`` (NaN where none is): a strategy
+    column's summary, whichever side of the bore a trial came in from."""
+    values = np.abs(np.asarray(values, dtype=float))
     values = values[np.isfinite(values)]
-    return float(np.median(np.abs(values))) if values.size else float("nan")
+    return float(np.median(values)) if values.size else float("nan")
 
 
 def strategy_table(paths) -> pd.DataFrame:
@@ -52,8 +54,8 @@ def strategy_table(paths) -> pd.DataFrame:
             "trials": len(trials),
         }
         for column in STRATEGY:
-            row[column] = _median_abs(trials[column])
-            row[f"{column}_success"] = _median_abs(won[column])
+            row[column] = median_abs(trials[column])
+            row[f"{column}_success"] = median_abs(won[column])
         rotation = trials["max_rotation_deg"].to_numpy(dtype=float)
         finite = rotation[np.isfinite(rotation)]
         row["max_rotation_deg_max"] = float(finite.max()) if finite.size else float("nan")

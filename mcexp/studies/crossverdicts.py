@@ -19,6 +19,7 @@ import pandas as pd
 from mcexp.analysis.baselines import PAPER_COST
 from mcexp.analysis.predictions import CHI2_5DF_95, deviance
 from mcexp.analysis.stats import ALPHA, mcnemar
+from mcexp.analysis.strategy import median_abs
 from mcexp.studies.probe import ROWS
 
 __all__ = [
@@ -30,20 +31,12 @@ __all__ = [
     "conclusions",
     "curve_rate",
     "law",
-    "median_abs",
     "reasons",
 ]
 
 SIMULATORS = ("mujoco", "drake")
 GROUP = ("study", "task", "chamfer_ratio", "method", "mu", "eval_mu")
 """The keys of a group of jobs in the agreement table (one group: a row's seeds)."""
-
-
-def median_abs(values) -> float:
-    """The median magnitude of the finite ``values`` (NaN where none is)."""
-    v = np.abs(np.asarray(values, dtype=float))
-    v = v[np.isfinite(v)]
-    return float(np.median(v)) if v.size else math.nan
 
 
 def law(chamfer: float, sigma: float) -> float:
