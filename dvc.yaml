@@ -268,8 +268,6 @@ stages:
       - conf
     outs:
       - results/cmaes
-  # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
-  # what each stopping rule would have spent and kept (mcexp convergence).
   # The reinforcement-learning baseline (method=ppo; the rl extra) on Table I's rows and seeds
   # at the robust DMP's physics-step budget (rl.budget=1): the same held-out trials.
   pih_rl:
@@ -298,6 +296,36 @@ stages:
       - conf
     outs:
       - results/mmpih_rl
+  # PPO trained in the proxy world (world=proxy: each episode's physics drawn from the proxy's
+  # ranges, as robust_dr's scenarios are), tested on the same trials in sim and in the proxy.
+  pih_rl_proxy:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines world=proxy -m
+      task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2 hydra.sweep.dir=results/pih_rl_proxy
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_proxy
+  mmpih_rl_proxy:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines world=proxy -m
+      task.chamfer_ratio=0.192,0.128 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_proxy
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_proxy
+  # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
+  # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:
     cmd: >-
       mcexp convergence results/pih results/mmpih results/cmaes

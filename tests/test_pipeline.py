@@ -35,6 +35,8 @@ SWEEPS = {
     "mmpih_baselines": 12,
     "pih_rl": 9,  # (the tiny pipeline runs only the first: conftest.TINY_RL)
     "mmpih_rl": 6,
+    "pih_rl_proxy": 9,
+    "mmpih_rl_proxy": 6,
 }
 
 
