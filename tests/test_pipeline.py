@@ -185,7 +185,7 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's)
-    unread = ("_uncalibrated", "_baselines", "_rl")
+    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy")
     reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith(unread))
     assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
