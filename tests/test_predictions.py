@@ -1,6 +1,8 @@
 """The predictions' tests against independent calculations, on hand-made job folders."""
 
 import math
+import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -10,6 +12,7 @@ from scipy.stats import norm
 from mcexp.analysis import predictions as pred
 from mcexp.sim.rollout import Simulator
 from mcexp.sim.scene import build_scene
+from mcexp.sim.success import entry_tilt
 from mcexp.studies.probe import straight_trials
 
 
@@ -153,6 +156,23 @@ def test_a_straight_insertion_meets_the_fixture_with_the_holes_own_tilt():
         rows = straight_trials(sim, poses)
     assert abs(rows[0]["entry_tilt_deg"]) < 0.3
     assert rows[1]["entry_tilt_deg"] == pytest.approx(-2.0, abs=0.3)
+
+
+def test_entry_tilt_skips_nan_steps_silently():
+    """A trial whose every step is NaN (diverged, or padded past its end) has no entry tilt,
+    and says so without numpy's all-NaN warning; a trial whose NaN steps come before it drops
+    far below the fixture's top takes its tilt at its first finite step down there."""
+    params = build_scene("pih", chamfer_ratio=0.385).params
+    z = np.zeros((2, 4, 3))
+    z[0] = np.nan
+    z[1, :2] = np.nan
+    z[1, 2:] = [0.0, -1.0, 0.3]  # a metre below the bore entrance, turned by 0.3 rad
+    traj = SimpleNamespace(z=z, fixture=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tilt = entry_tilt(traj, params)
+    assert np.isnan(tilt[0])
+    assert tilt[1] == pytest.approx(0.2)
 
 
 def test_stability_test_pairs_dmp_st_with_dmp_unst(tmp_path):

@@ -119,8 +119,9 @@ def entry_tilt(traj: Trajectories, params: SceneParams) -> np.ndarray:
     world = quasistatic.contact_points(z, corners)  # (B, n, C, 2)
     rot = quasistatic.rotation(hole[:, 2])  # (B, 2, 2)
     local = np.einsum("bji,bncj->bnci", rot, world - hole[:, None, None, :2])
-    with np.errstate(invalid="ignore"):
-        low = np.nanmin(local[..., 1], axis=-1) <= params.chamfer  # (B, n)
+    # fmin skips NaN (a diverged or padded step) and gives NaN, silently, where every corner
+    # is NaN; NaN <= chamfer is False: that step did not reach the fixture
+    low = np.fmin.reduce(local[..., 1], axis=-1) <= params.chamfer  # (B, n)
     reached = low.any(axis=-1)
     first = np.argmax(low, axis=-1)
     tilt = _wrap(z[np.arange(len(z)), first, 2] - hole[:, 2])
