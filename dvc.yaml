@@ -1,6 +1,10 @@
 # The paper's experiments as a DVC pipeline: `make repro` (or `dvc repro` inside .venv).
 # Each experiment stage is one Hydra sweep into a fixed folder under results/; Hydra composes
-# the configs, DVC caches the stages and reruns what changed.
+# the configs, DVC records every stage's inputs and outputs and reruns what changed.
+# Every stage's output but the report's and the book's is committed to git (cache: false):
+# there is no DVC remote, and a fresh clone then holds the hours of training that the book
+# reads, with `dvc status` saying whether they are still the code's. The report's figures
+# (about 20 MB) and the book's pages stay in DVC's local cache; they take minutes to rebuild.
 stages:
   pih:
     cmd: python -m mcexp +task=pih -m hydra.sweep.dir=results/pih
@@ -15,7 +19,8 @@ stages:
       - conf/task/pih.yaml:
       - conf/optimizer/pibb.yaml:
     outs:
-      - results/pih
+      - results/pih:
+          cache: false
   mmpih:
     cmd: python -m mcexp +task=mmpih -m hydra.sweep.dir=results/mmpih
     deps:
@@ -29,7 +34,8 @@ stages:
       - conf/task/mmpih.yaml:
       - conf/optimizer/pibb.yaml:
     outs:
-      - results/mmpih
+      - results/mmpih:
+          cache: false
   # Table I's robust rows under the paper's literal terminal cost (cost=paper, Eq. Phiz at the
   # grasp centre), trained as the default's: the departure's effect, and the policies that stop
   # short that the terminal study (mcexp terminal) prices.
@@ -43,7 +49,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_paper
+      - results/pih_paper:
+          cache: false
   mmpih_paper:
     cmd: >-
       python -m mcexp +task=mmpih -m method=robust cost=paper
@@ -56,7 +63,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_paper
+      - results/mmpih_paper:
+          cache: false
   # The same Table I under the entrance frame (a rotation error tilts the bore about its own
   # mouth), one training seed: the comparison that shows why the frame matters.
   pih_entrance:
@@ -71,7 +79,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_entrance
+      - results/pih_entrance:
+          cache: false
   mmpih_entrance:
     cmd: >-
       python -m mcexp +task=mmpih -m uncertainty.frame=entrance seed=0
@@ -84,7 +93,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_entrance
+      - results/mmpih_entrance:
+          cache: false
   # Robust training with domain randomisation (not in the paper): the Table I rows and seeds,
   # each scenario with its own physics from the proxy world's ranges; tested in sim and proxy.
   pih_dr:
@@ -101,7 +111,8 @@ stages:
     params:
       - conf/world/proxy.yaml:
     outs:
-      - results/pih_dr
+      - results/pih_dr:
+          cache: false
   mmpih_dr:
     cmd: >-
       python -m mcexp +task=mmpih -m method=robust_dr world=proxy
@@ -116,7 +127,8 @@ stages:
     params:
       - conf/world/proxy.yaml:
     outs:
-      - results/mmpih_dr
+      - results/mmpih_dr:
+          cache: false
   # Table I in the scene from before the calibration study (physics=uncalibrated: a 50 mm peg),
   # one training seed: what the calibration changed, on the same code.
   pih_uncalibrated:
@@ -131,7 +143,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_uncalibrated
+      - results/pih_uncalibrated:
+          cache: false
   mmpih_uncalibrated:
     cmd: >-
       python -m mcexp +task=mmpih -m physics=uncalibrated seed=0
@@ -144,7 +157,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_uncalibrated
+      - results/mmpih_uncalibrated:
+          cache: false
   # The training-free baselines (not in the paper): the straight insertion and the spiral search
   # (conf/experiment/baselines.yaml) on the Table I rows and seeds, each seed on the same held-out
   # trials as its Table I jobs in results/pih and results/mmpih. Seconds per job, no training.
@@ -160,7 +174,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_baselines
+      - results/pih_baselines:
+          cache: false
   mmpih_baselines:
     cmd: >-
       python -m mcexp +task=mmpih +experiment=baselines -m
@@ -173,7 +188,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_baselines
+      - results/mmpih_baselines:
+          cache: false
   # The calibration study: the declared grid (conf/calibration.yaml) of the straight insertion
   # on its own pose trials, fitted to the paper's five base counts; then the trained base DMPs
   # of Table I on the same calibration poses (never their test trials).
@@ -187,7 +203,8 @@ stages:
       - results/pih
       - results/mmpih
     outs:
-      - results/calibration
+      - results/calibration:
+          cache: false
   # The training study (not part of the book's pipeline: `make study`, about 20 min): the
   # exploration scale, the elitist update and CMA-ES on the largest and smallest pih chamfer.
   training:
@@ -202,7 +219,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/training
+      - results/training:
+          cache: false
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:
@@ -215,7 +233,8 @@ stages:
     params:
       - conf/experiment/friction.yaml:
     outs:
-      - results/friction
+      - results/friction:
+          cache: false
   stability:
     cmd: python -m mcexp +experiment=stability -m hydra.sweep.dir=results/stability
     deps:
@@ -229,7 +248,8 @@ stages:
       - conf/experiment/stability.yaml:
       - conf/task/thin.yaml:
     outs:
-      - results/stability
+      - results/stability:
+          cache: false
   sensitivity:
     cmd:
       - mcexp sensitivity --out results/sensitivity
@@ -248,7 +268,8 @@ stages:
       - conf/experiment/sensitivity_theta.yaml:
       - conf/task/pih.yaml:
     outs:
-      - results/sensitivity
+      - results/sensitivity:
+          cache: false
   # CMA-ES on the two hardware rows of Table I (chamfer 0.128; robust, seed 0): the other
   # optimiser's learning curves for the convergence study.
   cmaes:
@@ -267,7 +288,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/cmaes
+      - results/cmaes:
+          cache: false
   # The reinforcement-learning baseline (method=ppo; the rl extra) on Table I's rows and seeds
   # at the robust DMP's physics-step budget (rl.budget=1): the same held-out trials.
   pih_rl:
@@ -282,7 +304,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_rl
+      - results/pih_rl:
+          cache: false
   mmpih_rl:
     cmd: >-
       python -m mcexp +task=mmpih method=ppo study=baselines -m
@@ -295,7 +318,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_rl
+      - results/mmpih_rl:
+          cache: false
   # PPO trained in the proxy world (world=proxy: each episode's physics drawn from the proxy's
   # ranges, as robust_dr's scenarios are), tested on the same trials in sim and in the proxy.
   pih_rl_proxy:
@@ -310,7 +334,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/pih_rl_proxy
+      - results/pih_rl_proxy:
+          cache: false
   mmpih_rl_proxy:
     cmd: >-
       python -m mcexp +task=mmpih method=ppo study=baselines world=proxy -m
@@ -323,7 +348,8 @@ stages:
       - mcexp/experiment
       - conf
     outs:
-      - results/mmpih_rl_proxy
+      - results/mmpih_rl_proxy:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:
@@ -341,7 +367,8 @@ stages:
       - results/mmpih
       - results/cmaes
     outs:
-      - results/convergence
+      - results/convergence:
+          cache: false
   # Every method beside the robust DMP on Table I's rows, on the same held-out trials: successes,
   # exact McNemar tests against the robust DMP, physics steps and wall time per job, the paper's
   # numbers; and how early the pads' measurements tell the failing trials (mcexp baselines).
@@ -368,7 +395,8 @@ stages:
       - results/pih_rl
       - results/mmpih_rl
     outs:
-      - results/baselines
+      - results/baselines:
+          cache: false
   # Learning curves as success on each seed's fixed validation poses against the physics steps
   # simulated: every update's incumbent of the robust PI-BB and CMA-ES jobs replayed (mcexp
   # validation) and PPO's curves as its jobs recorded them.
@@ -390,7 +418,8 @@ stages:
       - results/pih_rl
       - results/mmpih_rl
     outs:
-      - results/validation
+      - results/validation:
+          cache: false
   # The terminal cost: every candidate form on the validation poses of Table I's robust jobs
   # under both costs, the default-choice rule, the decomposition per outcome and the basin.
   terminal:
@@ -410,7 +439,8 @@ stages:
       - results/pih_paper
       - results/mmpih_paper
     outs:
-      - results/terminal
+      - results/terminal:
+          cache: false
   # The physics timestep: every Table I policy and random DMPs on paired trials at 0.5 ms
   # (the reference) and at 1, 2, 2.5, 3.3 and 5 ms (mcexp fidelity).
   fidelity:
@@ -426,7 +456,8 @@ stages:
       - results/pih
       - results/mmpih
     outs:
-      - results/fidelity
+      - results/fidelity:
+          cache: false
   maps:
     cmd: mcexp maps results/pih results/mmpih --out results/maps
     deps:
@@ -434,7 +465,8 @@ stages:
       - results/pih
       - results/mmpih
     outs:
-      - results/maps
+      - results/maps:
+          cache: false
   # Every Table I and friction policy tested in the proxy world (no training), and each of the
   # proxy's ranges alone at its extremes: the reality-gap rows and the gap sensitivity.
   transfer:
@@ -455,7 +487,8 @@ stages:
       - results/mmpih_dr
       - results/friction
     outs:
-      - results/transfer
+      - results/transfer:
+          cache: false
   # Drake, the paper's simulator, beside MuJoCo (the drake extra; mcexp drake): the straight
   # insertion on a grid of entrance offsets and tilts per chamfer (the capture law) and on the
   # calibration's pose trials (a second base deviance), and every Table I, literal-cost and
@@ -478,7 +511,8 @@ stages:
       - results/mmpih_paper
       - results/friction
     outs:
-      - results/drake
+      - results/drake:
+          cache: false
   report:
     cmd: >-
       mcexp report results/pih results/mmpih results/pih_dr results/mmpih_dr
