@@ -60,12 +60,36 @@ def test_the_cmaes_stage_trains_the_hardware_rows_robust_seed_0():
         assert "task.chamfer_ratio=0.128" in args and precheck(args) == 1
 
 
+def _out(out) -> str:
+    """An output's path, written plain (``results/x``) or with its options."""
+    return out if isinstance(out, str) else next(iter(out))
+
+
+def test_every_output_but_the_report_and_the_book_is_committed_to_git():
+    """No DVC remote exists: the stages' outputs live in git (``cache: false``, and not
+    ignored), but the report's figures and the book's pages, which DVC caches."""
+    ignored = subprocess.run(
+        ["git", "check-ignore", "--no-index", "results/pih/x.csv", "results/report/x.png"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    ).stdout.split()
+    assert ignored == ["results/report/x.png"]
+    for name, stage in STAGES.items():
+        (out,) = stage["outs"]
+        if name in ("report", "book"):
+            assert isinstance(out, str), name
+        else:
+            assert out == {_out(out): {"cache": False}}, name
+
+
 def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
     assert set(STAGES) >= {"pih", "mmpih", "friction", "stability", "maps", "report", "book"}
     text = (ROOT / "dvc.yaml").read_text()
     assert "${" not in text
     for stage in STAGES.values():
-        assert all(str(out).startswith(("results/", "book/_build")) for out in stage["outs"])
+        assert all(_out(o).startswith(("results/", "book/_build")) for o in stage["outs"])
         code = [d for d in stage["deps"] if d == "mcexp" or d.startswith("mcexp/")]
         # the module each command runs lies in the code the stage depends on (the layers'
         # import contract keeps core, sim and experiment from importing analysis)
