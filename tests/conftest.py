@@ -2,11 +2,13 @@ import contextlib
 import importlib.util
 import io
 import logging
+import multiprocessing
 import os
 import shlex
 import subprocess
 import sys
 import traceback
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from unittest import mock
 
@@ -252,15 +254,32 @@ def run_stage(stage: str, root: Path) -> None:
             mcexp_command([*words[1:], *SMALL.get(words[1], [])])
 
 
-def build_tiny_results(root: Path) -> None:
-    """Every dvc stage of the paper at a tiny size but the report (and the training study),
-    in this process: ``root/results``."""
-    studies = ("cmaes", "convergence", "sensitivity", "maps", "fidelity", "transfer", "calibration")
-    studies += ("baselines", "validation", "terminal", "drake")
-    for stage in (*EXPERIMENTS, *studies):
-        if (stage.endswith("_rl") and not HAS_RL) or (stage == "drake" and not HAS_DRAKE):
-            continue
-        run_stage(stage, root)
+STUDIES = ("drake", "terminal", "transfer", "fidelity", "calibration", "baselines")
+STUDIES += ("convergence", "validation", "maps")
+"""The study stages of the tiny pipeline, each reading only :data:`EXPERIMENTS`' and the
+``cmaes`` and ``sensitivity`` stages' sweeps (longest first, so that the pool ends together)."""
+
+
+def _tiny_stage(stage: str, root: Path) -> str:
+    run_stage(stage, root)
+    return stage
+
+
+def build_tiny_results(root: Path, workers: int = 2) -> None:
+    """Every dvc stage of the paper at a tiny size but the report (and the training study):
+    ``root/results``. The sweeps first, then the studies that read them, each in a pool of
+    ``workers`` fresh processes, so that the suite's longest chain (these results, then the
+    book) takes both cores while the other tests wait for a core instead of the chain."""
+    sweeps = ("pih_rl", "pih", "pih_baselines", "sensitivity", "cmaes", *EXPERIMENTS)
+    for phase in (dict.fromkeys(sweeps), STUDIES):
+        stages = [
+            s
+            for s in phase
+            if not ((s.endswith("_rl") and not HAS_RL) or (s == "drake" and not HAS_DRAKE))
+        ]
+        context = multiprocessing.get_context("spawn")  # no MuJoCo or GL state forked
+        with ProcessPoolExecutor(min(workers, len(stages)), mp_context=context) as pool:
+            list(pool.map(_tiny_stage, stages, [root] * len(stages)))
 
 
 def build_report(results: Path) -> None:

@@ -2,6 +2,7 @@
 
 import os
 import re
+import shutil
 import stat
 from pathlib import Path
 
@@ -154,6 +155,34 @@ def test_reading_a_job_gives_what_its_files_hold(job):
             assert set(saved.files) == set(arrays)
             for key in saved.files:
                 np.testing.assert_array_equal(saved[key], arrays[key])
+
+
+def test_a_config_reads_as_omegaconf_reads_it(job, tmp_path):
+    """The fast loader against OmegaConf's own: a real job's config.yaml, and YAML that tells
+    the loaders apart (floats with and without a point, ints, nulls, booleans, strings that
+    look like numbers, lists); a key written twice is refused in one line, as OmegaConf
+    refuses it."""
+    from omegaconf import OmegaConf
+
+    from mcexp.experiment.jobfolder import read_config
+
+    ours = OmegaConf.to_container(read_config(job), resolve=False)
+    assert ours == OmegaConf.to_container(OmegaConf.load(job / "config.yaml"), resolve=False)
+    text = (
+        "a: 1e-3\nb: -2.5E+4\nc: .5\nd: 7\ne: null\nf: true\ng: '1e-3'\n"
+        "h: [1, 2.0, x]\ni: {j: 1_000, k: 0x10, l: .inf}\nm: 1.0e-05\nn: 3e4\n"
+    )
+    folder = tmp_path / "job"
+    shutil.copytree(job, folder)
+    (folder / "config.yaml").write_text(text)
+    theirs = OmegaConf.to_container(OmegaConf.create(text), resolve=False)
+    got = OmegaConf.to_container(read_config(folder), resolve=False)
+    assert {k: got[k] for k in theirs} == theirs  # (and the upgrade's world.name)
+    (folder / "config.yaml").write_text("a: 1\nb: 2\na: 3\n")
+    with pytest.raises(
+        checkpoint.CheckpointError, match=r"config.yaml: .*\(duplicate key 'a' at line 3\)$"
+    ):
+        read_config(folder)
 
 
 def test_a_job_result_round_trips_to_the_same_bytes(job, tmp_path):

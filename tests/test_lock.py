@@ -96,9 +96,11 @@ def test_make_installs_from_the_lock_and_says_how_to_refresh_it():
         assert "$(LOCK)" in stamp.split("|")[0] and "LOCK := requirements.lock" in make
     installs = re.findall(r"^\t(.*)pip install --quiet (.*)$", make, flags=re.M)
     project = [(tool, i) for tool, i in installs if "-e '." in i]
-    # uv into the venv's python, every project install constrained by the lock
+    # uv into the venv's python, every project install constrained by the lock and compiled
+    # to bytecode (a process need not compile what it imports)
     assert project and all(t == "$(UV) " for t, _ in project), project
-    assert all(i.startswith("--python $(PY) -c $(LOCK) ") for _, i in project), project
+    start = "--compile-bytecode --python $(PY) -c $(LOCK) "
+    assert all(i.startswith(start) for _, i in project), project
     assert "$(UV): | $(PY)" in make and "pip install --quiet 'uv>=" in make
     assert "-c $(LOCK) -e '.[dev,pipeline,book]'" in make  # no PyTorch by default
     assert "-c $(LOCK) -e '.[dev,pipeline,book,rl]'" in make

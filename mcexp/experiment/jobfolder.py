@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import re
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -57,7 +58,6 @@ import numpy as np
 import pandas as pd
 import yaml
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
 from mcexp.core.dmp import DMP
 from mcexp.core.spiral import SetPoints
@@ -233,19 +233,43 @@ def _yaml_problem(err: Exception) -> str:
     return f"{getattr(err, 'problem', None) or err} at line {mark.line + 1}"
 
 
+class _ConfigLoader(yaml.CSafeLoader if yaml.__with_libyaml__ else yaml.SafeLoader):
+    """The safe YAML loader, in C where PyYAML has it (a report reads hundreds of configs:
+    OmegaConf's pure-Python load took two thirds of reading a job folder), reading what
+    OmegaConf reads: a float written without a point (``1e-3``) is a float, and a key
+    written twice is an error."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key, _ in node.value:
+            if key.value in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key.value!r}", key.start_mark
+                )
+            seen.add(key.value)
+        return super().construct_mapping(node, deep=deep)
+
+
+_ConfigLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def _load_config(path: Path) -> dict:
     text = _lines(path, "YAML")
     try:
-        cfg = OmegaConf.load(io.StringIO(text))
-    except (yaml.YAMLError, OmegaConfBaseException) as err:
+        cfg = yaml.load(text, Loader=_ConfigLoader)
+    except yaml.YAMLError as err:
         raise checkpoint.CheckpointError(
             f"cannot read YAML file {path}: truncated or corrupt ({_yaml_problem(err)})"
         ) from err
-    if not isinstance(cfg, DictConfig):
+    if not isinstance(cfg, dict):
         raise ResultError(f"{path}: not a YAML mapping (a config is one)")
     if not cfg:
         raise ResultError(f"{path}: no setting (an empty mapping)")
-    return OmegaConf.to_container(cfg, resolve=False)
+    return cfg
 
 
 def _read_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:

@@ -39,8 +39,11 @@ def learning_curve(curve: pd.DataFrame, title: str = "", flat: bool = False):
             label="total (best so far)",
         )
     ax.set_yscale("symlog", linthresh=1e-2)
+    # plain numbers (0.01, 1, 100): the default 10^k labels are typeset with mathtext, which
+    # took a quarter of the report's time over its per-job curves
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.set_xlabel("update")
-    ax.set_ylabel(r"cost, $\alpha_i \times$ term (dimensionless)")
+    ax.set_ylabel("cost, αᵢ × term (dimensionless)")
     title = f"Learning curve: {title}" if title else "Learning curve"
     if flat:
         ax.set_title(f"FLAT (improved by < 5 %). {title}", fontsize=9, color="#b2182b")
