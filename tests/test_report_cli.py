@@ -33,13 +33,13 @@ def test_report_cli_with_transfer_writes_the_proxy_sections(tmp_path, monkeypatc
     write_transfer(tmp_path / "transfer", df, friction_outcome)
     monkeypatch.setattr(report_figures, "policy_figures", lambda *a, **k: [])  # no MuJoCo here
     stamps = []
-    real_stamp = plots.stamp
+    real_stamp = plots._stamp  # what writes every stamp, the one save() adds included
 
-    def spy(fig, text):
+    def spy(fig, text, box):
         stamps.append(text)
-        return real_stamp(fig, text)
+        return real_stamp(fig, text, box)
 
-    monkeypatch.setattr(plots, "stamp", spy)
+    monkeypatch.setattr(plots, "_stamp", spy)
     out = tmp_path / "report"
     argv = [str(results), "--transfer", str(tmp_path / "transfer"), "--out", str(out)]
     main(argv)
