@@ -1,0 +1,4 @@
+- task.chamfer_ratio=0.192
+- method=robust
+- seed=0
+- +task=mmpih
