@@ -1,0 +1,5 @@
+- task.chamfer_ratio=0.128
+- method=robust_dr
+- seed=1
+- +task=mmpih
+- world=proxy

@@ -1,0 +1,5 @@
+- task.chamfer_ratio=0.192
+- method=robust_dr
+- seed=2
+- +task=mmpih
+- world=proxy

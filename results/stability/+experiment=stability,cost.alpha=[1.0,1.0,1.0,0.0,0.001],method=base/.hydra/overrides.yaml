@@ -1,0 +1,3 @@
+- method=base
+- cost.alpha=[1.0,1.0,1.0,0.0,0.001]
+- +experiment=stability
