@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.128
+- method=base
+- seed=0
+- uncertainty.frame=target
+- uncertainty.sigma_theta_deg=7.26
+- +experiment=sensitivity_theta
