@@ -378,7 +378,7 @@ stages:
     cmd: >-
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
-      --out results/baselines
+      results/pih_rl_proxy results/mmpih_rl_proxy --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -394,6 +394,8 @@ stages:
       - results/mmpih_baselines
       - results/pih_rl
       - results/mmpih_rl
+      - results/pih_rl_proxy
+      - results/mmpih_rl_proxy
     outs:
       - results/baselines:
           cache: false
@@ -403,7 +405,8 @@ stages:
   validation:
     cmd: >-
       mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
-      --method robust --method ppo --out results/validation
+      results/pih_rl_proxy results/mmpih_rl_proxy --method robust --method ppo
+      --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -417,6 +420,8 @@ stages:
       - results/cmaes
       - results/pih_rl
       - results/mmpih_rl
+      - results/pih_rl_proxy
+      - results/mmpih_rl_proxy
     outs:
       - results/validation:
           cache: false

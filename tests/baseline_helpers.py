@@ -58,6 +58,7 @@ def derive(
     ratio: float = 0.385,
     optimizer: str | None = None,
     budget: float | None = None,
+    world: str | None = None,
     rollouts: int | None = None,
     wall_s: float | None = None,
     dx_shift: dict | None = None,
@@ -71,6 +72,8 @@ def derive(
     config["task"]["name"], config["task"]["chamfer_ratio"] = task, ratio
     if budget is not None:
         config.setdefault("rl", {})["budget"] = budget
+    if world is not None:
+        config.setdefault("world", {})["name"] = world
     trials = source.trials if success is None else trials_table(success, dx_shift)
     m = source.metrics
     metrics = Metrics(

@@ -45,7 +45,11 @@ EXPERIMENTS = (
     "mmpih_baselines",
     "pih_rl",
     "mmpih_rl",
+    "pih_rl_proxy",
+    "mmpih_rl_proxy",
 )
+RL_SWEEPS = ("pih_rl", "mmpih_rl", "pih_rl_proxy", "mmpih_rl_proxy")
+"""The PPO sweeps (in :data:`EXPERIMENTS`), read by the baselines and validation stages."""
 HAS_RL = importlib.util.find_spec("stable_baselines3") is not None
 """Whether the rl extra is installed (``make install RL=1``): the tiny pipeline's PPO stages
 run only then (``make test`` without it leaves PPO out of the tiny results; CI installs it)."""
@@ -237,7 +241,11 @@ def _tiny_sweep(words: list[str]) -> list[str]:
     if "method=ppo" not in words:
         return [*words, *TINY]
     first = ("seed=", "task.chamfer_ratio=")
-    return [w.split(",")[0] if w.startswith(first) else w for w in words] + TINY + TINY_RL
+    # the job folder's name leaves out the PPO sizes, as it leaves out the task: with them a
+    # proxy-world job's name runs past the file system's 255 characters
+    keys = ",".join(["task", *(w.split("=")[0] for w in TINY_RL)])
+    named = [f"hydra.job.config.override_dirname.exclude_keys=[{keys}]"]
+    return [w.split(",")[0] if w.startswith(first) else w for w in words] + TINY + TINY_RL + named
 
 
 def run_stage(stage: str, root: Path) -> None:
@@ -250,7 +258,7 @@ def run_stage(stage: str, root: Path) -> None:
         else:
             assert words[0] == "mcexp", words
             if not HAS_RL:  # the PPO sweeps were not run: read without them
-                words = [w for w in words if not w.endswith(("/pih_rl", "/mmpih_rl"))]
+                words = [w for w in words if not w.endswith(RL_SWEEPS)]
             mcexp_command([*words[1:], *SMALL.get(words[1], [])])
 
 
@@ -275,7 +283,7 @@ def build_tiny_results(root: Path, workers: int = 2) -> None:
         stages = [
             s
             for s in phase
-            if not ((s.endswith("_rl") and not HAS_RL) or (s == "drake" and not HAS_DRAKE))
+            if not ((s.endswith(RL_SWEEPS) and not HAS_RL) or (s == "drake" and not HAS_DRAKE))
         ]
         context = multiprocessing.get_context("spawn")  # no MuJoCo or GL state forked
         with ProcessPoolExecutor(min(workers, len(stages)), mp_context=context) as pool:
@@ -287,7 +295,9 @@ def build_report(results: Path) -> None:
     interpreter with MuJoCo and dm_control made unimportable: it reads files, nothing is
     simulated again."""
     table1 = [
-        s for s in EXPERIMENTS if not s.endswith(("_uncalibrated", "_baselines", "_rl", "_paper"))
+        s
+        for s in EXPERIMENTS
+        if not s.endswith(("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_paper"))
     ]
     args = (
         [f"{results}/{s}" for s in table1]

@@ -411,3 +411,37 @@ def test_the_pivot_is_one_row_per_table1_row_with_each_methods_count_and_mark(re
     robust = table[table["method"] == "robust"].iloc[0]
     assert wide.iloc[0]["robust"] == f"{robust['success']}/{robust['trials']}"  # no mark
     assert wide.iloc[0]["paper (base, robust)"].count(",") == 1
+
+
+def test_ppo_trained_in_the_proxy_world_is_its_own_row_paired_with_the_robust_dmp(
+    source, results, tmp_path
+):
+    from mcexp.analysis.baselines import method_label, pivot
+
+    proxy = tmp_path / "pih_rl_proxy"
+    success = {0: outcomes(9), 1: outcomes(14, first=3)}
+    for seed, k in success.items():
+        derive(
+            source,
+            proxy / f"ppo{seed}",
+            method="ppo",
+            seed=seed,
+            budget=1,
+            world="proxy",
+            success=k,
+            rollouts=1000,
+            wall_s=100.0,
+        )
+    assert method_label("ppo", None, read_config(proxy / "ppo0")) == "ppo_dr ×1"
+    table, _, notes = baselines([results / "pih", results / "pih_rl", proxy])
+    assert list(table["method"]) == ["base", "robust", "ppo ×1", "ppo ×10", "ppo_dr ×1"]
+    assert "ppo_dr ×1: no job folders among the results given: left out" not in notes
+    row = table.set_index("method").loc["ppo_dr ×1"]
+    gains = sum(int((ROBUST[s] & ~success[s]).sum()) for s in success)
+    losses = sum(int((success[s] & ~ROBUST[s]).sum()) for s in success)
+    assert (row["success"], row["trials"], row["seeds"]) == (9 + 14, 40, 2)
+    assert (row["gains"], row["losses"]) == (gains, losses)
+    assert row["p"] == pytest.approx(binomial_p(gains, losses), rel=1e-12)
+    assert pivot(table).columns.tolist().index("ppo_dr ×1") == 5  # row, base, robust, ppo ×1, ×10
+    _, _, without = baselines([results / "pih", results / "pih_rl"])
+    assert "ppo_dr ×1: no job folders among the results given: left out" in without

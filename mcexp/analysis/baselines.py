@@ -5,7 +5,8 @@ A method's job of a training seed is tested on the 20 held-out trials of ``(eval
 seed)``, whatever the method: the straight insertion, the spiral search, the base DMP, the
 robust DMP (the reference, PI-BB), the robust DMP with domain randomisation, a
 reinforcement-learning policy (``ppo ×1``, ``ppo ×10``: ``rl.budget``, its physics-step
-budget as a multiple of a robust DMP job's) and the robust DMP trained by CMA-ES.  So every
+budget as a multiple of a robust DMP job's; ``ppo_dr ×1`` trained in the proxy world, as
+``robust_dr``) and the robust DMP trained by CMA-ES.  So every
 method is paired with the robust DMP trial by trial, seed by seed: the pairs are checked by
 the trials' hole offsets (a pair whose offsets differ is refused, one line naming the trial),
 and pooled over the seeds both have (3 × 20 trials on a full Table I row).
@@ -74,6 +75,7 @@ METHODS = (
     "robust_dr",
     "ppo ×1",
     "ppo ×10",
+    "ppo_dr ×1",
     "ppo ×1 (paper Φ)",
 )
 """The methods the table looks for, in its order (others found are listed after them)."""
