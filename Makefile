@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: install lock test test-fast lint run repro study book book-results lab clean
+.PHONY: install lock test test-fast coverage lint run repro study book book-results lab clean
 
 # uv installs the locked packages (pip's resolver and serial downloads took about 5 times as
 # long on a fresh clone); it comes from PyPI into the venv, like every other tool here.
@@ -78,6 +78,13 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -n auto -m "not slow"
 
+# The suite (as make test runs it) under coverage, subprocesses included (pyproject.toml).
+coverage: $(STAMP)
+	$(PY) -m coverage erase
+	$(PY) -m coverage run -m pytest -n auto
+	$(PY) -m coverage combine -q
+	$(PY) -m coverage report
+
 lint: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
@@ -108,4 +115,4 @@ book: book-results $(STAMP) $(MATHJAX)
 	  --warningiserror --keep-going
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis book/_build
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis book/_build .coverage .coverage.*

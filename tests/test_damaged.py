@@ -179,6 +179,30 @@ def test_a_trials_table_with_a_value_that_is_no_outcome_is_refused(sweep, tmp_pa
     assert str(path) in line and "column 'success' holds 'Tr' (row 2)" in line
 
 
+@pytest.mark.parametrize(
+    ("name", "text", "wrong"),
+    [
+        ("config.yaml", "a scalar\n", "not a YAML mapping"),
+        ("config.yaml", "{}\n", "no setting (an empty mapping)"),
+        ("metrics.json", "[1, 2]\n", "not a JSON object"),
+        ("curve.csv", "\n", "no header"),
+        ("trials.csv", "\n", "no header"),
+    ],
+)
+def test_a_file_that_parses_to_the_wrong_shape_is_refused(
+    name, text, wrong, sweep, tmp_path, capsys
+):
+    """Well-formed YAML, JSON or CSV that is not what the file holds: a scalar or an empty
+    mapping for the config, a list for the metrics, a table without a header."""
+    a = tmp_path / "sweep"
+    shutil.copytree(sweep, a)
+    path = a / "job" / name
+    path.write_text(text)
+    line = refusal(capsys, lambda: cli.main(["upgrade", str(a)]))
+    assert line.startswith("mcexp upgrade: error: ")
+    assert str(path) in line and wrong in line, line
+
+
 @pytest.mark.parametrize("how", ["truncated", "empty", "random bytes", "invalid", "no array"])
 def test_a_damaged_rl_policy_is_refused(how, tmp_path, capsys):
     """No command reads ``rl_policy.npz`` (a PPO job is replayed from it in Python): its reader

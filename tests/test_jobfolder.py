@@ -431,3 +431,8 @@ def test_no_module_but_the_job_folder_opens_a_job_file_by_name():
         owner.count(f'"{name}"') == 1
         for name in JOB_FILE_NAMES - {"checkpoint.json", "checkpoint.npz"}
     )
+
+
+def test_trials_are_read_in_the_sim_or_the_proxy_world_only(tmp_path):
+    with pytest.raises(ValueError, match=r"world='real': must be 'sim' or 'proxy'"):
+        read_trials(tmp_path, world="real")
