@@ -350,6 +350,23 @@ stages:
     outs:
       - results/mmpih_rl_proxy:
           cache: false
+  # PPO under the paper's literal cost (cost=paper: Eq. Phiz as its terminal reward, the
+  # robust DMP's pih_paper twin), at the same budget and on the same trials: the literal cost's
+  # row among the baselines.
+  pih_rl_paper:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines cost=paper -m
+      task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2 hydra.sweep.dir=results/pih_rl_paper
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_paper:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:
@@ -372,13 +389,14 @@ stages:
   # Every method beside the robust DMP on Table I's rows, on the same held-out trials: successes,
   # exact McNemar tests against the robust DMP, physics steps and wall time per job, the paper's
   # numbers; and how early the pads' measurements tell the failing trials (mcexp baselines).
-  # The training-free (results/*_baselines) and reinforcement-learning (results/*_rl) sweeps
-  # join the command and the deps where their stages exist.
+  # The training-free (results/*_baselines), reinforcement-learning (results/*_rl*) and
+  # literal-cost (results/*_paper) sweeps join the command and the deps where their stages exist.
   baselines:
     cmd: >-
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
-      results/pih_rl_proxy results/mmpih_rl_proxy --out results/baselines
+      results/pih_rl_proxy results/mmpih_rl_proxy results/pih_paper results/mmpih_paper
+      results/pih_rl_paper --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -396,6 +414,9 @@ stages:
       - results/mmpih_rl
       - results/pih_rl_proxy
       - results/mmpih_rl_proxy
+      - results/pih_paper
+      - results/mmpih_paper
+      - results/pih_rl_paper
     outs:
       - results/baselines:
           cache: false

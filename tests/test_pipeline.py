@@ -37,6 +37,7 @@ SWEEPS = {
     "mmpih_rl": 6,
     "pih_rl_proxy": 9,
     "mmpih_rl_proxy": 6,
+    "pih_rl_paper": 9,
 }
 
 
@@ -209,7 +210,7 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's)
-    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy")
+    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_rl_paper")
     reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith(unread))
     assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
