@@ -194,6 +194,31 @@ def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
     assert maps_row.startswith(f"| maps | {SWEEPS['pih'] + SWEEPS['mmpih']} |")
 
 
+def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
+    """The baselines stage reads the literal cost's sweeps: ``robust (paper Φ)`` on every
+    Table I row and (with the rl extra) ``ppo ×1 (paper Φ)`` on its job's row, each with the
+    successes its job folders' trials.csv record and every job's config naming the pose
+    terminal."""
+    from conftest import HAS_RL
+
+    table = pd.read_csv(tiny_results / "baselines" / "baselines.csv")
+    sweeps = {"robust (paper Φ)": ["pih_paper", "mmpih_paper"]}
+    if HAS_RL:
+        sweeps["ppo ×1 (paper Φ)"] = ["pih_rl_paper"]
+    for method, names in sweeps.items():
+        counted = {}
+        for job in (j.parent for n in names for j in (tiny_results / n).glob("*/metrics.json")):
+            config = yaml.safe_load((job / "config.yaml").read_text())
+            assert config["cost"]["terminal"] == "pose", job
+            key = (config["task"]["name"], round(config["task"]["chamfer_ratio"], 3))
+            successes = int(pd.read_csv(job / "trials.csv")["success"].sum())
+            counted[key] = counted.get(key, 0) + successes
+        rows = table[table["method"] == method]
+        assert counted and len(rows) == len(counted), method
+        for _, row in rows.iterrows():
+            assert row["success"] == counted[(row["task"], round(row["chamfer_ratio"], 3))]
+
+
 def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
     figs = tiny_report / "figures"
     for name in (
