@@ -351,7 +351,7 @@ stages:
       - results/mmpih_rl_proxy:
           cache: false
   # PPO under the paper's literal cost (cost=paper: Eq. Phiz as its terminal reward, the
-  # robust DMP's pih_paper twin), at the same budget and on the same trials: the literal cost's
+  # robust DMP's pih_paper and mmpih_paper twins), at the same budget and on the same trials: the literal cost's
   # row among the baselines.
   pih_rl_paper:
     cmd: >-
@@ -366,6 +366,20 @@ stages:
       - conf
     outs:
       - results/pih_rl_paper:
+          cache: false
+  mmpih_rl_paper:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines cost=paper -m
+      task.chamfer_ratio=0.192,0.128 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_paper
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_paper:
           cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
@@ -396,7 +410,7 @@ stages:
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
       results/pih_rl_proxy results/mmpih_rl_proxy results/pih_paper results/mmpih_paper
-      results/pih_rl_paper --out results/baselines
+      results/pih_rl_paper results/mmpih_rl_paper --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -417,6 +431,7 @@ stages:
       - results/pih_paper
       - results/mmpih_paper
       - results/pih_rl_paper
+      - results/mmpih_rl_paper
     outs:
       - results/baselines:
           cache: false

@@ -38,6 +38,7 @@ SWEEPS = {
     "pih_rl_proxy": 9,
     "mmpih_rl_proxy": 6,
     "pih_rl_paper": 9,
+    "mmpih_rl_paper": 6,
 }
 
 
@@ -204,7 +205,7 @@ def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
     table = pd.read_csv(tiny_results / "baselines" / "baselines.csv")
     sweeps = {"robust (paper Φ)": ["pih_paper", "mmpih_paper"]}
     if HAS_RL:
-        sweeps["ppo ×1 (paper Φ)"] = ["pih_rl_paper"]
+        sweeps["ppo ×1 (paper Φ)"] = ["pih_rl_paper", "mmpih_rl_paper"]
     for method, names in sweeps.items():
         counted = {}
         for job in (j.parent for n in names for j in (tiny_results / n).glob("*/metrics.json")):
