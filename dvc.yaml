@@ -351,8 +351,8 @@ stages:
       - results/mmpih_rl_proxy:
           cache: false
   # PPO under the paper's literal cost (cost=paper: Eq. Phiz as its terminal reward, the
-  # robust DMP's pih_paper and mmpih_paper twins), at the same budget and on the same trials: the literal cost's
-  # row among the baselines.
+  # robust DMP's pih_paper and mmpih_paper twins), at the same budget and on the same trials:
+  # the literal cost's row among the baselines.
   pih_rl_paper:
     cmd: >-
       python -m mcexp +task=pih method=ppo study=baselines cost=paper -m

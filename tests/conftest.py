@@ -50,15 +50,9 @@ EXPERIMENTS = (
     "pih_rl_paper",
     "mmpih_rl_paper",
 )
-RL_SWEEPS = (
-    "pih_rl",
-    "mmpih_rl",
-    "pih_rl_proxy",
-    "mmpih_rl_proxy",
-    "pih_rl_paper",
-    "mmpih_rl_paper",
-)
-"""The PPO sweeps (in :data:`EXPERIMENTS`), read by the baselines and validation stages."""
+RL_SWEEPS = tuple(s for s in EXPERIMENTS if "_rl" in s)
+"""The PPO sweeps of :data:`EXPERIMENTS` (``*_rl``, ``*_rl_proxy``, ``*_rl_paper``), read by
+the baselines and validation stages."""
 HAS_RL = importlib.util.find_spec("stable_baselines3") is not None
 """Whether the rl extra is installed (``make install RL=1``): the tiny pipeline's PPO stages
 run only then (``make test`` without it leaves PPO out of the tiny results; CI installs it)."""
