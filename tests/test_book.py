@@ -139,7 +139,8 @@ function measure(doc) {
   const right = column.getBoundingClientRect().right + 1;
   const clipped = [];
   doc.querySelectorAll("div.cell_output table, div.cell_output pre, div.cell_output img,"
-      + " div.cell_output video, article table, article img").forEach((el) => {
+      + " div.cell_output video, article table, article img, article mjx-container[display]")
+      .forEach((el) => {
     const box = el.getBoundingClientRect();
     if (box.width > 0 && (box.right > right || el.scrollWidth > el.clientWidth + 1)) {
       const text = (el.innerText || el.getAttribute("src") || "").slice(0, 40);
@@ -163,13 +164,17 @@ for (const page of pages) {
 }
 </script></body></html>"""
 """Loads every page in a 1280 px frame; after each has loaded (and MathJax typeset), lists
-every table, printed output, image and video that runs past the article's column or scrolls
-inside its own box, as JSON in ``#results``."""
+every table, printed output, image, video and displayed equation that runs past the article's
+column or scrolls inside its own box, as JSON in ``#results``."""
 
 WIDE = """<html><body><main><article class="bd-article" style="width: 700px">
 <div class="cell_output"><table style="width: 3000px"><tr><td>a wide table</td></tr></table>
-</div></article></main></body></html>"""
-"""A page with a table four times its column's width: the probe must list it."""
+</div><mjx-container display="true" style="display: block; overflow-x: auto">
+<span style="display: inline-block; width: 3000px">a wide equation</span></mjx-container>
+</article></main></body></html>"""
+"""A page with a table and a displayed equation (scrolling in its box, as MathJax lays out
+an equation too long for the column) four times its column's width: the probe must list
+both."""
 
 
 def chromium_dom(page: Path, profile: Path, width: int = 1280, budget_ms: int = 20000) -> str:
@@ -222,7 +227,8 @@ def test_no_table_figure_or_output_runs_past_the_column_at_1280_px(built, tmp_pa
     assert found and found.group(1), "the measurement did not run"
     results = json.loads(markup.unescape(found.group(1)))
     assert set(results) == set(pages)
-    assert results["wide.probe.html"]["clipped"], "the probe does not see a clipped table"
+    wide = results["wide.probe.html"]["clipped"]
+    assert [c.split()[0] for c in wide] == ["TABLE", "MJX-CONTAINER"], wide  # the probe sees both
     for chapter in CHAPTERS:
         seen = results[f"{chapter}.html"]
         assert 600 < seen["column"] <= 1280, (chapter, seen)  # the article's column at 1280 px
