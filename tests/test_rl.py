@@ -140,6 +140,20 @@ def test_training_is_deterministic_under_its_seed(tiny_job, tmp_path, monkeypatc
     assert read_curve(tmp_path / "again").equals(read_curve(out))
 
 
+def test_a_larger_budget_continues_the_same_training(tiny_job, tmp_path, monkeypatch):
+    """Twice the budget in twice the curve points: its first half is the tiny job's whole
+    curve, row for row (nothing in the training depends on the budget's end), so a point of a
+    ten-times job's curve is what a job of that budget would end with."""
+    _, out, _ = tiny_job
+    original = rl.validation_poses
+    monkeypatch.setattr(rl, "validation_poses", lambda s, u, g: original(s, u, g, 2))
+    run_job(compose_config([*TINY, "rl.budget=2", "rl.curve_points=4"]), tmp_path / "twice")
+    short, long = read_curve(out), read_curve(tmp_path / "twice")
+    assert len(short) == 2 and len(long) == 4
+    assert long.iloc[:2].reset_index(drop=True).equals(short)
+    assert (long.physics_steps.diff().iloc[1:] == short.physics_steps.iloc[0]).all()  # it went on
+
+
 def test_in_the_proxy_world_it_trains_on_drawn_physics_and_tests_in_both_worlds(
     tmp_path, monkeypatch
 ):
