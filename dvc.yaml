@@ -381,6 +381,23 @@ stages:
     outs:
       - results/mmpih_rl_paper:
           cache: false
+  # PPO at ten times the DMP's budget (rl.budget=10): one job so far, pih 0.128 seed 0, about
+  # 2 h alone on a 2-core VM. The baselines want every Table I row with 3 seeds (about 63 h
+  # here); widening this sweep's rows and seeds reruns only the jobs not yet finished.
+  pih_rl_x10:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines rl.budget=10 -m
+      task.chamfer_ratio=0.128 seed=0 hydra.sweep.dir=results/pih_rl_x10
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_x10:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:
@@ -410,7 +427,7 @@ stages:
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
       results/pih_rl_proxy results/mmpih_rl_proxy results/pih_paper results/mmpih_paper
-      results/pih_rl_paper results/mmpih_rl_paper --out results/baselines
+      results/pih_rl_paper results/mmpih_rl_paper results/pih_rl_x10 --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -432,6 +449,7 @@ stages:
       - results/mmpih_paper
       - results/pih_rl_paper
       - results/mmpih_rl_paper
+      - results/pih_rl_x10
     outs:
       - results/baselines:
           cache: false

@@ -49,10 +49,11 @@ EXPERIMENTS = (
     "mmpih_rl_proxy",
     "pih_rl_paper",
     "mmpih_rl_paper",
+    "pih_rl_x10",
 )
 RL_SWEEPS = tuple(s for s in EXPERIMENTS if "_rl" in s)
-"""The PPO sweeps of :data:`EXPERIMENTS` (``*_rl``, ``*_rl_proxy``, ``*_rl_paper``), read by
-the baselines and validation stages."""
+"""The PPO sweeps of :data:`EXPERIMENTS` (``*_rl``, ``*_rl_proxy``, ``*_rl_paper``,
+``*_rl_x10``), read by the baselines stage (and all but the last two kinds by validation)."""
 HAS_RL = importlib.util.find_spec("stable_baselines3") is not None
 """Whether the rl extra is installed (``make install RL=1``): the tiny pipeline's PPO stages
 run only then (``make test`` without it leaves PPO out of the tiny results; CI installs it)."""
@@ -300,7 +301,7 @@ def build_report(results: Path) -> None:
     table1 = [
         s
         for s in EXPERIMENTS
-        if not s.endswith(("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_paper"))
+        if not s.endswith(("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_paper", "_rl_x10"))
     ]
     args = (
         [f"{results}/{s}" for s in table1]

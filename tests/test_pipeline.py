@@ -39,6 +39,7 @@ SWEEPS = {
     "mmpih_rl_proxy": 6,
     "pih_rl_paper": 9,
     "mmpih_rl_paper": 6,
+    "pih_rl_x10": 1,
 }
 
 
@@ -220,6 +221,27 @@ def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
             assert row["success"] == counted[(row["task"], round(row["chamfer_ratio"], 3))]
 
 
+def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_results):
+    """``pih_rl_x10``'s job trains on ten times the physics steps of ``pih_rl``'s (the same
+    tiny sizes), and the baselines table gives it as ``ppo ×10`` with its trials' successes."""
+    from conftest import HAS_RL
+
+    if not HAS_RL:
+        pytest.skip("the rl extra is not installed (make install RL=1)")
+    table = pd.read_csv(tiny_results / "baselines" / "baselines.csv")
+    trained = {}
+    for name in ("pih_rl", "pih_rl_x10"):
+        (job,) = (j.parent for j in (tiny_results / name).glob("*/metrics.json"))
+        trained[name] = pd.read_csv(job / "curve.csv")["physics_steps"].iloc[-1]
+        config = yaml.safe_load((job / "config.yaml").read_text())
+        budget, chamfer = config["rl"]["budget"], config["task"]["chamfer_ratio"]
+        rows = table[table["method"] == f"ppo ×{float(budget):g}"]
+        row = rows[(rows["chamfer_ratio"] - chamfer).abs() < 1e-9]
+        assert len(row) == 1, (name, rows)
+        assert row["success"].item() == pd.read_csv(job / "trials.csv")["success"].sum()
+    assert trained["pih_rl_x10"] == 10 * trained["pih_rl"] > 0
+
+
 def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
     figs = tiny_report / "figures"
     for name in (
@@ -236,7 +258,7 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's)
-    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_rl_paper")
+    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_rl_paper", "_rl_x10")
     reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith(unread))
     assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
