@@ -301,7 +301,7 @@ def build_report(results: Path) -> None:
     table1 = [
         s
         for s in EXPERIMENTS
-        if not s.endswith(("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_paper", "_rl_x10"))
+        if s not in RL_SWEEPS and not s.endswith(("_uncalibrated", "_baselines", "_paper"))
     ]
     args = (
         [f"{results}/{s}" for s in table1]

@@ -16,6 +16,7 @@ from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 from mcexp.analysis.report.targets import table1_targets
 from mcexp.analysis.stats import wilson
 from mcexp.experiment.app import precheck
+from mcexp.experiment.jobfolder import read_curve, read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
@@ -232,13 +233,13 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
     trained = {}
     for name in ("pih_rl", "pih_rl_x10"):
         (job,) = (j.parent for j in (tiny_results / name).glob("*/metrics.json"))
-        trained[name] = pd.read_csv(job / "curve.csv")["physics_steps"].iloc[-1]
+        trained[name] = read_curve(job)["physics_steps"].iloc[-1]
         config = yaml.safe_load((job / "config.yaml").read_text())
         budget, chamfer = config["rl"]["budget"], config["task"]["chamfer_ratio"]
         rows = table[table["method"] == f"ppo ×{float(budget):g}"]
         row = rows[(rows["chamfer_ratio"] - chamfer).abs() < 1e-9]
         assert len(row) == 1, (name, rows)
-        assert row["success"].item() == pd.read_csv(job / "trials.csv")["success"].sum()
+        assert row["success"].item() == read_trials(job)["success"].sum()
     assert trained["pih_rl_x10"] == 10 * trained["pih_rl"] > 0
 
 
@@ -258,8 +259,10 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's)
-    unread = ("_uncalibrated", "_baselines", "_rl", "_rl_proxy", "_rl_paper", "_rl_x10")
-    reported = sum(n for stage, n in SWEEPS.items() if not stage.endswith(unread))
+    from conftest import RL_SWEEPS
+
+    unread = ("_uncalibrated", "_baselines")
+    reported = sum(n for s, n in SWEEPS.items() if s not in RL_SWEEPS and not s.endswith(unread))
     assert len(list((figs / "curves").glob("*.png"))) == reported
     assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
 
