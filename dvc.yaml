@@ -459,8 +459,8 @@ stages:
   validation:
     cmd: >-
       mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
-      results/pih_rl_proxy results/mmpih_rl_proxy --method robust --method ppo
-      --out results/validation
+      results/pih_rl_proxy results/mmpih_rl_proxy results/pih_rl_x10 --method robust
+      --method ppo --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -476,6 +476,7 @@ stages:
       - results/mmpih_rl
       - results/pih_rl_proxy
       - results/mmpih_rl_proxy
+      - results/pih_rl_x10
     outs:
       - results/validation:
           cache: false

@@ -224,7 +224,8 @@ def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
 
 def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_results):
     """``pih_rl_x10``'s job trains on ten times the physics steps of ``pih_rl``'s (the same
-    tiny sizes), and the baselines table gives it as ``ppo ×10`` with its trials' successes."""
+    tiny sizes), the baselines table gives it as ``ppo ×10`` with its trials' successes, and
+    the validation stage draws its curve as ``ppo ×10``."""
     from conftest import HAS_RL
 
     if not HAS_RL:
@@ -240,6 +241,11 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
         row = rows[(rows["chamfer_ratio"] - chamfer).abs() < 1e-9]
         assert len(row) == 1, (name, rows)
         assert row["success"].item() == read_trials(job)["success"].sum()
+        # the validation stage draws the same job's curve, as its curve.csv recorded it
+        curves = pd.read_csv(tiny_results / "validation" / "validation.csv")
+        drawn = curves[curves["job"] == f"{name}/{job.name}"]
+        assert set(drawn["curve"]) == {f"ppo ×{float(budget):g}"}, (name, drawn)
+        assert list(drawn["validation_success"]) == list(read_curve(job)["validation_success"])
     assert trained["pih_rl_x10"] == 10 * trained["pih_rl"] > 0
 
 
