@@ -1,3 +1,8 @@
+# mcexp first: it chooses the offscreen GL backend before MuJoCo is imported and pins NumPy's
+# and OpenBLAS's kernels before NumPy loads (mcexp.kernels), in this process and the ones it starts
+import mcexp  # noqa: F401
+
+# isort: split
 import contextlib
 import importlib.util
 import io
@@ -16,8 +21,6 @@ import numpy as np
 import pytest
 import yaml
 from filelock import FileLock
-
-import mcexp  # noqa: F401  (chooses the offscreen GL backend before mujoco is imported)
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = [

@@ -19,6 +19,10 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
   on fresh trials so neither reuses models or settled starts, and d/e;
 - with ``--ppo``: instead, PPO's training against the robust DMP's, per physics step
   (:mod:`mcexp.studies.bench_rl`);
+- with ``--kernels``: instead, one robust PI-BB update with the pinned kernels
+  (:func:`mcexp.kernels`) against the same with the processor's own
+  (``MCEXP_NATIVE_KERNELS=1``), in two worker processes timed in interleaved rounds
+  (:func:`kernels_against_native`);
 - with ``--convergence`` (a :mod:`mcexp.studies.convergence` table), the rollouts each
   stopping rule spends on the Table I rows and the Table I time it implies on the machine it
   runs on: those rollouts at the measured update's seconds per rollout, and Table I's time at
@@ -107,6 +111,83 @@ def _one_update(sim: Simulator, dmp: DMP, poses: np.ndarray, goal: np.ndarray, s
         train(objective, state, updates=state.updates_done + 1, progress=False)
 
     return update, objective
+
+
+def _update_worker(nthread: int) -> None:
+    """A worker of :func:`kernels_against_native`: one line on stdin, one timed PI-BB update
+    of a training that goes on (R = 15, S = 20 at the defaults), its seconds on stdout."""
+    import time
+
+    import mcexp
+
+    scene = build_scene("pih")
+    rng = np.random.default_rng(0)
+    with Simulator(scene, nthread=nthread) as sim:
+        dmp = DMP(4, 10, 2.0, 0.01)
+        poses = sample_hole_poses(rng, PoseUncertainty(), scene.params, 20)
+        update, _ = _one_update(sim, dmp, poses, scene.insertion_goal().ravel())
+        update()  # warm: the models and the settled start are built once
+        print(json.dumps(mcexp.kernels()), flush=True)
+        for _ in sys.stdin:
+            start = time.perf_counter()
+            update()
+            print(time.perf_counter() - start, flush=True)
+
+
+def kernels_against_native(*, repeat: int = 3, threads: int | None = None) -> dict:
+    """One robust PI-BB update with the pinned kernels (``a``) against the processor's own
+    (``b``), each in a worker process of its own (the kernels are chosen when NumPy loads),
+    timed in ``repeat`` interleaved rounds; prints and returns the best times and a/b."""
+    import subprocess
+
+    nthread = threads or os.cpu_count() or 1
+    code = f"from mcexp.studies.bench import _update_worker; _update_worker({nthread})"
+    pinned_env = {k: v for k, v in os.environ.items() if k != "MCEXP_NATIVE_KERNELS"}
+    native_env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+    }
+    native_env["MCEXP_NATIVE_KERNELS"] = "1"
+    workers = [
+        subprocess.Popen(
+            [sys.executable, "-c", code],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for env in (pinned_env, native_env)
+    ]
+    try:
+        states = [json.loads(w.stdout.readline()) for w in workers]
+        times = np.empty((repeat, 2))
+        for k in range(repeat):
+            for i, w in enumerate(workers):
+                w.stdin.write("\n")
+                w.stdin.flush()
+                times[k, i] = float(w.stdout.readline())
+    finally:
+        for w in workers:
+            w.stdin.close()
+            w.wait(timeout=60)
+    a, b = times.min(axis=0)
+    result = {
+        "pinned": states[0],
+        "native": states[1],
+        "pinned_update_s": float(a),
+        "native_update_s": float(b),
+        "pinned_over_native": float(a / b),
+        "pinned_over_native_paired": paired_ratio(times, 0, 1),
+        "repeat": repeat,
+        "threads": nthread,
+    }
+    print(f"one robust PI-BB update (R = 15, S = 20, {nthread} threads), best of {repeat}:")
+    print(f"  (a) pinned kernels ({states[0]['why']}): {a:.3f} s")
+    print(f"  (b) the processor's own ({states[1]['why']}): {b:.3f} s")
+    print(f"  a/b = {a / b:.3f} (paired per round {result['pinned_over_native_paired']:.3f})")
+    print(json.dumps(result))
+    return result
 
 
 def decided_after(sim: Simulator, traj) -> float:
@@ -376,6 +457,11 @@ def main(argv: list[str] | None = None) -> None:
         "(mcexp.studies.bench_rl; the rl extra), with optional overrides such as rl.n_envs=32",
     )
     parser.add_argument(
+        "--kernels",
+        action="store_true",
+        help="instead: a robust update with the pinned kernels against the processor's own",
+    )
+    parser.add_argument(
         "--convergence",
         default=None,
         metavar="CSV",
@@ -391,6 +477,9 @@ def main(argv: list[str] | None = None) -> None:
         from mcexp.studies.bench_rl import ppo_against_dmp
 
         ppo_against_dmp(repeat=args.repeat, threads=args.threads, overrides=args.ppo)
+        return
+    if args.kernels:
+        kernels_against_native(repeat=args.repeat, threads=args.threads)
         return
     if args.convergence is not None and not Path(args.convergence).is_file():
         print(
