@@ -38,7 +38,7 @@ def _avx2_fma() -> bool:
 
 def _numpy_names_x86_v3() -> bool:
     """Whether the installed NumPy names its targets as :data:`NUMPY_ABOVE_X86_V3` does (2.4 and
-    later; an unknown name in ``NPY_DISABLE_CPU_FEATURES`` stops NumPy from importing)."""
+    later; NumPy warns of an unknown name in ``NPY_DISABLE_CPU_FEATURES`` when it loads)."""
     try:
         major, minor = (int(p) for p in importlib.metadata.version("numpy").split(".")[:2])
     except (importlib.metadata.PackageNotFoundError, ValueError):
@@ -82,8 +82,18 @@ _KERNELS = _pin_kernels()
 
 
 def kernels() -> dict:
-    """Whether this process computes with the pinned kernels (``pinned``) and why (``why``)."""
-    return dict(_KERNELS)
+    """Whether this process computes with the pinned kernels (``pinned``) and why (``why``);
+    once NumPy is loaded, checked against the targets it dispatches to."""
+    state = dict(_KERNELS)
+    if state["pinned"] and "numpy" in sys.modules:
+        try:
+            from numpy._core._multiarray_umath import __cpu_features__ as found
+        except ImportError:
+            return state
+        kept = [name for name in NUMPY_ABOVE_X86_V3.split() if found.get(name)]
+        if kept:
+            state = {"pinned": False, "why": f"NumPy dispatches to {' '.join(kept)}"}
+    return state
 
 
 def _choose_gl_backend() -> None:

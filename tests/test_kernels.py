@@ -110,3 +110,14 @@ def test_bench_times_the_pinned_update_against_the_processors_own(capsys):
     assert result["pinned_over_native"] == pytest.approx(
         result["pinned_update_s"] / result["native_update_s"]
     )
+
+
+@pytest.mark.skipif("avx512f" not in open("/proc/cpuinfo").read(), reason="no AVX-512 here")
+@needs_v3
+def test_a_numpy_setting_of_the_users_that_keeps_avx512_is_reported_unpinned():
+    mine = _run(
+        WITH_MCEXP + "import numpy\nkernels[0] = mcexp.kernels()\n",
+        NPY_DISABLE_CPU_FEATURES="AVX512_SPR",
+    )
+    assert mine["x86_v4"] and mine["kernels"][0]["pinned"] is False
+    assert mine["kernels"][0]["why"].startswith("NumPy dispatches to X86_V4")
