@@ -22,18 +22,21 @@ OPENBLAS_CORE = "Haswell"
 (SkylakeX, Cooperlake) sum a matrix product in another order."""
 
 
-def _avx2_fma() -> bool:
-    """Whether this processor runs x86-64-v3 code (``avx2`` and ``fma`` in /proc/cpuinfo)."""
+def _cpu_flags() -> frozenset[str]:
+    """The x86-64 processor's feature flags (/proc/cpuinfo); none elsewhere."""
     if platform.machine().lower() not in ("x86_64", "amd64"):
-        return False
+        return frozenset()
     try:
         with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
-            flags = next(
-                (line.split(":", 1)[1].split() for line in f if line.startswith("flags")), []
-            )
+            line = next((line for line in f if line.startswith("flags")), "flags:")
     except OSError:
-        return False
-    return {"avx2", "fma"} <= set(flags)
+        return frozenset()
+    return frozenset(line.split(":", 1)[1].split())
+
+
+def _avx2_fma() -> bool:
+    """Whether this processor runs x86-64-v3 code (``avx2`` and ``fma`` among its flags)."""
+    return {"avx2", "fma"} <= _cpu_flags()
 
 
 def _numpy_names_x86_v3() -> bool:

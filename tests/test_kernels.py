@@ -24,7 +24,10 @@ values = {"exp": np.exp(x), "log": np.log(np.abs(x)), "matmul": a @ b,
 print(json.dumps({"kernels": kernels, "x86_v4": bool(__cpu_features__.get("X86_V4")),
                   **{k: hashlib.sha256(v.tobytes()).hexdigest() for k, v in values.items()}}))
 """
+FUNCTIONS = ("exp", "log", "matmul", "solve")
 PINNED_VARS = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "MCEXP_NATIVE_KERNELS")
+HAS_AVX512 = "avx512f" in mcexp._cpu_flags()
+needs_avx512 = pytest.mark.skipif(not HAS_AVX512, reason="no AVX-512 here")
 
 needs_v3 = pytest.mark.skipif(
     not (mcexp._avx2_fma() and mcexp._numpy_names_x86_v3()),
@@ -63,12 +66,10 @@ def test_importing_mcexp_first_gives_the_results_of_the_settings_made_by_hand():
     )
     assert pinned["kernels"][0]["pinned"] is True
     assert pinned["kernels"][1] == "Haswell" and not pinned["x86_v4"]
-    assert {k: pinned[k] for k in ("exp", "log", "matmul", "solve")} == {
-        k: by_hand[k] for k in ("exp", "log", "matmul", "solve")
-    }
+    assert {k: pinned[k] for k in FUNCTIONS} == {k: by_hand[k] for k in FUNCTIONS}
 
 
-@pytest.mark.skipif("avx512f" not in open("/proc/cpuinfo").read(), reason="no AVX-512 here")
+@needs_avx512
 @needs_v3
 def test_on_an_avx512_processor_its_own_kernels_round_otherwise():
     """What the pin is for: here the processor's own kernels give other bits."""
@@ -76,7 +77,7 @@ def test_on_an_avx512_processor_its_own_kernels_round_otherwise():
     native = _run(WITH_MCEXP, MCEXP_NATIVE_KERNELS="1")
     assert native["kernels"][0] == {"pinned": False, "why": "MCEXP_NATIVE_KERNELS=1"}
     assert native["kernels"][1] is None and native["x86_v4"]
-    differ = [k for k in ("exp", "log", "matmul", "solve") if pinned[k] != native[k]]
+    differ = [k for k in FUNCTIONS if pinned[k] != native[k]]
     assert differ, "every fingerprint alike: the pin changes nothing on this processor"
 
 
@@ -92,7 +93,7 @@ def test_numpy_imported_before_mcexp_keeps_its_kernels_and_says_so():
     late = _run("import numpy\n" + WITH_MCEXP)
     assert late["kernels"][0]["pinned"] is False
     assert "imported before mcexp" in late["kernels"][0]["why"]
-    assert late["x86_v4"] == ("avx512f" in open("/proc/cpuinfo").read())  # not disabled
+    assert late["x86_v4"] == HAS_AVX512  # not disabled
 
 
 @needs_v3
@@ -112,7 +113,7 @@ def test_bench_times_the_pinned_update_against_the_processors_own(capsys):
     )
 
 
-@pytest.mark.skipif("avx512f" not in open("/proc/cpuinfo").read(), reason="no AVX-512 here")
+@needs_avx512
 @needs_v3
 def test_a_numpy_setting_of_the_users_that_keeps_avx512_is_reported_unpinned():
     mine = _run(

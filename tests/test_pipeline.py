@@ -231,6 +231,7 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
     if not HAS_RL:
         pytest.skip("the rl extra is not installed (make install RL=1)")
     table = pd.read_csv(tiny_results / "baselines" / "baselines.csv")
+    curves = pd.read_csv(tiny_results / "validation" / "validation.csv")
     trained = {}
     for name in ("pih_rl", "pih_rl_x10"):
         (job,) = (j.parent for j in (tiny_results / name).glob("*/metrics.json"))
@@ -242,7 +243,6 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
         assert len(row) == 1, (name, rows)
         assert row["success"].item() == read_trials(job)["success"].sum()
         # the validation stage draws the same job's curve, as its curve.csv recorded it
-        curves = pd.read_csv(tiny_results / "validation" / "validation.csv")
         drawn = curves[curves["job"] == f"{name}/{job.name}"]
         assert set(drawn["curve"]) == {f"ppo ×{float(budget):g}"}, (name, drawn)
         assert list(drawn["validation_success"]) == list(read_curve(job)["validation_success"])
