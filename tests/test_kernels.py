@@ -103,8 +103,10 @@ def test_bench_times_the_pinned_update_against_the_processors_own(capsys):
     updates; the ratio is of the times it prints."""
     from mcexp.studies import bench
 
-    bench.main(["--kernels", "--repeat", "2", "--threads", "1"])
-    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    bench.main(["--kernels", "--quick", "--repeat", "2", "--threads", "1"])
+    stdout = capsys.readouterr().out
+    result = json.loads(stdout.strip().splitlines()[-1])
+    assert result["scenarios"] == 4 and "(R = 15, S = 4, 1 threads)" in stdout
     assert result["pinned"]["pinned"] is True
     assert result["native"] == {"pinned": False, "why": "MCEXP_NATIVE_KERNELS=1"}
     assert result["pinned_update_s"] > 0 and result["native_update_s"] > 0

@@ -22,7 +22,7 @@ and prints steps/s for each, the ratios b/a and b/c, and how (b) scales with R Ã
 - with ``--kernels``: instead, one robust PI-BB update with the pinned kernels
   (:func:`mcexp.kernels`) against the same with the processor's own
   (``MCEXP_NATIVE_KERNELS=1``), in two worker processes timed in interleaved rounds
-  (:func:`kernels_against_native`);
+  (:func:`kernels_against_native`; with ``--quick``, S = 4);
 - with ``--convergence`` (a :mod:`mcexp.studies.convergence` table), the rollouts each
   stopping rule spends on the Table I rows and the Table I time it implies on the machine it
   runs on: those rollouts at the measured update's seconds per rollout, and Table I's time at
@@ -113,9 +113,9 @@ def _one_update(sim: Simulator, dmp: DMP, poses: np.ndarray, goal: np.ndarray, s
     return update, objective
 
 
-def _update_worker(nthread: int) -> None:
+def _update_worker(nthread: int, scenarios: int = 20) -> None:
     """A worker of :func:`kernels_against_native`: one line on stdin, one timed PI-BB update
-    of a training that goes on (R = 15, S = 20 at the defaults), its seconds on stdout."""
+    of a training that goes on (R = 15 and ``scenarios`` S), its seconds on stdout."""
     import time
 
     import mcexp
@@ -124,7 +124,7 @@ def _update_worker(nthread: int) -> None:
     rng = np.random.default_rng(0)
     with Simulator(scene, nthread=nthread) as sim:
         dmp = DMP(4, 10, 2.0, 0.01)
-        poses = sample_hole_poses(rng, PoseUncertainty(), scene.params, 20)
+        poses = sample_hole_poses(rng, PoseUncertainty(), scene.params, scenarios)
         update, _ = _one_update(sim, dmp, poses, scene.insertion_goal().ravel())
         update()  # warm: the models and the settled start are built once
         print(json.dumps(mcexp.kernels()), flush=True)
@@ -134,14 +134,18 @@ def _update_worker(nthread: int) -> None:
             print(time.perf_counter() - start, flush=True)
 
 
-def kernels_against_native(*, repeat: int = 3, threads: int | None = None) -> dict:
+def kernels_against_native(
+    *, repeat: int = 3, threads: int | None = None, quick: bool = False
+) -> dict:
     """One robust PI-BB update with the pinned kernels (``a``) against the processor's own
     (``b``), each in a worker process of its own (the kernels are chosen when NumPy loads),
-    timed in ``repeat`` interleaved rounds; prints and returns the best times and a/b."""
+    timed in ``repeat`` interleaved rounds; prints and returns the best times and a/b.
+    ``quick``: S = 4 scenarios instead of 20, a fifth of the work."""
     import subprocess
 
     nthread = threads or os.cpu_count() or 1
-    code = f"from mcexp.studies.bench import _update_worker; _update_worker({nthread})"
+    scenarios = 4 if quick else 20
+    code = f"from mcexp.studies.bench import _update_worker; _update_worker({nthread}, {scenarios})"
     pinned_env = {k: v for k, v in os.environ.items() if k != "MCEXP_NATIVE_KERNELS"}
     native_env = {
         k: v
@@ -181,8 +185,11 @@ def kernels_against_native(*, repeat: int = 3, threads: int | None = None) -> di
         "pinned_over_native_paired": paired_ratio(times, 0, 1),
         "repeat": repeat,
         "threads": nthread,
+        "scenarios": scenarios,
     }
-    print(f"one robust PI-BB update (R = 15, S = 20, {nthread} threads), best of {repeat}:")
+    print(
+        f"one robust PI-BB update (R = 15, S = {scenarios}, {nthread} threads), best of {repeat}:"
+    )
     print(f"  (a) pinned kernels ({states[0]['why']}): {a:.3f} s")
     print(f"  (b) the processor's own ({states[1]['why']}): {b:.3f} s")
     print(f"  a/b = {a / b:.3f} (paired per round {result['pinned_over_native_paired']:.3f})")
@@ -479,7 +486,7 @@ def main(argv: list[str] | None = None) -> None:
         ppo_against_dmp(repeat=args.repeat, threads=args.threads, overrides=args.ppo)
         return
     if args.kernels:
-        kernels_against_native(repeat=args.repeat, threads=args.threads)
+        kernels_against_native(repeat=args.repeat, threads=args.threads, quick=args.quick)
         return
     if args.convergence is not None and not Path(args.convergence).is_file():
         print(
