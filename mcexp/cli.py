@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "terminal": ("mcexp.studies.terminal", "terminal costs priced on validation poses, and a rule"),
     "drake": ("mcexp.studies.crosssim", "capture law and policies in Drake beside MuJoCo"),
     "bench": ("mcexp.studies.bench", "rollout and training throughput"),
+    "doctor": ("mcexp.studies.doctor", "whether this machine computes the recorded bits"),
 }
 
 

@@ -1,0 +1,214 @@
+"""``mcexp doctor``: whether this machine and install compute the recorded results' bits.
+
+A training amplifies a difference in the last bit of a float into another policy (the robust
+DMP trained on the same scenarios inserted 14 and 18 of the same 20 held-out trials with two
+processors' kernels), so before a long run it is worth knowing what would make this machine's
+job folders differ from the committed ones. It prints, one line each:
+
+- Python's version and the processor (model name, and its x86-64 level: ``v3`` has AVX2 and
+  FMA, ``v4`` AVX-512 too; :func:`x86_level`);
+- every installed package that ``requirements.lock`` pins, against its pin: those off it are
+  named with both versions; those the lock pins and this install lacks (the extras' packages)
+  are counted, not listed (:func:`against_lock`);
+- whether this process computes with the pinned kernels of NumPy and OpenBLAS
+  (:func:`mcexp.kernels`), with which every DMP job gives the committed job folders byte for
+  byte on any x86-64 processor with AVX2;
+- PyTorch (the rl extra), where installed: the kernels it dispatches to, which nothing pins,
+  so that PPO's jobs give the committed folders only on a processor where PyTorch chooses what
+  it chose for them (the recording processor had no AVX-512 that NumPy would use: its NumPy
+  results are those of the pinned AVX2 kernels, and PyTorch there ran its AVX2 kernels);
+- ``MUJOCO_GL``, the backend that renders videos.
+
+The last line is one JSON object. The exit status is 1 where something would change the DMP's
+bits (a package off its pin, kernels not pinned), else 0, so a script can stop before a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import platform
+import re
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import mcexp
+from mcexp.experiment.provenance import ROOT
+
+__all__ = ["X86_V3", "X86_V4", "against_lock", "diagnose", "main", "read_lock", "x86_level"]
+
+X86_V3 = frozenset({"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave"})
+"""The ``/proc/cpuinfo`` flags of x86-64-v3 (the psABI's level; its LZCNT is ``abm`` there)."""
+X86_V4 = X86_V3 | {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}
+"""x86-64-v4: v3 and the five AVX-512 subsets the psABI's level names."""
+
+_PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;#]+)")
+
+
+def _normal(name: str) -> str:
+    """A distribution's name as PEP 503 compares names."""
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def x86_level(flags) -> str | None:
+    """``"v4"``, ``"v3"`` or ``"v2 or lower"`` for an x86-64 processor's flags; None for
+    none (not x86-64, or no ``/proc/cpuinfo``)."""
+    flags = frozenset(flags)
+    if not flags:
+        return None
+    if X86_V4 <= flags:
+        return "v4"
+    if X86_V3 <= flags:
+        return "v3"
+    return "v2 or lower"
+
+
+def _model_name() -> str:
+    """The processor's model name (``/proc/cpuinfo``), else what the platform says."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def read_lock(path: Path) -> dict[str, str]:
+    """``requirements.lock``'s pins, name (PEP 503) to version; a one-line ``ValueError`` for
+    a line that pins nothing readable."""
+    pins = {}
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        text = line.strip()
+        if not text or text.startswith(("#", "-")):
+            continue
+        found = _PIN.match(text)
+        if found is None:
+            raise ValueError(f"{path}:{number}: not a pin (name==version): {text[:60]!r}")
+        pins[_normal(found.group(1))] = found.group(2)
+    if not pins:
+        raise ValueError(f"{path}: no pins (name==version lines)")
+    return pins
+
+
+def _installed() -> dict[str, str]:
+    """Every distribution of this environment, name (PEP 503) to version."""
+    out = {}
+    for dist in metadata.distributions():
+        name = dist.metadata["Name"]
+        if name:
+            out.setdefault(_normal(name), dist.version)
+    return out
+
+
+def against_lock(pins: dict[str, str], installed: dict[str, str]) -> dict:
+    """The installed packages against the lock's ``pins``: ``off`` (name: [installed, pinned])
+    for each one at another version, ``at_pin`` and ``absent`` counts (pinned, not
+    installed); packages the lock does not name are not compared."""
+    off = {
+        name: [installed[name], version]
+        for name, version in sorted(pins.items())
+        if name in installed and installed[name] != version
+    }
+    present = sum(name in installed for name in pins)
+    return {"at_pin": present - len(off), "off": off, "absent": len(pins) - present}
+
+
+def _torch() -> dict | None:
+    """PyTorch's version and the CPU kernels it dispatches to (None where not installed)."""
+    if importlib.util.find_spec("torch") is None:
+        return None
+    import torch
+
+    return {"version": torch.__version__, "cpu_capability": torch.backends.cpu.get_cpu_capability()}
+
+
+def diagnose(lock: Path | None = None) -> dict:
+    """Everything :mod:`mcexp.studies.doctor` reports, as one dict (``ok``: nothing found
+    that changes the DMP's bits)."""
+    lock = ROOT / "requirements.lock" if lock is None else lock
+    packages = against_lock(read_lock(lock), _installed()) if lock.is_file() else None
+    kernels = mcexp.kernels()
+    result = {
+        "python": platform.python_version(),
+        "processor": _model_name(),
+        "x86_64_level": x86_level(mcexp._cpu_flags()),
+        "lock": str(lock),
+        "packages": packages,
+        "kernels": kernels,
+        "torch": _torch(),
+        "mujoco_gl": os.environ.get("MUJOCO_GL"),
+    }
+    result["ok"] = bool(kernels["pinned"] and packages is not None and not packages["off"])
+    return result
+
+
+def _report(r: dict) -> list[str]:
+    level = r["x86_64_level"]
+    lines = [
+        f"python: {r['python']}",
+        f"processor: {r['processor']}"
+        + (
+            f" (x86-64-{level})"
+            if level and level.startswith("v")
+            else f" ({level or 'not x86-64'})"
+        ),
+    ]
+    p = r["packages"]
+    if p is None:
+        lines.append(f"packages: no lock at {r['lock']} (a checkout of the project has one)")
+    else:
+        lines.append(
+            f"packages: {p['at_pin']} at the pins of {r['lock']}, {len(p['off'])} off them, "
+            f"{p['absent']} pinned but not installed (the lock pins every extra's packages too)"
+        )
+        lines += [
+            f"  {name} {have} (the lock pins {want})" for name, (have, want) in p["off"].items()
+        ]
+    k = r["kernels"]
+    if k["pinned"]:
+        lines.append(f"kernels: pinned ({k['why']}): DMP jobs give the committed job folders' bits")
+    else:
+        lines.append(
+            f"kernels: NOT pinned ({k['why']}): a training may end elsewhere than the committed "
+            "one (MCEXP_NATIVE_KERNELS unset, on x86-64 with AVX2, pins them)"
+        )
+    t = r["torch"]
+    if t is None:
+        lines.append("torch: not installed (PPO, the rl extra: make install RL=1)")
+    else:
+        lines.append(
+            f"torch: {t['version']}, CPU kernels {t['cpu_capability']} (not pinned: PPO's "
+            "committed jobs ran AVX2 kernels, and reproduce where it chooses those)"
+        )
+    lines.append(f"MUJOCO_GL: {r['mujoco_gl'] or 'unset'}")
+    lines.append("verdict: " + ("the DMP's bits as committed" if r["ok"] else "bits may differ"))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="mcexp doctor", description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--lock",
+        type=Path,
+        default=None,
+        help="the lock file to compare against (default: the checkout's requirements.lock)",
+    )
+    args = parser.parse_args(argv)
+    if args.lock is not None and not args.lock.is_file():
+        parser.error(f"--lock {args.lock}: no such file (a requirements.lock of name==version)")
+    try:
+        result = diagnose(args.lock)
+    except ValueError as err:
+        parser.error(str(err))
+    print("\n".join(_report(result)))
+    print(json.dumps(result))
+    sys.exit(0 if result["ok"] else 1)
+
+
+if __name__ == "__main__":
+    main()
