@@ -147,11 +147,8 @@ def kernels_against_native(
     scenarios = 4 if quick else 20
     code = f"from mcexp.studies.bench import _update_worker; _update_worker({nthread}, {scenarios})"
     pinned_env = {k: v for k, v in os.environ.items() if k != "MCEXP_NATIVE_KERNELS"}
-    native_env = {
-        k: v
-        for k, v in os.environ.items()
-        if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
-    }
+    pinning = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+    native_env = {k: v for k, v in os.environ.items() if k not in pinning}
     native_env["MCEXP_NATIVE_KERNELS"] = "1"
     workers = [
         subprocess.Popen(
