@@ -1,8 +1,11 @@
-"""``mcexp doctor``: the install against the lock, the processor's level and the kernels."""
+"""``mcexp doctor``: the install against the lock, the processor's level and the kernels, and
+the start of committed jobs trained again (``--train``)."""
 
+import csv
 import importlib.util
 import json
 import os
+import shutil
 import subprocess
 import sys
 from importlib import metadata
@@ -10,10 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import TINY
 
 import mcexp
 from mcexp.cli import main as mcexp_main
-from mcexp.studies.doctor import X86_V3, X86_V4, against_lock, read_lock, x86_level
+from mcexp.experiment.config import compose_config
+from mcexp.experiment.job import run_job
+from mcexp.experiment.jobfolder import read_curve
+from mcexp.studies.doctor import X86_V3, X86_V4, against_lock, read_lock, retrain, x86_level
 
 ROOT = Path(mcexp.__file__).resolve().parents[1]
 
@@ -140,3 +147,59 @@ def test_a_lock_that_pins_nothing_readable_is_one_line(tmp_path, capsys, text, e
 def test_a_missing_lock_is_one_line(tmp_path, capsys):
     status, out, _ = _doctor(capsys, "--lock", str(tmp_path / "absent.lock"))
     assert status == 2 and "absent.lock: no such file" in out.err.strip().splitlines()[-1]
+
+
+@pytest.fixture(scope="module")
+def tiny_jobs(tmp_path_factory):
+    """A tiny robust DMP job of four updates, and a straight insertion's (nothing trained)."""
+    root = tmp_path_factory.mktemp("doctor")
+    four = [w for w in TINY if not w.startswith("budget.updates=")] + ["budget.updates=4"]
+    run_job(compose_config(["+task=pih", "method=robust", *four]), root / "robust", progress=False)
+    run_job(compose_config(["+task=pih", "method=straight", *TINY]), root / "straight")
+    return root
+
+
+def _pinned_and_locked(result) -> bool:
+    return bool(result["kernels"]["pinned"] and not result["packages"]["off"])
+
+
+def test_a_jobs_first_updates_trained_again_are_its_committed_curve(tiny_jobs, capsys):
+    """Two updates trained alone are the first two of the four-update job, every column to
+    the last bit: its training does not depend on the budget's end."""
+    job = tiny_jobs / "robust"
+    assert len(read_curve(job)) == 4
+    status, out, result = _doctor(capsys, "--train", str(job))
+    (trained,) = result["train"]
+    assert trained["method"] == "robust" and trained["rows"] == 2
+    assert trained["same"] is True and trained["difference"] is None
+    assert f"train: {job} (robust), its first 2 updates: as committed, to the last bit" in out.out
+    assert result["ok"] is _pinned_and_locked(result) and status == (0 if result["ok"] else 1)
+
+
+def test_a_curve_off_by_one_ulp_is_found_and_fails_the_verdict(tiny_jobs, tmp_path, capsys):
+    job = tmp_path / "robust"
+    shutil.copytree(tiny_jobs / "robust", job)
+    rows = list(csv.DictReader((job / "curve.csv").open()))
+    nudged = np.nextafter(float(rows[1]["mean_total"]), np.inf)
+    rows[1]["mean_total"] = repr(float(nudged))
+    with (job / "curve.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    trained = retrain(job)
+    assert trained["same"] is False
+    assert trained["difference"].startswith("update 2, mean_total: ")
+    assert trained["difference"].endswith(f" against {float(nudged)!r}")
+    status, out, result = _doctor(capsys, "--train", str(job))
+    assert status == 1 and result["ok"] is False
+    assert "DIFFER: update 2, mean_total" in out.out and "verdict: bits differ" in out.out
+
+
+def test_train_refuses_an_untrained_job_and_a_missing_folder_in_one_line(tiny_jobs, capsys):
+    status, out, _ = _doctor(capsys, "--train", str(tiny_jobs / "straight"))
+    assert status == 2 and out.err.strip().splitlines()[-1].endswith(
+        "method=straight trains nothing (a DMP or PPO job)"
+    )
+    status, out, _ = _doctor(capsys, "--train", str(tiny_jobs / "absent"))
+    assert status == 2 and "absent: no such job folder" in out.err.strip().splitlines()[-1]
+    assert "Traceback" not in out.err

@@ -154,6 +154,20 @@ def test_a_larger_budget_continues_the_same_training(tiny_job, tmp_path, monkeyp
     assert (long.physics_steps.diff().iloc[1:] == short.physics_steps.iloc[0]).all()  # it went on
 
 
+def test_the_doctor_retrains_a_jobs_first_curve_point_to_the_last_bit(tiny_job, monkeypatch):
+    """``mcexp doctor --train``: the first of the tiny job's two curve points is a job of half
+    its budget trained alone, every column as committed (this processor made both)."""
+    from mcexp.studies.doctor import retrain
+
+    _, out, _ = tiny_job
+    original = rl.validation_poses
+    monkeypatch.setattr(rl, "validation_poses", lambda s, u, g: original(s, u, g, 2))
+    assert len(read_curve(out)) == 2
+    trained = retrain(out)
+    assert trained["method"] == "ppo" and trained["rows"] == 1
+    assert trained["same"] is True and trained["difference"] is None
+
+
 def test_in_the_proxy_world_it_trains_on_drawn_physics_and_tests_in_both_worlds(
     tmp_path, monkeypatch
 ):

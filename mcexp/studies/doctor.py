@@ -14,13 +14,24 @@ job folders differ from the committed ones. It prints, one line each:
   (:func:`mcexp.kernels`), with which every DMP job gives the committed job folders byte for
   byte on any x86-64 processor with AVX2;
 - PyTorch (the rl extra), where installed: the kernels it dispatches to, which nothing pins,
-  so that PPO's jobs give the committed folders only on a processor where PyTorch chooses what
-  it chose for them (the recording processor had no AVX-512 that NumPy would use: its NumPy
-  results are those of the pinned AVX2 kernels, and PyTorch there ran its AVX2 kernels);
+  so that PPO's jobs give the committed folders on the kind of processor they ran on (an AMD
+  EPYC, x86-64-v3, where PyTorch chooses AVX2): its kernels and MKL's matrix products are each
+  chosen for the processor, and holding MKL to one path (``MKL_CBWR``) changes the bits even
+  there, so no setting of these is known to carry them to another kind (``--train`` measures);
 - ``MUJOCO_GL``, the backend that renders videos.
 
+With ``--train [JOB ...]`` it also measures instead of inferring: it trains the start of each
+committed job again, in a temporary folder, by the job's own path (its ``config.yaml`` through
+:func:`~mcexp.experiment.job.run_job`, the budget cut to the first two updates of a DMP job, to
+the first tenth of a PPO job's, whose first curve point is that budget's end), and compares
+the learning curve's rows with the committed ones, every column to the last bit
+(:func:`retrain`). With no JOB it takes a robust DMP job of Table I and, where PyTorch is
+installed, the PPO job of the same row and seed (:data:`TRAIN_DEFAULTS`): about 10 s and
+90 s on a 2-core VM.
+
 The last line is one JSON object. The exit status is 1 where something would change the DMP's
-bits (a package off its pin, kernels not pinned), else 0, so a script can stop before a run.
+bits (a package off its pin, kernels not pinned) or a retrained job differs from its committed
+curve, else 0, so a script can stop before a run.
 """
 
 from __future__ import annotations
@@ -32,13 +43,36 @@ import os
 import platform
 import re
 import sys
+import tempfile
+import time
 from importlib import metadata
 from pathlib import Path
 
+from omegaconf import open_dict
+
 import mcexp
+from mcexp.experiment.config import UNTRAINED
+from mcexp.experiment.jobfolder import read_config, read_curve
 from mcexp.experiment.provenance import ROOT
 
-__all__ = ["X86_V3", "X86_V4", "against_lock", "diagnose", "main", "read_lock", "x86_level"]
+__all__ = [
+    "TRAIN_DEFAULTS",
+    "X86_V3",
+    "X86_V4",
+    "against_lock",
+    "diagnose",
+    "main",
+    "read_lock",
+    "retrain",
+    "x86_level",
+]
+
+TRAIN_DEFAULTS = (
+    Path("pih/method=robust,seed=0,task.chamfer_ratio=0.128"),
+    Path("pih_rl/method=ppo,seed=0,study=baselines,task.chamfer_ratio=0.128"),
+)
+"""The jobs ``--train`` retrains by default, under the checkout's ``results/``: Table I's robust
+DMP on pih 0.128 seed 0, and PPO on the same row and seed (where PyTorch is installed)."""
 
 X86_V3 = frozenset({"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave"})
 """The ``/proc/cpuinfo`` flags of x86-64-v3 (the psABI's level; its LZCNT is ``abm`` there)."""
@@ -147,6 +181,82 @@ def diagnose(lock: Path | None = None) -> dict:
     return result
 
 
+def _plain(value) -> str:
+    """A cell as Python writes it: a float to its last digit (``repr``), NumPy's scalars too."""
+    return repr(value.item() if hasattr(value, "item") else value)
+
+
+def _first_difference(found, committed) -> str | None:
+    """The first cell, row by row and column by column, where two learning curves differ
+    (exactly: a float to its last bit), as ``update U, COLUMN: FOUND against COMMITTED``."""
+    if list(found.columns) != list(committed.columns) or len(found) != len(committed):
+        return f"columns or rows differ: {list(found.columns)} against {list(committed.columns)}"
+    for i in range(len(committed)):
+        for column in committed.columns:
+            a, b = found[column].iloc[i], committed[column].iloc[i]
+            if not (a == b or (a != a and b != b)):  # NaN equals NaN here
+                update = committed["update"].iloc[i]
+                return f"update {update}, {column}: {_plain(a)} against {_plain(b)}"
+    return None
+
+
+def retrain(job: Path, updates: int = 2) -> dict:
+    """The start of the committed job ``job`` trained again, as its own path trains it, and
+    compared with its ``curve.csv``.
+
+    The job's ``config.yaml`` runs through :func:`~mcexp.experiment.job.run_job` into a
+    temporary folder with a cut budget: a DMP job's first ``updates`` updates (its training
+    runs them as it ran its first ones: nothing before the budget's end depends on it), a PPO
+    job's first tenth (``rl.budget`` over ``rl.curve_points``, in one curve point: a budget's
+    first part is the whole of a smaller budget's training). Returns ``job``, ``method``,
+    ``rows`` compared, ``same`` and, where not, ``difference`` (:func:`_first_difference`),
+    and ``wall_s``. A method that trains nothing, or PPO without PyTorch, is refused
+    (``ValueError``, one line).
+    """
+    from mcexp.experiment.job import run_job
+
+    cfg = read_config(job)
+    committed = read_curve(job)
+    method = str(cfg.method.name)
+    if method in UNTRAINED:
+        raise ValueError(f"--train {job}: method={method} trains nothing (a DMP or PPO job)")
+    if method == "ppo" and importlib.util.find_spec("torch") is None:
+        raise ValueError(f"--train {job}: a PPO job needs the rl extra (make install RL=1)")
+    with open_dict(cfg):
+        if method == "ppo":
+            cfg.rl.budget = cfg.rl.budget / cfg.rl.curve_points
+            cfg.rl.curve_points = rows = 1
+        else:
+            rows = min(updates, len(committed))
+            cfg.budget.updates = rows
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="mcexp-doctor-") as out:
+        run_job(cfg, out, progress=False)
+        found = read_curve(out).head(rows).reset_index(drop=True)
+    difference = _first_difference(found, committed.head(rows).reset_index(drop=True))
+    return {
+        "job": str(job),
+        "method": method,
+        "rows": rows,
+        "same": difference is None,
+        "difference": difference,
+        "wall_s": round(time.perf_counter() - started, 1),
+    }
+
+
+def _train_lines(trained: list[dict]) -> list[str]:
+    lines = []
+    for t in trained:
+        what = (
+            "its first curve point (a tenth of its budget)"
+            if t["method"] == "ppo"
+            else f"its first {t['rows']} updates"
+        )
+        verdict = "as committed, to the last bit" if t["same"] else f"DIFFER: {t['difference']}"
+        lines.append(f"train: {t['job']} ({t['method']}), {what}: {verdict} ({t['wall_s']:.0f} s)")
+    return lines
+
+
 def _report(r: dict) -> list[str]:
     level = r["x86_64_level"]
     lines = [
@@ -183,11 +293,30 @@ def _report(r: dict) -> list[str]:
     else:
         lines.append(
             f"torch: {t['version']}, CPU kernels {t['cpu_capability']} (not pinned: PPO's "
-            "committed jobs ran AVX2 kernels, and reproduce where it chooses those)"
+            "committed jobs reproduce on their processor kind, AVX2 on an AMD EPYC; --train "
+            "checks)"
         )
     lines.append(f"MUJOCO_GL: {r['mujoco_gl'] or 'unset'}")
-    lines.append("verdict: " + ("the DMP's bits as committed" if r["ok"] else "bits may differ"))
+    trained = r.get("train")
+    if trained is not None:
+        lines += _train_lines(trained)
+    if not r["ok"]:
+        verdict = "bits may differ" if trained is None else "bits differ or may differ"
+    elif trained is None:
+        verdict = "the DMP's bits as committed"
+    else:
+        verdict = "the DMP's bits as committed, and every retrained job's"
+    lines.append(f"verdict: {verdict}")
     return lines
+
+
+def _train_jobs(given: list[Path] | None) -> list[Path] | None:
+    """``--train``'s job folders: those given, else :data:`TRAIN_DEFAULTS` (the PPO one where
+    PyTorch is installed); None without ``--train``."""
+    if given is None or given:
+        return given
+    dmp, ppo = (ROOT / "results" / job for job in TRAIN_DEFAULTS)
+    return [dmp, ppo] if importlib.util.find_spec("torch") is not None else [dmp]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -198,11 +327,27 @@ def main(argv: list[str] | None = None) -> None:
         default=None,
         help="the lock file to compare against (default: the checkout's requirements.lock)",
     )
+    parser.add_argument(
+        "--train",
+        nargs="*",
+        type=Path,
+        default=None,
+        metavar="JOB",
+        help="train the start of these committed job folders again and compare their curves "
+        "(default: results/" + " and results/".join(map(str, TRAIN_DEFAULTS)) + ")",
+    )
     args = parser.parse_args(argv)
     if args.lock is not None and not args.lock.is_file():
         parser.error(f"--lock {args.lock}: no such file (a requirements.lock of name==version)")
+    jobs = _train_jobs(args.train)
+    for job in jobs or ():
+        if not job.is_dir():
+            parser.error(f"--train {job}: no such job folder (a folder with config.yaml)")
     try:
         result = diagnose(args.lock)
+        if jobs is not None:
+            result["train"] = [retrain(job) for job in jobs]
+            result["ok"] = result["ok"] and all(t["same"] for t in result["train"])
     except ValueError as err:
         parser.error(str(err))
     print("\n".join(_report(result)))
