@@ -201,5 +201,17 @@ def test_train_refuses_an_untrained_job_and_a_missing_folder_in_one_line(tiny_jo
         "method=straight trains nothing (a DMP or PPO job)"
     )
     status, out, _ = _doctor(capsys, "--train", str(tiny_jobs / "absent"))
-    assert status == 2 and "absent: no such job folder" in out.err.strip().splitlines()[-1]
+    assert status == 2 and out.err.strip().splitlines()[-1].endswith(
+        "absent: no job folder there (a folder with config.yaml)"
+    )
     assert "Traceback" not in out.err
+
+
+def test_train_of_a_sweep_retrains_every_job_below_it_that_trains(tiny_jobs, capsys):
+    """A folder of job folders: the robust job is retrained, the straight insertion left
+    out and counted."""
+    status, out, result = _doctor(capsys, "--train", str(tiny_jobs))
+    assert status == (0 if _pinned_and_locked(result) else 1)
+    assert [t["job"] for t in result["train"]] == [str(tiny_jobs / "robust")]
+    assert result["train"][0]["same"] is True and result["train_left_out"] == 1
+    assert "train: 1 job(s) of the sweeps left out" in out.out

@@ -25,7 +25,8 @@ committed job again, in a temporary folder, by the job's own path (its ``config.
 :func:`~mcexp.experiment.job.run_job`, the budget cut to the first two updates of a DMP job, to
 the first tenth of a PPO job's, whose first curve point is that budget's end), and compares
 the learning curve's rows with the committed ones, every column to the last bit
-(:func:`retrain`). With no JOB it takes a robust DMP job of Table I and, where PyTorch is
+(:func:`retrain`). A JOB may be a sweep's folder (or any folder of them): every job below it
+that trains is retrained. With no JOB it takes a robust DMP job of Table I and, where PyTorch is
 installed, the PPO job of the same row and seed (:data:`TRAIN_DEFAULTS`): about 10 s and
 90 s on a 2-core VM.
 
@@ -49,10 +50,11 @@ from importlib import metadata
 from pathlib import Path
 
 from omegaconf import open_dict
+from tqdm import tqdm
 
 import mcexp
 from mcexp.experiment.config import UNTRAINED
-from mcexp.experiment.jobfolder import read_config, read_curve
+from mcexp.experiment.jobfolder import find_jobs, read_config, read_curve
 from mcexp.experiment.provenance import ROOT
 
 __all__ = [
@@ -300,6 +302,11 @@ def _report(r: dict) -> list[str]:
     trained = r.get("train")
     if trained is not None:
         lines += _train_lines(trained)
+        if r["train_left_out"]:
+            lines.append(
+                f"train: {r['train_left_out']} job(s) of the sweeps left out (a method that "
+                "trains nothing, or PPO without the rl extra)"
+            )
     if not r["ok"]:
         verdict = "bits may differ" if trained is None else "bits differ or may differ"
     elif trained is None:
@@ -310,13 +317,37 @@ def _report(r: dict) -> list[str]:
     return lines
 
 
-def _train_jobs(given: list[Path] | None) -> list[Path] | None:
-    """``--train``'s job folders: those given, else :data:`TRAIN_DEFAULTS` (the PPO one where
-    PyTorch is installed); None without ``--train``."""
-    if given is None or given:
-        return given
-    dmp, ppo = (ROOT / "results" / job for job in TRAIN_DEFAULTS)
-    return [dmp, ppo] if importlib.util.find_spec("torch") is not None else [dmp]
+def _trains(job: Path) -> bool:
+    """Whether ``--train`` can retrain ``job`` here: a trained method, PPO only with PyTorch."""
+    method = str(read_config(job).method.name)
+    if method == "ppo":
+        return importlib.util.find_spec("torch") is not None
+    return method not in UNTRAINED
+
+
+def _train_jobs(given: list[Path] | None) -> tuple[list[Path], int] | None:
+    """``--train``'s job folders and how many of a sweep's it leaves out: each JOB that is a
+    job folder, each trained job under one that is a sweep (or any folder of them; those that
+    train nothing, and PPO's without PyTorch, left out), else :data:`TRAIN_DEFAULTS` (the PPO
+    one where PyTorch is installed); None without ``--train``. A path that is neither is a
+    one-line ``ValueError``."""
+    if given is None:
+        return None
+    if not given:
+        dmp, ppo = (ROOT / "results" / job for job in TRAIN_DEFAULTS)
+        return ([dmp, ppo] if importlib.util.find_spec("torch") is not None else [dmp]), 0
+    jobs, left_out = [], 0
+    for path in given:
+        if (path / "config.yaml").is_file():
+            jobs.append(path)
+            continue
+        found = find_jobs([path]) if path.is_dir() else []
+        if not found:
+            raise ValueError(f"--train {path}: no job folder there (a folder with config.yaml)")
+        kept = [job for job in found if _trains(job)]
+        jobs += kept
+        left_out += len(found) - len(kept)
+    return jobs, left_out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -339,14 +370,13 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.lock is not None and not args.lock.is_file():
         parser.error(f"--lock {args.lock}: no such file (a requirements.lock of name==version)")
-    jobs = _train_jobs(args.train)
-    for job in jobs or ():
-        if not job.is_dir():
-            parser.error(f"--train {job}: no such job folder (a folder with config.yaml)")
     try:
+        chosen = _train_jobs(args.train)
         result = diagnose(args.lock)
-        if jobs is not None:
-            result["train"] = [retrain(job) for job in jobs]
+        if chosen is not None:
+            jobs, result["train_left_out"] = chosen
+            bar = tqdm(jobs, desc="retrained", unit="job", leave=False, disable=None)
+            result["train"] = [retrain(job) for job in bar]
             result["ok"] = result["ok"] and all(t["same"] for t in result["train"])
     except ValueError as err:
         parser.error(str(err))
