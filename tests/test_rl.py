@@ -164,7 +164,7 @@ def test_the_doctor_retrains_a_jobs_first_curve_point_to_the_last_bit(tiny_job, 
     monkeypatch.setattr(rl, "validation_poses", lambda s, u, g: original(s, u, g, 2))
     assert len(read_curve(out)) == 2
     trained = retrain(out)
-    assert trained["method"] == "ppo" and trained["rows"] == 1
+    assert trained["method"] == "ppo" and trained["rows"] == 1 and trained["curve_points"] == 2
     assert trained["same"] is True and trained["difference"] is None
 
 

@@ -211,7 +211,8 @@ def retrain(job: Path, updates: int = 2) -> dict:
     runs them as it ran its first ones: nothing before the budget's end depends on it), a PPO
     job's first tenth (``rl.budget`` over ``rl.curve_points``, in one curve point: a budget's
     first part is the whole of a smaller budget's training). Returns ``job``, ``method``,
-    ``rows`` compared, ``same`` and, where not, ``difference`` (:func:`_first_difference`),
+    ``rows`` compared, PPO's ``curve_points`` (the budget's share retrained is one over it),
+    ``same`` and, where not, ``difference`` (:func:`_first_difference`),
     and ``wall_s``. A method that trains nothing, or PPO without PyTorch, is refused
     (``ValueError``, one line).
     """
@@ -226,10 +227,11 @@ def retrain(job: Path, updates: int = 2) -> dict:
         raise ValueError(f"--train {job}: a PPO job needs the rl extra (make install RL=1)")
     with open_dict(cfg):
         if method == "ppo":
-            cfg.rl.budget = cfg.rl.budget / cfg.rl.curve_points
+            points = int(cfg.rl.curve_points)
+            cfg.rl.budget = cfg.rl.budget / points
             cfg.rl.curve_points = rows = 1
         else:
-            rows = min(updates, len(committed))
+            rows, points = min(updates, len(committed)), None
             cfg.budget.updates = rows
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="mcexp-doctor-") as out:
@@ -240,6 +242,7 @@ def retrain(job: Path, updates: int = 2) -> dict:
         "job": str(job),
         "method": method,
         "rows": rows,
+        "curve_points": points,
         "same": difference is None,
         "difference": difference,
         "wall_s": round(time.perf_counter() - started, 1),
@@ -250,7 +253,7 @@ def _train_lines(trained: list[dict]) -> list[str]:
     lines = []
     for t in trained:
         what = (
-            "its first curve point (a tenth of its budget)"
+            f"its first curve point (1/{t['curve_points']} of its budget)"
             if t["method"] == "ppo"
             else f"its first {t['rows']} updates"
         )
