@@ -134,11 +134,11 @@ hydra:
     - study=baselines
     - rl.budget=10
     - task.chamfer_ratio=0.128
-    - seed=0,1
+    - seed=0,1,2
   job:
     name: app
     chdir: false
-    override_dirname: method=ppo,rl.budget=10,seed=0,1,study=baselines,task.chamfer_ratio=0.128
+    override_dirname: method=ppo,rl.budget=10,seed=0,1,2,study=baselines,task.chamfer_ratio=0.128
     id: ???
     num: ???
     config_name: config
