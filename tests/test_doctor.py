@@ -202,7 +202,7 @@ def test_train_refuses_an_untrained_job_and_a_missing_folder_in_one_line(tiny_jo
     )
     status, out, _ = _doctor(capsys, "--train", str(tiny_jobs / "absent"))
     assert status == 2 and out.err.strip().splitlines()[-1].endswith(
-        "absent: no job folder there (a folder with config.yaml)"
+        "absent: no finished job there (a job's folder or a sweep's)"
     )
     assert "Traceback" not in out.err
 

@@ -341,12 +341,12 @@ def _train_jobs(given: list[Path] | None) -> tuple[list[Path], int] | None:
         return ([dmp, ppo] if importlib.util.find_spec("torch") is not None else [dmp]), 0
     jobs, left_out = [], 0
     for path in given:
-        if (path / "config.yaml").is_file():
-            jobs.append(path)
-            continue
         found = find_jobs([path]) if path.is_dir() else []
         if not found:
-            raise ValueError(f"--train {path}: no job folder there (a folder with config.yaml)")
+            raise ValueError(f"--train {path}: no finished job there (a job's folder or a sweep's)")
+        if found == [path]:  # a job's own folder: retrain refuses one that trains nothing
+            jobs.append(path)
+            continue
         kept = [job for job in found if _trains(job)]
         jobs += kept
         left_out += len(found) - len(kept)
