@@ -202,6 +202,16 @@ def _first_difference(found, committed) -> str | None:
     return None
 
 
+def _cannot_retrain(method: str) -> str | None:
+    """Why a job of ``method`` cannot be retrained here (None where it can): a method that
+    trains nothing, or PPO without PyTorch."""
+    if method in UNTRAINED:
+        return f"method={method} trains nothing (a DMP or PPO job)"
+    if method == "ppo" and importlib.util.find_spec("torch") is None:
+        return "a PPO job needs the rl extra (make install RL=1)"
+    return None
+
+
 def retrain(job: Path, updates: int = 2) -> dict:
     """The start of the committed job ``job`` trained again, as its own path trains it, and
     compared with its ``curve.csv``.
@@ -221,10 +231,9 @@ def retrain(job: Path, updates: int = 2) -> dict:
     cfg = read_config(job)
     committed = read_curve(job)
     method = str(cfg.method.name)
-    if method in UNTRAINED:
-        raise ValueError(f"--train {job}: method={method} trains nothing (a DMP or PPO job)")
-    if method == "ppo" and importlib.util.find_spec("torch") is None:
-        raise ValueError(f"--train {job}: a PPO job needs the rl extra (make install RL=1)")
+    refusal = _cannot_retrain(method)
+    if refusal is not None:
+        raise ValueError(f"--train {job}: {refusal}")
     with open_dict(cfg):
         if method == "ppo":
             points = int(cfg.rl.curve_points)
@@ -320,14 +329,6 @@ def _report(r: dict) -> list[str]:
     return lines
 
 
-def _trains(job: Path) -> bool:
-    """Whether ``--train`` can retrain ``job`` here: a trained method, PPO only with PyTorch."""
-    method = str(read_config(job).method.name)
-    if method == "ppo":
-        return importlib.util.find_spec("torch") is not None
-    return method not in UNTRAINED
-
-
 def _train_jobs(given: list[Path] | None) -> tuple[list[Path], int] | None:
     """``--train``'s job folders and how many of a sweep's it leaves out: each JOB that is a
     job folder, each trained job under one that is a sweep (or any folder of them; those that
@@ -347,7 +348,7 @@ def _train_jobs(given: list[Path] | None) -> tuple[list[Path], int] | None:
         if found == [path]:  # a job's own folder: retrain refuses one that trains nothing
             jobs.append(path)
             continue
-        kept = [job for job in found if _trains(job)]
+        kept = [job for job in found if _cannot_retrain(str(read_config(job).method.name)) is None]
         jobs += kept
         left_out += len(found) - len(kept)
     return jobs, left_out
