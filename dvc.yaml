@@ -481,6 +481,26 @@ stages:
     outs:
       - results/validation:
           cache: false
+  # PPO's policies acting as they trained (their own exploration noise) and as they are tested
+  # (the mean action) on the validation poses: each episode's cost by term (mcexp exploration).
+  exploration:
+    cmd: >-
+      mcexp exploration results/pih_rl results/mmpih_rl results/pih_rl_x10
+      --out results/exploration
+    deps:
+      - mcexp/__init__.py
+      - mcexp/cli.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - mcexp/analysis
+      - mcexp/studies
+      - results/pih_rl
+      - results/mmpih_rl
+      - results/pih_rl_x10
+    outs:
+      - results/exploration:
+          cache: false
   # The terminal cost: every candidate form on the validation poses of Table I's robust jobs
   # under both costs, the default-choice rule, the decomposition per outcome and the basin.
   terminal:
@@ -635,5 +655,6 @@ stages:
       - results/pih_paper
       - results/mmpih_paper
       - results/drake
+      - results/exploration
     outs:
       - book/_build/html

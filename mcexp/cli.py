@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "convergence": ("mcexp.studies.convergence", "learning curves and stopping rules"),
     "baselines": ("mcexp.analysis.baselines", "every method beside the robust DMP, same trials"),
     "validation": ("mcexp.studies.validation", "success on validation poses over physics steps"),
+    "exploration": ("mcexp.studies.exploration", "PPO's cost by term, exploring and not"),
     "terminal": ("mcexp.studies.terminal", "terminal costs priced on validation poses, and a rule"),
     "drake": ("mcexp.studies.crosssim", "capture law and policies in Drake beside MuJoCo"),
     "bench": ("mcexp.studies.bench", "rollout and training throughput"),

@@ -323,6 +323,32 @@ def validation() -> pd.DataFrame:
     return pd.read_csv(folder / "validation.csv")
 
 
+EXPLORATION = ("pih_rl", "mmpih_rl", "pih_rl_x10")
+"""The PPO sweeps of the ``exploration`` stage."""
+
+
+def exploration() -> pd.DataFrame | None:
+    """``mcexp exploration``'s episodes (``results/exploration/episodes.csv``), or where
+    absent the study, 2 exploring episodes a pose, of the PPO jobs of the sweeps of
+    :data:`EXPLORATION` at hand (PPO has no small stand-in: it needs the rl extra); None,
+    saying so, where there are none."""
+    folder = results_dir() / "exploration"
+    sweeps = [str(results_dir() / s) for s in EXPLORATION if find_jobs([results_dir() / s])]
+    if not (folder / "episodes.csv").exists() and not sweeps:
+        print(
+            f"{shown(folder)} is not in this build and no PPO sweep is (make install RL=1, "
+            "then dvc repro exploration): this section shows no PPO episodes"
+        )
+        return None
+    folder = _study(
+        "exploration",
+        ["mcexp.studies.exploration", *sweeps, "--draws", "2"],
+        "priced the PPO jobs of the sweeps above, 2 exploring episodes a pose",
+        "episodes.csv",
+    )
+    return pd.read_csv(folder / "episodes.csv")
+
+
 TERMINAL = ("pih", "mmpih", "pih_paper", "mmpih_paper")
 """The sweeps of the ``terminal`` stage: Table I under the default cost and under the paper's."""
 

@@ -229,6 +229,7 @@ SMALL = {
     "sensitivity": ["--quick", "--trials", "2"],
     "terminal": ["--trials", "2"],
     "drake": ["--grid", "3", "--tilts", "1", "--trials", "2", "--workers", "1"],
+    "exploration": ["--draws", "2"],
 }
 """The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
 
@@ -270,7 +271,7 @@ def run_stage(stage: str, root: Path) -> None:
 
 
 STUDIES = ("drake", "terminal", "transfer", "fidelity", "calibration", "baselines")
-STUDIES += ("convergence", "validation", "maps")
+STUDIES += ("convergence", "validation", "exploration", "maps")
 """The study stages of the tiny pipeline, each reading only :data:`EXPERIMENTS`' and the
 ``cmaes`` and ``sensitivity`` stages' sweeps (longest first, so that the pool ends together)."""
 
@@ -290,7 +291,10 @@ def build_tiny_results(root: Path, workers: int = 2) -> None:
         stages = [
             s
             for s in phase
-            if not ((s.endswith(RL_SWEEPS) and not HAS_RL) or (s == "drake" and not HAS_DRAKE))
+            if not (
+                ((s.endswith(RL_SWEEPS) or s == "exploration") and not HAS_RL)
+                or (s == "drake" and not HAS_DRAKE)
+            )
         ]
         context = multiprocessing.get_context("spawn")  # no MuJoCo or GL state forked
         with ProcessPoolExecutor(min(workers, len(stages)), mp_context=context) as pool:

@@ -285,3 +285,37 @@ def test_absent_stages_run_small_stand_ins_into_the_cache(tmp_path, monkeypatch,
     )
     assert "results/pih is absent: ran a small configuration instead" in out
     assert "results/convergence is absent: the study of the stand-in pih sweep" in out
+
+
+def test_the_exploration_section_reads_the_stage_or_studies_the_ppo_jobs_at_hand(
+    tmp_path, monkeypatch, capsys
+):
+    """No PPO sweep and no stage: the section says so and shows nothing (PPO has no small
+    stand-in); a PPO sweep at hand but no stage: the study runs on it into the cache."""
+    from mcexp import notebook
+
+    results, cache = tmp_path / "results", tmp_path / "cache"
+    monkeypatch.setenv("MCEXP_RESULTS", str(results))
+    monkeypatch.setenv("MCEXP_NOTEBOOK_CACHE", str(cache))
+    ran = []
+    monkeypatch.setattr(notebook, "_stand_in", lambda args: ran.append(args))
+    assert notebook.exploration() is None and ran == []
+    assert "results/exploration is not in this build and no PPO sweep is" in capsys.readouterr().out
+    job = results / "pih_rl" / "method=ppo,seed=0"
+    job.mkdir(parents=True)
+    (job / "metrics.json").write_text("{}")
+
+    def study(args):
+        ran.append(args)
+        out = Path(args[args.index("--out") + 1])
+        out.mkdir(parents=True)
+        (out / "episodes.csv").write_text("job,mode\npih_rl/method=ppo,seed=0,mean\n")
+
+    monkeypatch.setattr(notebook, "_stand_in", study)
+    table = notebook.exploration()
+    assert ran == [
+        ["mcexp.studies.exploration", str(results / "pih_rl"), "--draws", "2", "--out"]
+        + [str(cache / "exploration")]
+    ]
+    assert list(table["mode"]) == ["mean"]
+    assert "results/exploration is absent: priced the PPO jobs" in capsys.readouterr().out

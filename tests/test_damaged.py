@@ -205,8 +205,8 @@ def test_a_file_that_parses_to_the_wrong_shape_is_refused(
 
 @pytest.mark.parametrize("how", ["truncated", "empty", "random bytes", "invalid", "no array"])
 def test_a_damaged_rl_policy_is_refused(how, tmp_path, capsys):
-    """No command reads ``rl_policy.npz`` (a PPO job is replayed from it in Python): its reader
-    refuses damage alike, and a command running it exits as the others do."""
+    """``rl_policy.npz``'s reader refuses damage alike, and a command running it exits as the
+    others do (``mcexp exploration``, the one command that reads it, on a PPO job: test_rl)."""
     job = tmp_path / "job"
     job.mkdir()
     path = job / "rl_policy.npz"

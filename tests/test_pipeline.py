@@ -249,6 +249,32 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
     assert trained["pih_rl_x10"] == 10 * trained["pih_rl"] > 0
 
 
+def test_the_exploration_stage_replays_every_ppo_job_on_its_validation_poses(tiny_results):
+    """``mcexp exploration`` reads the PPO sweeps' jobs, each on its seed's 20 validation
+    poses: with the mean action its successes are those the job's own last curve point
+    measured while it trained (stable-baselines3's predict there, the saved policy in NumPy
+    here), and it explores ``--draws`` episodes a pose."""
+    from conftest import HAS_RL
+
+    if not HAS_RL:
+        pytest.skip("the rl extra is not installed (make install RL=1)")
+    summary = pd.read_csv(tiny_results / "exploration" / "summary.csv")
+    episodes = pd.read_csv(tiny_results / "exploration" / "episodes.csv")
+    jobs = {
+        f"{name}/{j.parent.name}": j.parent
+        for name in ("pih_rl", "mmpih_rl", "pih_rl_x10")
+        for j in (tiny_results / name).glob("*/metrics.json")
+    }
+    assert set(summary["job"]) == set(jobs) and len(jobs) == 3
+    for key, job in jobs.items():
+        mine = episodes[episodes["job"] == key]
+        mean, exploring = mine[mine["mode"] == "mean"], mine[mine["mode"] == "exploring"]
+        assert len(mean) == 20 and len(exploring) == 2 * 20
+        assert mean["success"].mean() == read_curve(job)["validation_success"].iloc[-1], key
+        assert (mean["exploration_std"] == 0).all() and (exploring["exploration_std"] > 0).all()
+    assert (tiny_results / "exploration" / "exploration.png").exists()
+
+
 def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
     figs = tiny_report / "figures"
     for name in (

@@ -154,6 +154,50 @@ def test_a_larger_budget_continues_the_same_training(tiny_job, tmp_path, monkeyp
     assert (long.physics_steps.diff().iloc[1:] == short.physics_steps.iloc[0]).all()  # it went on
 
 
+def test_the_exploration_study_replays_the_test_trials_on_pytorch_to_the_last_bit(tiny_job):
+    """``mcexp exploration``'s mean action comes from stable-baselines3's own network: on the
+    job's test trials it pays every recorded cost exactly (NumPy's network agrees only to
+    float32's rounding, test above); its exploring episodes' noise has the policy's scale."""
+    from mcexp.studies.exploration import policy_episodes
+
+    cfg, out, _ = tiny_job
+    env = InsertionEnv(cfg=cfg)
+    poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), env.scene.params, 3)
+    env.close()
+    arrays = read_rl_policy(out)
+    t = policy_episodes(cfg, arrays, poses, 1, np.random.default_rng(0))
+    mean = t[t["mode"] == "mean"]
+    assert set(t["network"]) == {"pytorch"}
+    trials = read_trials(out)
+    np.testing.assert_array_equal(mean["cost"], trials["cost"])
+    assert list(mean["success"]) == list(trials["success"])
+    std = np.exp(arrays["policy/log_std"]).mean()
+    assert t[t["mode"] == "exploring"]["exploration_std"].iloc[0] == pytest.approx(std)
+
+
+@pytest.mark.parametrize(
+    ("name", "how"),
+    [("rl_policy.npz", "truncated"), ("rl_policy.npz", "invalid")]
+    + [("metrics.json", "empty"), ("config.yaml", "invalid")],
+)
+def test_mcexp_exploration_refuses_a_damaged_ppo_job_in_one_line(
+    tiny_job, name, how, tmp_path, capsys
+):
+    import shutil
+
+    from test_damaged import damage, refusal
+
+    from mcexp import cli
+
+    _, out, _ = tiny_job
+    job = tmp_path / "sweep" / "job"
+    shutil.copytree(out, job)
+    wrong = damage(job / name, how)
+    line = refusal(capsys, lambda: cli.main(["exploration", str(job.parent), "--draws", "1"]))
+    assert line.startswith("mcexp exploration: error: ")
+    assert str(job / name) in line and wrong in line, line
+
+
 def test_the_doctor_retrains_a_jobs_first_curve_point_to_the_last_bit(tiny_job, monkeypatch):
     """``mcexp doctor --train``: the first of the tiny job's two curve points is a job of half
     its budget trained alone, every column as committed (this processor made both)."""

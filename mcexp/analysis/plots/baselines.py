@@ -4,12 +4,13 @@ steps simulated, every method that trains on one Table I row per panel, one line
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 from matplotlib.ticker import NullFormatter
 
 from mcexp.core.paper import TABLE1_ROWS
 
-__all__ = ["COLOURS", "early_warning", "validation_curves"]
+__all__ = ["COLOURS", "early_warning", "exploration_figure", "validation_curves"]
 
 COLOURS = {
     "robust, PI-BB": "#1b9e77",
@@ -117,5 +118,59 @@ def early_warning(sep: pd.DataFrame, level: float = 0.9):
         axes[0][0].text(
             0.5, 0.5, "no row with both outcomes", ha="center", transform=axes[0][0].transAxes
         )
+    fig.tight_layout()
+    return fig
+
+
+def exploration_figure(table: pd.DataFrame):
+    """One panel per task in ``table`` (``mcexp exploration``'s ``episodes.csv``): per PPO job
+    (chamfer ratio, budget, seed) its episodes' cost J on a log scale, acting with its mean
+    action (grey) and with its own exploration noise (its method's colour), each a box whose
+    whiskers reach the smallest and the largest episode; a dotted line over each job marks
+    its terminal term's bound (``terminal_bound``), where it saturates."""
+    tasks = [t for t in ("pih", "mmpih") if (table.get("task", pd.Series()) == t).any()]
+    jobs = table.drop_duplicates("job")
+    widest = max([int((jobs["task"] == t).sum()) for t in tasks] or [1])
+    fig, axes = plt.subplots(
+        max(1, len(tasks)),
+        1,
+        figsize=(max(5.0, 0.62 * widest + 1.5), 3.1 * max(1, len(tasks))),
+        squeeze=False,
+    )
+    for ax, task in zip(axes[:, 0], tasks, strict=False):
+        here = jobs[jobs["task"] == task].sort_values(["chamfer_ratio", "method", "seed"])
+        labels = []
+        for i, job in enumerate(here.itertuples()):
+            for shift, mode in ((-0.2, "mean"), (0.2, "exploring")):
+                cost = table[(table["job"] == job.job) & (table["mode"] == mode)]["cost"]
+                colour = "0.6" if mode == "mean" else COLOURS.get(job.method, "C3")
+                ax.boxplot(
+                    cost.to_numpy(float),
+                    positions=[i + shift],
+                    widths=0.32,
+                    whis=(0, 100),
+                    patch_artist=True,
+                    boxprops={"facecolor": colour, "edgecolor": "0.2", "lw": 0.7},
+                    medianprops={"color": "k", "lw": 1},
+                    whiskerprops={"lw": 0.7},
+                    capprops={"lw": 0.7},
+                    showfliers=False,
+                )
+            labels.append(f"{job.chamfer_ratio:g}\n{job.method}\nseed {job.seed}")
+        for i, job in enumerate(here.itertuples()):
+            bound = float(table.loc[table["job"] == job.job, "terminal_bound"].iloc[0])
+            if np.isfinite(bound):  # the job's own: C grows with the chamfer
+                ax.hlines(bound, i - 0.45, i + 0.45, color="0.25", ls=":", lw=1.1)
+        ax.set_xticks(range(len(labels)), labels, fontsize=6.5)
+        ax.set_xlim(-0.6, len(labels) - 0.4)
+        ax.set_yscale("log")
+        ax.set_ylabel("episode cost J")
+        ax.set_title(
+            f"{task}: PPO on its validation poses, mean action (grey) and exploring;"
+            " dotted: the terminal term's bound",
+            fontsize=9,
+        )
+    if not tasks:
+        axes[0, 0].text(0.5, 0.5, "no ppo job", ha="center", transform=axes[0, 0].transAxes)
     fig.tight_layout()
     return fig
