@@ -656,5 +656,8 @@ stages:
       - results/mmpih_paper
       - results/drake
       - results/exploration
+      - results/pih_rl
+      - results/mmpih_rl
+      - results/pih_rl_x10
     outs:
       - book/_build/html

@@ -318,7 +318,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
     """Every results folder a notebook reads (through the notebook helpers) is a dependency
     of the book stage, and the stage depends on no other (results/training is read only
     where present: the training study stays outside the book's pipeline)."""
-    from mcexp.notebook import TERMINAL, TRANSFERRED
+    from mcexp.notebook import EXPLORATION, TERMINAL, TRANSFERRED
 
     read = set()
     for page in (ROOT / "notebooks").glob("*.md"):
@@ -344,6 +344,8 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
             read |= {"results/terminal", *(f"results/{s}" for s in TERMINAL)}
         if "drake_results()" in text:
             read.add("results/drake")
+        if "exploration()" in text:
+            read |= {"results/exploration", *(f"results/{s}" for s in EXPLORATION)}
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
         assert optional <= {"training"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
