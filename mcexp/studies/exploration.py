@@ -9,7 +9,10 @@ where the tested policy costs about 680 an episode), and this study says where t
 from.  For every PPO job (``method.name == "ppo"``) under the sweeps, on the validation
 poses of its seed (:func:`mcexp.experiment.evaluate.validation_poses`: never its test
 trials), in the model's physics (as the job's own validation curve), with its saved policy
-(:class:`mcexp.experiment.rl.SavedPolicy`, so stable-baselines3 is not needed):
+on stable-baselines3's own network where the rl extra is installed (a job's recorded episodes
+again to the last bit), else on :class:`mcexp.experiment.rl.SavedPolicy`'s NumPy copy of it
+(equal to float32's rounding, which a closed-loop episode in contact can turn into another
+outcome):
 
 - ``mean``: the deterministic action, as its trials were made;
 - ``exploring``: the mean action plus the policy's Gaussian noise, ``N(0, exp(log_std)²)``
