@@ -15,7 +15,7 @@ import pytest
 from scipy.stats import binomtest, norm
 
 from mcexp.core.paper import TABLE1
-from mcexp.core.uncertainty import PoseUncertainty
+from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
 from mcexp.studies import crosssim
 from mcexp.studies.probe import ROWS
 
@@ -51,6 +51,47 @@ def test_capture_edges_are_the_run_around_zero():
     assert crosssim.capture_edges(dx, [1, 0, 1, 1, 1, 0, 1]) == (-1.0, 1.0)
     assert crosssim.capture_edges(dx[::-1], [1, 0, 1, 1, 1, 1, 0]) == (-2.0, 1.0)
     assert all(math.isnan(e) for e in crosssim.capture_edges(dx, [1, 1, 1, 0, 1, 1, 1]))
+
+
+def test_the_capture_table_reads_each_simulators_edges_and_says_where_none_captured():
+    """The chapter's capture table from a hand-made grid: on pih 0.256 MuJoCo captures over
+    −10 … +10 mm and Drake at no grid point (it fails at δx = 0), on pih 0.128 both capture
+    at the centre alone; one tilt, the columns' numbers those of the law and the curve."""
+    from mcexp.studies.crossverdicts import capture_table
+
+    dx = [-20.0, -10.0, 0.0, 10.0, 20.0]
+    wins = {
+        ("mujoco", 0.256): [0, 1, 1, 1, 0],
+        ("drake", 0.256): [0, 1, 0, 1, 0],
+        ("mujoco", 0.128): [0, 0, 1, 0, 0],
+        ("drake", 0.128): [0, 0, 1, 0, 0],
+    }
+    grid = pd.DataFrame(
+        [
+            dict(simulator=sim, task="pih", chamfer_ratio=r, dx_mm=x, dtheta_deg=0.0, success=w)
+            for (sim, r), ws in wins.items()
+            for x, w in zip(dx, ws, strict=True)
+        ]
+    )
+    law = crosssim.capture_law(grid)
+    table = capture_table(law).set_index("row")
+    assert list(table.index) == ["pih 0.256", "pih 0.128"]
+    assert table.loc["pih 0.256", "MuJoCo edges (mm)"] == "-10.0 … +10.0"
+    assert table.loc["pih 0.256", "Drake edges (mm)"] == "no capture"
+    assert table.loc["pih 0.128", "Drake edges (mm)"] == "+0.0 … +0.0"
+    for ratio in (0.256, 0.128):
+        p = crosssim._row_params("pih", ratio)
+        sigma = entrance_lateral_std(PoseUncertainty(), p)
+        line = table.loc[f"pih {ratio:g}"]
+        assert line["c (mm)"] == f"{p.chamfer * 1e3:.1f}"
+        assert line["law P"] == f"{math.erf(p.chamfer / (sigma * math.sqrt(2))):.2f}"
+        # the curve's P: each grid point's normal mass over its 10 mm cell
+        for sim, name in (("mujoco", "MuJoCo"), ("drake", "Drake")):
+            cells = [
+                norm.cdf((x + 5) / (sigma * 1e3)) - norm.cdf((x - 5) / (sigma * 1e3)) for x in dx
+            ]
+            rate = sum(c * w for c, w in zip(cells, wins[(sim, ratio)], strict=True))
+            assert line[f"{name} curve P"] == f"{rate:.2f}"
 
 
 def test_capture_grid_spans_the_chamfer_and_the_tilts():
@@ -270,7 +311,10 @@ def test_the_tiny_pipelines_drake_stage_replays_every_recorded_trial(tiny_result
     sums = tables["capture"].groupby(["simulator", "task", "chamfer_ratio"])["success"].sum()
     for key, k in sums.items():
         assert law.loc[key, "grid_successes"] == k
-    assert set(tables["straight"]["trials"]) == {2}
+    from conftest import SMALL
+
+    drake = SMALL["drake"]
+    assert set(tables["straight"]["trials"]) == {int(drake[drake.index("--trials") + 1])}
     summary = tables["summary"]
     assert set(summary["straight_deviance"]) == {"mujoco", "drake"}
     assert "mcexp drake" in summary["made_by"]

@@ -28,6 +28,7 @@ __all__ = [
     "agreement",
     "base_deviance",
     "capture_edges",
+    "capture_table",
     "conclusions",
     "curve_rate",
     "law",
@@ -35,6 +36,8 @@ __all__ = [
 ]
 
 SIMULATORS = ("mujoco", "drake")
+EDGES = ("edge_lo_mm", "edge_hi_mm")
+"""The capture law table's columns of a curve's capture edges (:func:`capture_edges`)."""
 GROUP = ("study", "task", "chamfer_ratio", "method", "mu", "eval_mu")
 """The keys of a group of jobs in the agreement table (one group: a row's seeds)."""
 
@@ -73,6 +76,34 @@ def capture_edges(dx, success) -> tuple[float, float]:
     while hi < len(s) - 1 and s[hi + 1]:
         hi += 1
     return float(dx[lo]), float(dx[hi])
+
+
+def capture_table(law_table: pd.DataFrame) -> pd.DataFrame:
+    """The capture law as a reader's table, one line per Table I row: the chamfer ``c``, the
+    half-width ``c + clearance/2``, each simulator's capture edges ("no capture" where its
+    straight insertion fails at ``δx = 0``), the law's ``P`` and each simulator's curve ``P``
+    (``law_table``: :func:`mcexp.studies.crosssim.capture_law`'s rows)."""
+    keys = ["task", "chamfer_ratio", "chamfer_mm", "half_width_mm", "law"]
+    rows = []
+    for key, g in law_table.groupby(keys, sort=False):
+        by_sim = g.set_index("simulator")
+        row = dict(zip(keys, key, strict=True))
+        line = {
+            "row": f"{row['task']} {row['chamfer_ratio']:g}",
+            "c (mm)": f"{row['chamfer_mm']:.1f}",
+            "c + clearance/2": f"{row['half_width_mm']:.1f}",
+        }
+        for sim, name in zip(SIMULATORS, ("MuJoCo", "Drake"), strict=True):
+            lo, hi = (by_sim.at[sim, k] if sim in by_sim.index else math.nan for k in EDGES)
+            line[f"{name} edges (mm)"] = (
+                "no capture" if math.isnan(lo) else f"{lo:+.1f} … {hi:+.1f}"
+            )
+        line["law P"] = f"{row['law']:.2f}"
+        for sim, name in zip(SIMULATORS, ("MuJoCo", "Drake"), strict=True):
+            rate = by_sim.at[sim, "curve_rate"] if sim in by_sim.index else math.nan
+            line[f"{name} curve P"] = "–" if math.isnan(rate) else f"{rate:.2f}"
+        rows.append(line)
+    return pd.DataFrame(rows)
 
 
 def agreement(table: pd.DataFrame) -> pd.DataFrame:
