@@ -1,6 +1,7 @@
 """Every entry point refuses bad input in one line, with exit status 2, before any work."""
 
 import importlib
+import importlib.util
 
 import pytest
 from conftest import ROOT, TINY
@@ -54,6 +55,50 @@ def test_an_unwritable_out_is_refused_before_any_work(module, job, blocked, caps
     assert f"--out {blocked}: cannot write in" in line and "not a folder" in line
 
 
+READS_FOLDERS = {
+    "report": ["--out", "{out}"],
+    "compare": ["{a}"],
+    "upgrade": [],
+    "baselines": ["--out", "{out}"],
+    "maps": ["--out", "{out}"],
+    "transfer": ["--out", "{out}"],
+    "fidelity": ["--out", "{out}"],
+    "convergence": ["--out", "{out}"],
+    "validation": ["--out", "{out}"],
+    "exploration": ["--out", "{out}"],
+    "terminal": ["--out", "{out}"],
+    "drake": ["--out", "{out}"],
+}
+"""The commands that read sweep or job folders (all but ``replay``, which takes one job
+folder), with what each needs beside the folder: ``{a}`` an existing folder."""
+
+
+@pytest.mark.parametrize("name", sorted(READS_FOLDERS))
+def test_a_missing_folder_is_named_by_the_command_itself(name, tmp_path, capsys):
+    """``mcexp NAME nowhere``: one line, ``mcexp NAME: error: no such folder: nowhere``, exit
+    status 2, nothing written."""
+    if name == "drake" and importlib.util.find_spec("pydrake") is None:
+        pytest.skip("mcexp drake says first that the drake extra is missing")
+    missing = tmp_path / "nowhere"
+    rest = [w.format(out=tmp_path / "out", a=tmp_path) for w in READS_FOLDERS[name]]
+    argv = (
+        [name, *rest[:1], str(missing), *rest[1:]]
+        if name == "compare"
+        else [name, str(missing), *rest]
+    )
+    with pytest.raises(SystemExit) as err:
+        cli.main(argv)
+    assert err.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines[-1].startswith(f"mcexp {name}: error: no such folder: {missing}")
+    assert "Traceback" not in "\n".join(lines) and not (tmp_path / "out").exists()
+
+
+def test_every_folder_reading_command_is_in_the_missing_folder_test():
+    no_sweeps = {"replay", "run", "probe", "calibration", "sensitivity", "bench", "doctor"}
+    assert set(READS_FOLDERS) == set(COMMANDS) - no_sweeps
+
+
 def test_the_sensitivity_probe_refuses_an_unwritable_out(blocked, capsys):
     line = refused(capsys, "mcexp.studies.sensitivity", ["--out", str(blocked)])
     assert "cannot write in" in line
@@ -79,7 +124,7 @@ def test_replay_refuses_a_folder_that_is_not_a_job(tmp_path, capsys):
 
 def test_bench_refuses_a_missing_convergence_table(tmp_path, capsys):
     line = refused(capsys, "mcexp.studies.bench", ["--convergence", str(tmp_path / "x.csv")])
-    assert "no such file" in line
+    assert line.startswith("mcexp bench: error: --convergence ") and "no such file" in line
 
 
 def test_probe_refuses_an_unknown_field(capsys):

@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from mcexp.analysis import feedback
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.analysis.stats import ALPHA, pooled_discordant
 from mcexp.core import paper
 from mcexp.experiment.jobfolder import (
@@ -482,12 +483,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     check_out(prog, args.out)
-    for path in args.results:
-        if not Path(path).is_dir():
-            print(
-                f"{prog}: error: no such folder: {path} (a folder of job folders)", file=sys.stderr
-            )
-            sys.exit(2)
+    refuse_missing(prog, args.results, "a folder of job folders")
     try:
         table, jobs, notes = baselines(args.results)
     except ValueError as err:  # PairingError among them

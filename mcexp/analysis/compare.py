@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.analysis.report.collect import collect
 from mcexp.analysis.stats import mcnemar, paired_discordant
 from mcexp.experiment.jobfolder import check_out, read_trials, write_csv
@@ -117,10 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=None, help="write compare.csv and compare_summary.csv")
     args = parser.parse_args(argv)
     check_out(prog, args.out)
-    for path in (args.a, args.b):
-        if not Path(path).is_dir():
-            print(f"{prog}: error: no such folder: {path}", file=sys.stderr)
-            sys.exit(2)
+    refuse_missing(prog, (args.a, args.b))
     try:
         per_job, unpaired = compare([args.a], [args.b])
     except ValueError as err:

@@ -47,6 +47,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 
+from mcexp.analysis.refusal import refuse
 from mcexp.core.dmp import DMP
 from mcexp.core.optim import PIBB
 from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
@@ -486,12 +487,11 @@ def main(argv: list[str] | None = None) -> None:
         kernels_against_native(repeat=args.repeat, threads=args.threads, quick=args.quick)
         return
     if args.convergence is not None and not Path(args.convergence).is_file():
-        print(
-            f"mcexp.studies.bench: error: --convergence {args.convergence}: no such file "
-            "(a convergence.csv of mcexp convergence)",
-            file=sys.stderr,
+        refuse(
+            "mcexp bench",
+            f"--convergence {args.convergence}: no such file (a convergence.csv of mcexp "
+            "convergence)",
         )
-        sys.exit(2)
     run(quick=args.quick, repeat=args.repeat, nthread=args.threads, convergence=args.convergence)
 
 

@@ -27,13 +27,13 @@ would stop later than a job ran (the job stopped by its own rule first) is marke
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.experiment.config import BudgetConfig, criteria, pose_uncertainty
 from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.jobfolder import (
@@ -94,6 +94,8 @@ RULES = (
 )
 """The rules compared: the full budget, then ones that stop sooner (``fast``: the default).
 On jobs trained with a shorter budget the longer rules are not ``exact``."""
+
+PROG = "mcexp convergence"
 
 
 def stop_update(curve: list[dict], rule: Rule) -> int | None:
@@ -257,23 +259,19 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="mcexp convergence", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="+", help="sweep folders of finished jobs")
     parser.add_argument(
         "--out", default=None, help="write convergence.csv, curves.csv, summary.csv"
     )
     args = parser.parse_args(argv)
-    check_out("mcexp.studies.convergence", args.out)
-    missing = [p for p in args.paths if not Path(p).exists()]
-    if missing:
-        print(f"mcexp.studies.convergence: error: no such folder: {missing[0]}", file=sys.stderr)
-        sys.exit(2)
+    check_out(PROG, args.out)
+    refuse_missing(PROG, args.paths)
     jobs = find_jobs(args.paths)
     old = [j for j in jobs if read_policy(j).incumbents is None]
     if not jobs or old:
         what = f"{old[0]} has no incumbents (made before jobs kept them)" if old else "no jobs"
-        print(f"mcexp.studies.convergence: error: {what}", file=sys.stderr)
-        sys.exit(2)
+        refuse(PROG, what)
     per_job, curves = study(args.paths)
     table = summary(per_job)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))

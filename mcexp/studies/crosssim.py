@@ -56,6 +56,7 @@ from mcexp.analysis import plots
 from mcexp.analysis.baselines import method_label
 from mcexp.analysis.plots.drake import agreement_figure, capture_figure, capture_law_figure
 from mcexp.analysis.predictions import deviance
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.analysis.stats import mcnemar
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
@@ -458,9 +459,7 @@ def _checked(args: argparse.Namespace) -> int:
         _pydrake()
     except DrakeMissing as err:
         _refuse(str(err))
-    missing = [p for p in args.paths if not Path(p).is_dir()]
-    if missing:
-        _refuse(f"no such folder: {missing[0]}")
+    refuse_missing(PROG, args.paths)
     if args.grid == 1 or args.grid < 0 or (args.grid and args.tilts < 1):
         _refuse(f"--grid {args.grid} --tilts {args.tilts}: a grid needs >= 2 offsets, >= 1 tilt")
     trials = load_grid().trials if args.trials is None else args.trials

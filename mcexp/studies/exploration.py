@@ -50,6 +50,7 @@ import pandas as pd
 from mcexp.analysis import plots
 from mcexp.analysis.baselines import method_label
 from mcexp.analysis.plots.baselines import exploration_figure
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.core import costs
 from mcexp.experiment.config import ConfigError, criteria, pose_uncertainty, scene_params
 from mcexp.experiment.evaluate import trial_rows, validation_poses
@@ -290,10 +291,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.draws < 1:
         print(f"{prog}: error: --draws {args.draws}: must be at least 1", file=sys.stderr)
         sys.exit(2)
-    missing = [p for p in args.paths if not Path(p).is_dir()]
-    if missing:
-        print(f"{prog}: error: no such folder: {missing[0]}", file=sys.stderr)
-        sys.exit(2)
+    refuse_missing(prog, args.paths)
     started = time.perf_counter()
     try:
         table, notes = study(args.paths, args.draws)

@@ -22,13 +22,13 @@ with before this study, :data:`BASELINE`) is the one a faster default may take: 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.core.dmp import DMP
 from mcexp.core.params import MIN_TIMECONST_STEPS, TASKS, SceneParams
 from mcexp.core.uncertainty import PoseUncertainty
@@ -48,6 +48,8 @@ STEPS = (0.001, 0.002, 0.0025, 0.01 / 3, 0.005)
 """The candidate steps (s): those that divide the policy's 10 ms."""
 BASELINE = 0.002
 """The step the candidates are judged against: the default before this study."""
+
+PROG = "mcexp fidelity"
 
 
 def contact_timeconst(step: float) -> float:
@@ -163,22 +165,19 @@ def choose(table: pd.DataFrame) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="mcexp fidelity", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("paths", nargs="*", help="sweep folders whose policies to compare")
     parser.add_argument("--random", type=int, default=6, help="random DMPs on pih")
     parser.add_argument("--trials", type=int, default=20, help="paired trials per policy")
     parser.add_argument("--out", default=None, help="write fidelity.csv and summary.csv here")
     args = parser.parse_args(argv)
-    check_out("mcexp.studies.fidelity", args.out)
-    missing = [p for p in args.paths if not Path(p).exists()]
-    if missing or args.trials < 1 or args.random < 0:
-        what = f"no such folder: {missing[0]}" if missing else "--trials >= 1, --random >= 0"
-        print(f"mcexp.studies.fidelity: error: {what}", file=sys.stderr)
-        sys.exit(2)
+    check_out(PROG, args.out)
+    refuse_missing(PROG, args.paths)
+    if args.trials < 1 or args.random < 0:
+        refuse(PROG, f"--trials {args.trials} --random {args.random}: --trials >= 1, --random >= 0")
     pols = policies(args.paths, args.random)
     if not pols:
-        print("mcexp.studies.fidelity: error: no policies (no jobs, --random 0)", file=sys.stderr)
-        sys.exit(2)
+        refuse(PROG, "no policies (no jobs, --random 0)")
     rows = compare(pols, args.trials)
     table = summary(rows)
     print(f"{len(pols)} policies x {args.trials} trials, reference {REFERENCE * 1e3:g} ms")

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import pose_uncertainty, scene_params
@@ -67,6 +68,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--span", type=float, default=3.0, help="half width in sigmas")
     args = parser.parse_args(argv)
     check_out("mcexp maps", args.out)
+    refuse_missing("mcexp maps", args.paths, "a sweep or job folder")
     if args.grid < 2 or args.span <= 0:
         parser.error("--grid must be >= 2 and --span > 0")
     jobs = find_jobs(args.paths)

@@ -66,6 +66,7 @@ from mcexp.analysis.plots.terminal import (
     decomposition,
     outcome_class,
 )
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.analysis.stats import ALPHA, mcnemar
 from mcexp.core.costs import CostParams
 from mcexp.core.spiral import SetPoints, SpiralRule, spiral_for, spiral_setpoints
@@ -528,9 +529,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{prog}: error: {what}", file=sys.stderr)
         sys.exit(2)
 
-    missing = [p for p in args.paths if not Path(p).is_dir()]
-    if missing:
-        refuse(f"no such folder: {missing[0]}")
+    refuse_missing(prog, args.paths)
     if args.trials < 1:
         refuse(f"--trials {args.trials}: at least 1")
     started = time.perf_counter()

@@ -27,7 +27,6 @@ Writes into ``--out`` (default ``results/transfer``):
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.core.world import WorldRanges, apply_bias, extremes, physics_at
 from mcexp.experiment import checkpoint
 from mcexp.experiment.config import (
@@ -80,6 +80,8 @@ file, though named like a job's proxy trials, whose columns it repeats."""
 GAP_STREAM = 2
 """The one-at-a-time set-point noise draws from ``default_rng([eval.seed, seed,
 GAP_STREAM])``."""
+
+PROG = "mcexp transfer"
 
 
 def proxy_ranges(overrides: dict | None = None) -> dict:
@@ -270,7 +272,7 @@ def _parse_set(items: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="mcexp transfer", description=__doc__.split("\n")[2])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[2])
     parser.add_argument("paths", nargs="+", help="sweep or job folders written by python -m mcexp")
     parser.add_argument("--out", default="results/transfer", help="output folder")
     parser.add_argument("--gaps", action="store_true", help="one range at a time, at its ends")
@@ -278,23 +280,17 @@ def main(argv: list[str] | None = None) -> None:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="change a proxy range"
     )
     args = parser.parse_args(argv)
-    check_out("mcexp.studies.transfer", args.out)
+    check_out(PROG, args.out)
     try:
         world = proxy_ranges(_parse_set(args.set))
     except ConfigError as err:
-        print(f"mcexp.studies.transfer: error: {err}", file=sys.stderr)
-        sys.exit(2)
-    missing = [p for p in args.paths if not Path(p).exists()]
-    if missing:
-        print(f"mcexp.studies.transfer: error: no such folder: {missing[0]}", file=sys.stderr)
-        sys.exit(2)
+        refuse(PROG, str(err))
+    refuse_missing(PROG, args.paths, "a sweep or job folder")
     if not find_jobs(args.paths):
-        print(
-            f"mcexp.studies.transfer: error: no finished job folder (with metrics.json) under "
-            f"{', '.join(args.paths)}",
-            file=sys.stderr,
+        refuse(
+            PROG,
+            f"no finished job folder (with metrics.json) under {', '.join(args.paths)}",
         )
-        sys.exit(2)
     summary = transfer(args.paths, args.out, world=world, with_gaps=args.gaps)
     print(
         f"{summary['jobs']} jobs tested in the proxy world in {summary['wall_s']:.0f} s "

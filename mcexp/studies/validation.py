@@ -38,6 +38,7 @@ import pandas as pd
 from mcexp.analysis import plots
 from mcexp.analysis.baselines import PAPER_COST, method_label, steps_per_rollout
 from mcexp.analysis.plots.baselines import validation_curves
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.experiment.config import criteria, pose_uncertainty
 from mcexp.experiment.evaluate import validation_poses
 from mcexp.experiment.jobfolder import (
@@ -185,10 +186,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=None, help="write validation.csv and the figure")
     args = parser.parse_args(argv)
     check_out(prog, args.out)
-    missing = [p for p in args.paths if not Path(p).is_dir()]
-    if missing:
-        print(f"{prog}: error: no such folder: {missing[0]}", file=sys.stderr)
-        sys.exit(2)
+    refuse_missing(prog, args.paths)
     started = time.perf_counter()
     try:
         curves, notes = study(args.paths, args.method)

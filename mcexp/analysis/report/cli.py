@@ -11,6 +11,7 @@ import shlex
 import sys
 
 from mcexp.analysis import plots
+from mcexp.analysis.refusal import refuse_missing
 from mcexp.analysis.report.build import report
 from mcexp.experiment.jobfolder import check_out
 from mcexp.experiment.provenance import made_by
@@ -53,6 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = p.parse_args(argv)
     check_out("mcexp report", args.out)
+    refuse_missing("mcexp report", args.paths, "a sweep or job folder")
     try:  # every figure names this command, the commit and the machine
         with plots.stamping(made_by(shlex.join(["mcexp", "report", *argv]))):
             written = report(
