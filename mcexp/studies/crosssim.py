@@ -56,7 +56,7 @@ from mcexp.analysis import plots
 from mcexp.analysis.baselines import method_label
 from mcexp.analysis.plots.drake import agreement_figure, capture_figure, capture_law_figure
 from mcexp.analysis.predictions import deviance
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.analysis.stats import mcnemar
 from mcexp.core.paper import TABLE1
 from mcexp.core.uncertainty import PoseUncertainty, entrance_lateral_std
@@ -447,24 +447,21 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _refuse(what: str) -> None:
-    print(f"{PROG}: error: {what}", file=sys.stderr)
-    sys.exit(2)
-
-
 def _checked(args: argparse.Namespace) -> int:
     """The calibration poses per row, once the arguments and the extra are checked (a
     refusal exits with status 2 and one line)."""
     try:
         _pydrake()
     except DrakeMissing as err:
-        _refuse(str(err))
+        refuse(PROG, str(err))
     refuse_missing(PROG, args.paths)
     if args.grid == 1 or args.grid < 0 or (args.grid and args.tilts < 1):
-        _refuse(f"--grid {args.grid} --tilts {args.tilts}: a grid needs >= 2 offsets, >= 1 tilt")
+        refuse(
+            PROG, f"--grid {args.grid} --tilts {args.tilts}: a grid needs >= 2 offsets, >= 1 tilt"
+        )
     trials = load_grid().trials if args.trials is None else args.trials
     if trials < 0 or args.workers < 1:
-        _refuse(f"--trials {trials} --workers {args.workers}: trials >= 0, workers >= 1")
+        refuse(PROG, f"--trials {trials} --workers {args.workers}: trials >= 0, workers >= 1")
     return trials
 
 
@@ -497,7 +494,7 @@ def _replay_part(paths, workers: int, out: Path, summary: dict):
     for note in notes:
         print(note)
     if table.empty:
-        _refuse(f"no set-point job to replay under {', '.join(paths)}")
+        refuse(PROG, f"no set-point job to replay under {', '.join(paths)}")
     agree = agreement(table)
     summary["wall_s"]["replay"] = time.perf_counter() - t0
     summary["replayed_trials"] = len(table)

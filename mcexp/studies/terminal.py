@@ -66,7 +66,7 @@ from mcexp.analysis.plots.terminal import (
     decomposition,
     outcome_class,
 )
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.analysis.stats import ALPHA, mcnemar
 from mcexp.core.costs import CostParams
 from mcexp.core.spiral import SetPoints, SpiralRule, spiral_for, spiral_setpoints
@@ -525,20 +525,16 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     check_out(prog, args.out)
 
-    def refuse(what: str) -> None:
-        print(f"{prog}: error: {what}", file=sys.stderr)
-        sys.exit(2)
-
     refuse_missing(prog, args.paths)
     if args.trials < 1:
-        refuse(f"--trials {args.trials}: at least 1")
+        refuse(prog, f"--trials {args.trials}: at least 1")
     started = time.perf_counter()
     try:
         table, rules, basins, notes = study(args.paths, args.trials)
     except ValueError as err:
-        refuse(str(err))
+        refuse(prog, str(err))
     if table.empty:
-        refuse(f"no robust job under {', '.join(args.paths)}")
+        refuse(prog, f"no robust job under {', '.join(args.paths)}")
     for note in notes:
         print(note)
     print(rule_view(rules).to_string(index=False))
