@@ -26,14 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from mcexp.analysis import feedback
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.analysis.stats import ALPHA, pooled_discordant
 from mcexp.core import paper
 from mcexp.experiment.jobfolder import (
@@ -487,14 +486,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         table, jobs, notes = baselines(args.results)
     except ValueError as err:  # PairingError among them
-        print(f"{prog}: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, str(err))
     if jobs.empty:
-        print(
-            f"{prog}: error: no finished job on a Table I row under {', '.join(args.results)}",
-            file=sys.stderr,
-        )
-        sys.exit(2)
+        refuse(prog, f"no finished job on a Table I row under {', '.join(args.results)}")
     text = markdown(table, notes)
     print(text)
     if args.out:

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 import pandas as pd
 
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.analysis.report.collect import collect
 from mcexp.analysis.stats import mcnemar, paired_discordant
 from mcexp.experiment.jobfolder import check_out, read_trials, write_csv
@@ -122,11 +121,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         per_job, unpaired = compare([args.a], [args.b])
     except ValueError as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, str(err))
     if per_job.empty:
-        print(f"{prog}: error: no job of A has a partner in B (paired on {KEY})", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, f"no job of A has a partner in B (paired on {KEY})")
     table = summary(per_job)
     print(f"A = {args.a}, B = {args.b}: {len(per_job)} paired jobs")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))

@@ -50,7 +50,7 @@ import pandas as pd
 from mcexp.analysis import plots
 from mcexp.analysis.baselines import method_label
 from mcexp.analysis.plots.baselines import exploration_figure
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.core import costs
 from mcexp.experiment.config import ConfigError, criteria, pose_uncertainty, scene_params
 from mcexp.experiment.evaluate import trial_rows, validation_poses
@@ -289,18 +289,15 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     check_out(prog, args.out)
     if args.draws < 1:
-        print(f"{prog}: error: --draws {args.draws}: must be at least 1", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, f"--draws {args.draws}: must be at least 1")
     refuse_missing(prog, args.paths)
     started = time.perf_counter()
     try:
         table, notes = study(args.paths, args.draws)
     except ValueError as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, str(err))
     if table.empty:
-        print(f"{prog}: error: no ppo job under {args.paths}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, f"no ppo job under {args.paths}")
     for note in notes:
         print(note)
     rows = summary(table)

@@ -38,7 +38,7 @@ import pandas as pd
 from mcexp.analysis import plots
 from mcexp.analysis.baselines import PAPER_COST, method_label, steps_per_rollout
 from mcexp.analysis.plots.baselines import validation_curves
-from mcexp.analysis.refusal import refuse_missing
+from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.experiment.config import criteria, pose_uncertainty
 from mcexp.experiment.evaluate import validation_poses
 from mcexp.experiment.jobfolder import (
@@ -191,11 +191,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         curves, notes = study(args.paths, args.method)
     except ValueError as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, str(err))
     if curves.empty:
-        print(f"{prog}: error: no job with a learning curve under {args.paths}", file=sys.stderr)
-        sys.exit(2)
+        refuse(prog, f"no job with a learning curve under {args.paths}")
     for note in notes:
         print(note)
     last = curves.groupby("job", sort=False).tail(1)
