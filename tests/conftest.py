@@ -67,15 +67,6 @@ NO_MUJOCO = "import sys; sys.modules['mujoco'] = None; sys.modules['dm_control']
 """Python that makes MuJoCo and dm_control unimportable in a fresh interpreter."""
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _sb3_logs(tmp_path_factory):
-    """stable-baselines3's logger folder inside the session's temporary folder: without
-    ``SB3_LOGDIR`` every PPO training makes an empty ``SB3-<time>`` folder in the system's
-    temporary folder (the processes the tests start inherit it)."""
-    with mock.patch.dict(os.environ, {"SB3_LOGDIR": str(_session_base(tmp_path_factory) / "sb3")}):
-        yield
-
-
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

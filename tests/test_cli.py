@@ -114,7 +114,7 @@ def test_the_sensitivity_probe_refuses_an_unwritable_out(blocked, capsys):
 )
 def test_replay_refuses_bad_arguments_before_simulating(job, args, message, capsys):
     line = refused(capsys, "mcexp.experiment.replay", [str(job), *args])
-    assert line == f"mcexp.experiment.replay: error: {message}"
+    assert line == f"mcexp replay: error: {message}"
 
 
 def test_replay_refuses_a_folder_that_is_not_a_job(tmp_path, capsys):

@@ -73,9 +73,17 @@ def test_exploring_adds_the_policys_own_noise_then_clips_to_the_action_space():
     arrays = hand_made_policy(np.random.default_rng(2))
     policy = SavedPolicy(arrays)
     obs = np.random.default_rng(3).standard_normal((5, 16))
-    mean = exploration._mean_action(policy)
-    # the mean before its clip is the saved policy's action where that is inside [-1, 1]
-    np.testing.assert_allclose(np.clip(mean(obs), -1, 1), policy(obs), rtol=1e-6)
+    mean = policy.mean_action
+    # the mean before its clip, by hand: the network's tanh layers and its action head
+    prefix = "policy/mlp_extractor.policy_net."
+    x = obs  # the hand-made normaliser is the identity (mean 0, variance 1, no clip reached)
+    for i in (0, 2):
+        x = np.tanh(x @ arrays[f"{prefix}{i}.weight"].T.astype(float))
+    by_hand = x @ arrays["policy/action_net.weight"].T.astype(float)
+    np.testing.assert_allclose(mean(obs), by_hand, rtol=1e-4, atol=1e-6)
+    assert (np.abs(by_hand) > 1).any()  # where the clip would act, the mean is not clipped
+    # the saved policy's action is that mean clipped to the action space
+    np.testing.assert_allclose(policy(obs), np.clip(by_hand, -1, 1), rtol=1e-4, atol=1e-6)
     silent = exploring_policy(mean, np.full(4, -np.inf), np.random.default_rng(4))
     np.testing.assert_allclose(silent(obs), policy(obs), rtol=1e-6)
     # the noise: exp(log_std) per dimension, about an interior mean

@@ -10,12 +10,13 @@ import pytest
 
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.experiment import rl
-from mcexp.experiment.config import compose_config, policy_dmp, pose_uncertainty
+from mcexp.experiment.config import compose_config, criteria, policy_dmp, pose_uncertainty
 from mcexp.experiment.env import InsertionEnv
 from mcexp.experiment.evaluate import evaluate_trials, proxy_trials, trial_poses
 from mcexp.experiment.job import run_job
 from mcexp.experiment.jobfolder import read_curve, read_metrics, read_rl_policy, read_trials
 from mcexp.experiment.objective import Objective
+from mcexp.sim.success import judge
 
 # Not imported here: stable-baselines3 is imported the way the job imports it (rl._sb3).
 pytestmark = pytest.mark.skipif(
@@ -300,3 +301,44 @@ def test_bench_ppo_times_both_trainings_per_physics_step(capsys):
     assert 0 < result["ppo_train_share"] < 1
     out = capsys.readouterr().out.splitlines()
     assert out[-1].startswith("{") and f"f/g = {result['ppo_over_dmp']:.2f}" in out[-2]
+
+
+def test_a_job_judges_its_trials_by_the_configs_success_criteria(tiny_job):
+    """``eval``'s thresholds reach PPO's test trials and their straight insertion as they
+    reach a DMP job's: with a tilt tolerance too tight for any peg, every trial that the
+    default criteria pass fails, the policy's as ``misaligned``, by :func:`judge` on the same
+    episodes."""
+    cfg, out, _ = tiny_job
+    strict = compose_config([*TINY, "eval.angle_tol_deg=0.001"])
+    policy = rl.SavedPolicy(read_rl_policy(out))
+    judged = {}
+    for name, c in {"default": cfg, "strict": strict}.items():
+        env = rl._make_env(c)
+        rows, _ = rl._tested(c, env, policy)
+        poses = trial_poses([c.eval.seed, c.seed], pose_uncertainty(c), env.scene.params, 3)
+        episodes = rl.run_episodes(env, policy, poses)
+        outcome = judge(episodes.trajectories, env.scene.params, criteria(c))
+        assert [row["success"] for row in rows] == list(outcome.success)
+        dmp = policy_dmp(c)
+        goal = env.scene.insertion_goal().ravel()
+        straight = evaluate_trials(
+            Objective(env.sim, dmp, poses, goal), np.zeros(dmp.shape), criteria(c)
+        )[0]
+        assert [row["straight_success"] for row in rows] == [s["success"] for s in straight]
+        judged[name] = rows
+        env.close()
+    # the check has something to catch: the default criteria pass some straight insertion
+    assert any(row["straight_success"] for row in judged["default"])
+    assert not any(row["straight_success"] or row["success"] for row in judged["strict"])
+    passed = [i for i, row in enumerate(judged["default"]) if row["success"]]
+    assert all(judged["strict"][i]["reason"] == "misaligned" for i in passed)
+
+
+def test_training_leaves_no_logging_folder(monkeypatch, tmp_path):
+    """stable-baselines3 makes a folder for its logs at each learn() unless the model has a
+    logger of its own: a job's learner has one that writes nothing."""
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path / "sb3"))
+    model, _ = rl.ppo_model(compose_config(TINY))
+    model.learn(total_timesteps=100)
+    assert model.num_timesteps >= 100
+    assert not (tmp_path / "sb3").exists()

@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
     missing = missing_results(job)
 
     def refuse(what: str) -> None:
-        print(f"mcexp.experiment.replay: error: {what}", file=sys.stderr)
+        print(f"mcexp replay: error: {what}", file=sys.stderr)
         sys.exit(2)
 
     if missing:

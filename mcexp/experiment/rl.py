@@ -298,6 +298,12 @@ def ppo_model(cfg: DictConfig, stepper: Stepper | None = None):
         device="cpu",
         verbose=0,
     )
+    # A logger that writes nothing: without one, every learn() call has stable-baselines3
+    # configure its own, which makes an empty SB3-<time> folder in the system's temporary
+    # folder (SB3_LOGDIR where set) per job.  What it records never reaches the training.
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(None, []))
     return model, normalizer
 
 
@@ -320,7 +326,9 @@ def _train(cfg: DictConfig, stepper: Stepper | None = None):
         normalizer.training = False
         validation = run_episodes(env, _acting(model, normalizer), poses, stepper=stepper)
         normalizer.training = True
-        judged = trial_rows(validation.trajectories, validation.cost, poses, env.scene)
+        judged = trial_rows(
+            validation.trajectories, validation.cost, poses, env.scene, env.criteria
+        )
         recent = counter.costs[-100:]
         curve.append(
             {
@@ -346,17 +354,21 @@ def _tested(
     params = env.scene.params
     poses = trial_poses([cfg.eval.seed, cfg.seed], pose_uncertainty(cfg), params, cfg.eval.trials)
     episodes = run_episodes(env, act, poses, stepper=stepper)
-    rows = trial_rows(episodes.trajectories, episodes.cost, poses, env.scene)
+    rows = trial_rows(episodes.trajectories, episodes.cost, poses, env.scene, env.criteria)
     goal = env.scene.insertion_goal().ravel()
     dmp = policy_dmp(cfg)
-    straight = evaluate_trials(Objective(env.sim, dmp, poses, goal), np.zeros(dmp.shape))[0]
+    straight = evaluate_trials(
+        Objective(env.sim, dmp, poses, goal), np.zeros(dmp.shape), env.criteria
+    )[0]
     for row, s in zip(rows, straight, strict=True):
         row["straight_success"] = s["success"]
     if not env.proxy:
         return rows, None
     proxy_poses, physics, _ = proxy_trials(cfg, params, params.timestep)
     episodes = run_episodes(env, act, proxy_poses, physics, stepper=stepper)
-    proxy_rows = trial_rows(episodes.trajectories, episodes.cost, proxy_poses, env.scene)
+    proxy_rows = trial_rows(
+        episodes.trajectories, episodes.cost, proxy_poses, env.scene, env.criteria
+    )
     columns = physics.as_columns()
     for i, row in enumerate(proxy_rows):
         row.update({k: v[i].item() for k, v in columns.items()})
@@ -440,13 +452,22 @@ class SavedPolicy:
         self.layers = [(arrays[f"{prefix}{i}.weight"], arrays[f"{prefix}{i}.bias"]) for i in index]
         self.head = (arrays["policy/action_net.weight"], arrays["policy/action_net.bias"])
 
-    def __call__(self, obs) -> np.ndarray:
+    def normalised(self, obs) -> np.ndarray:
+        """The observations as the network reads them: normalised, clipped, in float32."""
         obs = np.asarray(obs, dtype=float)
         x = np.clip((obs - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip)
-        x = x.astype(np.float32)  # the network's own precision
+        return x.astype(np.float32)  # the network's own precision
+
+    def mean_action(self, obs) -> np.ndarray:
+        """The action head's mean before the clip to the action space (where
+        stable-baselines3 adds an exploring policy's noise)."""
+        x = self.normalised(obs)
         for w, b in self.layers:
             x = np.tanh(x @ w.T + b)
-        return np.clip(x @ self.head[0].T + self.head[1], -1.0, 1.0)
+        return x @ self.head[0].T + self.head[1]
+
+    def __call__(self, obs) -> np.ndarray:
+        return np.clip(self.mean_action(obs), -1.0, 1.0)
 
 
 def run_rl_job(cfg: DictConfig, out: str | Path, digest: str, *, parallel_jobs: int = 1) -> Metrics:

@@ -98,26 +98,6 @@ def exploring_policy(policy, log_std: np.ndarray, rng: np.random.Generator):
     return act
 
 
-def _normalised(policy, obs) -> np.ndarray:
-    """The observations as the network reads them (``VecNormalize``'s clip), in float32."""
-    obs = np.asarray(obs, dtype=float)
-    x = (obs - policy.mean) / np.sqrt(policy.var + policy.eps)
-    return np.clip(x, -policy.clip, policy.clip).astype(np.float32)
-
-
-def _mean_action(policy):
-    """The saved policy's mean action before its clip (NumPy), so that noise is added where
-    stable-baselines3 adds it (the clip is applied once, after the noise)."""
-
-    def act(obs):
-        x = _normalised(policy, obs)
-        for w, b in policy.layers:
-            x = np.tanh(x @ w.T + b)
-        return x @ policy.head[0].T + policy.head[1]
-
-    return act
-
-
 def _torch_mean_action(policy, arrays: dict, env, cfg):
     """The mean action before its clip computed by stable-baselines3's own network (the
     saved weights loaded into PPO's policy, one PyTorch thread as in training), or None
@@ -144,7 +124,7 @@ def _torch_mean_action(policy, arrays: dict, env, cfg):
 
     def act(obs):
         with torch.no_grad():
-            x = torch.as_tensor(_normalised(policy, obs))
+            x = torch.as_tensor(policy.normalised(obs))
             return model.policy.get_distribution(x).mode().numpy().astype(float)
 
     return act
@@ -178,7 +158,7 @@ def policy_episodes(
     log_std = np.asarray(arrays["policy/log_std"], dtype=float)
     mean = _torch_mean_action(policy, arrays, env, cfg) if on_torch else None
     network = "numpy" if mean is None else "pytorch"
-    mean = _mean_action(policy) if mean is None else mean
+    mean = policy.mean_action if mean is None else mean
     tables = []
     for mode in MODES:
         repeat = 1 if mode == "mean" else draws
