@@ -381,14 +381,15 @@ stages:
     outs:
       - results/mmpih_rl_paper:
           cache: false
-  # PPO at ten times the DMP's budget (rl.budget=10): two jobs so far, pih 0.128 seeds 0 and 1,
-  # about 2 h each alone on a 2-core VM (seed 0 on an AVX2 processor, seed 1 on an AVX-512 one:
-  # PyTorch is not pinned). The baselines want every Table I row with 3 seeds (about 63 h
-  # here); widening this sweep's rows and seeds reruns only the jobs not yet finished.
+  # PPO at ten times the DMP's budget (rl.budget=10): two rows so far, pih 0.128 and 0.256 with
+  # seeds 0, 1 and 2, about 2 h each alone on a 2-core VM (pih 0.128's seed 1 on an AVX-512
+  # processor, the other five on the AMD EPYC one that made the 1x jobs: PyTorch is not pinned).
+  # The baselines want every Table I row with 3 seeds (15 jobs, about 30 h here); widening this
+  # sweep's rows and seeds reruns only the jobs not yet finished.
   pih_rl_x10:
     cmd: >-
       python -m mcexp +task=pih method=ppo study=baselines rl.budget=10 -m
-      task.chamfer_ratio=0.128 seed=0,1,2 hydra.sweep.dir=results/pih_rl_x10
+      task.chamfer_ratio=0.128,0.256 seed=0,1,2 hydra.sweep.dir=results/pih_rl_x10
     deps:
       - mcexp/__init__.py
       - mcexp/__main__.py

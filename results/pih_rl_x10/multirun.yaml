@@ -133,12 +133,12 @@ hydra:
     - method=ppo
     - study=baselines
     - rl.budget=10
-    - task.chamfer_ratio=0.128
+    - task.chamfer_ratio=0.128,0.256
     - seed=0,1,2
   job:
     name: app
     chdir: false
-    override_dirname: method=ppo,rl.budget=10,seed=0,1,2,study=baselines,task.chamfer_ratio=0.128
+    override_dirname: method=ppo,rl.budget=10,seed=0,1,2,study=baselines,task.chamfer_ratio=0.128,0.256
     id: ???
     num: ???
     config_name: config
@@ -201,7 +201,7 @@ task:
   pad_mass: 0.05
   mu: 0.6
   mu_hole: 0.5
-  chamfer_ratio: 0.128
+  chamfer_ratio: 0.385
   clearance: 0.001
   insertion_depth: 0.02
   wall_width: 0.06
