@@ -413,6 +413,28 @@ def test_the_pivot_is_one_row_per_table1_row_with_each_methods_count_and_mark(re
     assert wide.iloc[0]["paper (base, robust)"].count(",") == 1
 
 
+def test_the_pivot_names_a_cells_seeds_where_they_differ_from_the_robust_dmps(results):
+    from mcexp.analysis.baselines import pivot
+
+    table, _, _ = baselines([results / "pih", results / "pih_baselines", results / "pih_rl"])
+    robust = int(table.loc[table["method"] == "robust", "seeds"].iloc[0])
+    others = table.index[table["method"] != "robust"]
+    assert robust > 1 and len(others) >= 2
+    fewer = table.copy()
+    fewer.loc[others[0], "seeds"] = 1
+    fewer.loc[others[1], "seeds"] = 2 if robust != 2 else 3
+    wide = pivot(fewer).set_index("row")
+
+    def cell(i):
+        r = fewer.loc[i]
+        return wide.loc[f"{r['task']} {r['chamfer_ratio']:g}", r["method"]]
+
+    n = int(fewer.loc[others[1], "seeds"])
+    assert cell(others[0]).endswith(" (1 seed)")
+    assert cell(others[1]).endswith(f" ({n} seeds)")
+    assert "seed" not in "".join(pivot(table)["robust"])
+
+
 def test_ppo_trained_in_the_proxy_world_is_its_own_row_paired_with_the_robust_dmp(
     source, results, tmp_path
 ):

@@ -379,7 +379,8 @@ def pivot(table: pd.DataFrame) -> pd.DataFrame:
             ref = (task, ratio, REFERENCE)
             seeds = by.loc[ref, "seeds"] if ref in by.index else r["seeds"]
             mark = MARKS.get(r["verdict"], "")
-            extra = "" if r["seeds"] == seeds else f" ({r['seeds']} seeds)"
+            n = int(r["seeds"])
+            extra = "" if n == seeds else f" ({n} seed{'' if n == 1 else 's'})"
             column.append(f"{r['success']}/{r['trials']} {mark}".rstrip() + extra)
         cells[method] = column
 
