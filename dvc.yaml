@@ -389,7 +389,7 @@ stages:
   pih_rl_x10:
     cmd: >-
       python -m mcexp +task=pih method=ppo study=baselines rl.budget=10 -m
-      task.chamfer_ratio=0.128,0.256 seed=0,1,2 hydra.sweep.dir=results/pih_rl_x10
+      task.chamfer_ratio=0.128,0.256,0.385 seed=0,1,2 hydra.sweep.dir=results/pih_rl_x10
     deps:
       - mcexp/__init__.py
       - mcexp/__main__.py

@@ -40,7 +40,7 @@ SWEEPS = {
     "mmpih_rl_proxy": 6,
     "pih_rl_paper": 9,
     "mmpih_rl_paper": 6,
-    "pih_rl_x10": 6,
+    "pih_rl_x10": 9,
 }
 
 
