@@ -132,12 +132,13 @@ def mcexp_app(argv: list[str]) -> str:
     return text.getvalue()
 
 
-def mcexp_sweep(argv: list[str]) -> list[Path]:
+def mcexp_sweep(argv: list[str], seeds: int | None = None) -> list[Path]:
     """The job folders of the sweep ``python -m mcexp ARGV`` (with ``-m``), each job composed
     once and run here by :func:`~mcexp.experiment.job.run_job`: Hydra's basic sweeper's jobs
     (the task's declared sweep crossed with the command line's), each into the folder the
     app gives it, without the app's own files (``.hydra/``, ``app.log``, ``summary.csv``).
-    A third of :func:`mcexp_app`'s config compositions (test_app checks the two agree)."""
+    A third of :func:`mcexp_app`'s config compositions (test_app checks the two agree).
+    ``seeds``: run only the first ``seeds`` training seeds of the sweep's ``seed`` list."""
     from hydra import compose, initialize_config_dir
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -162,6 +163,10 @@ def mcexp_sweep(argv: list[str]) -> list[Path]:
         cfg = compose("config", overrides=[*first, *hydra_args], return_hydra_config=True)
         declared = [f"{k}={v}" for k, v in (cfg.hydra.sweeper.params or {}).items()]
         overrides = parser.parse_overrides([*declared, *(o.input_line for o in task)])
+        swept = [o for o in overrides if o.get_key_element() == "seed"]
+        if seeds is not None and swept and swept[-1].is_sweep_override():
+            first_seeds = list(swept[-1].sweep_string_iterator())[:seeds]
+            overrides += parser.parse_overrides([f"seed={','.join(first_seeds)}"])
         (jobs,) = BasicSweeper.split_arguments(overrides, None)
         for job in jobs:
             cfg = compose("config", overrides=[*job, *hydra_args], return_hydra_config=True)
@@ -235,6 +240,12 @@ SMALL = {
 """The tiny size of each study command of a stage (its sweeps take :data:`TINY`)."""
 
 
+TINY_SEEDS = 2
+"""The training seeds of each tiny sweep (the first two of a stage's three): enough for every
+per-seed spread and paired test the report and the book draw, a third fewer jobs to train,
+plot and read than the stage's."""
+
+
 TINY_RL = [
     "rl.episodes=1",
     "rl.n_envs=2",
@@ -259,11 +270,12 @@ def _tiny_sweep(words: list[str]) -> list[str]:
 
 def run_stage(stage: str, root: Path) -> None:
     """A dvc stage at a tiny size in this process: its sweeps through :func:`mcexp_sweep`
-    with :data:`TINY` (and a PPO sweep one job with :data:`TINY_RL`), its study commands
+    with :data:`TINY` on :data:`TINY_SEEDS` seeds (and a PPO sweep one job with
+    :data:`TINY_RL`), its study commands
     through :func:`mcexp_command` with :data:`SMALL`."""
     for words in stage_commands(stage, root):
         if words[:3] == ["python", "-m", "mcexp"]:
-            mcexp_sweep(_tiny_sweep(words[3:]))
+            mcexp_sweep(_tiny_sweep(words[3:]), seeds=TINY_SEEDS)
         else:
             assert words[0] == "mcexp", words
             if not HAS_RL:  # the PPO sweeps were not run: read without them
@@ -338,10 +350,16 @@ def tiny_results(tmp_path_factory):
     return root / "results"
 
 
+def report_once(tmp_path_factory, results: Path) -> None:
+    """:func:`build_report` of ``results`` once per test session (:func:`once_per_session`)."""
+    once_per_session(tmp_path_factory, "report", lambda: build_report(results))
+
+
 @pytest.fixture(scope="session")
 def tiny_report(tiny_results, tmp_path_factory):
-    """``results/report`` of :func:`build_report`, built once per test session."""
-    once_per_session(tmp_path_factory, "report", lambda: build_report(tiny_results))
+    """``results/report`` of :func:`build_report`, built once per test session (beside the
+    book, where the book is built too: test_book)."""
+    report_once(tmp_path_factory, tiny_results)
     return tiny_results / "report"
 
 

@@ -1,14 +1,17 @@
 """The Jupyter Book: a warning-free offline build on the tiny results, checked in Chromium;
 the notebooks' stand-ins for absent results."""
 
+import contextlib
 import os
 import re
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
+from conftest import report_once
 
 ROOT = Path(__file__).resolve().parents[1]
 JB = Path(sys.executable).parent / "jupyter-book"
@@ -42,10 +45,28 @@ needs_jupyter_book = pytest.mark.skipif(
 )
 
 
+def _report_beside(request, tmp_path_factory, results: Path) -> threading.Thread | None:
+    """Where this session also tests the report of the tiny results, build it now, beside the
+    book (each a process of its own, a core each), rather than after: a worker that asks for
+    it later finds it built instead of waiting the report's minute.  A failure is kept for
+    the tests that ask (:func:`conftest.once_per_session`)."""
+    if not any("tiny_report" in getattr(i, "fixturenames", ()) for i in request.session.items):
+        return None
+
+    def build() -> None:
+        with contextlib.suppress(BaseException):
+            report_once(tmp_path_factory, results)
+
+    thread = threading.Thread(target=build, name="tiny report", daemon=True)
+    thread.start()
+    return thread
+
+
 @pytest.fixture(scope="module")
-def built(tiny_results, tmp_path_factory):
+def built(request, tiny_results, tmp_path_factory):
     """The book built on the tiny results, which hold every stage the notebooks read (each
     page reads results, none runs a stand-in: those are checked on their own below)."""
+    report = _report_beside(request, tmp_path_factory, tiny_results)
     out = tmp_path_factory.mktemp("book")
     subprocess.run(
         ["make", "-s", "book/_static/mathjax/tex-chtml.js"], cwd=ROOT, check=True, timeout=300
@@ -71,6 +92,8 @@ def built(tiny_results, tmp_path_factory):
         timeout=1500,
         check=False,
     )
+    if report is not None:
+        report.join()
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     return out / "_build" / "html", proc.stdout + proc.stderr
 

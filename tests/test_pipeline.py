@@ -11,6 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from conftest import TINY_SEEDS
 
 from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 from mcexp.analysis.report.targets import table1_targets
@@ -168,6 +169,11 @@ def test_table1_pairs_methods_and_puts_the_paper_beside():
     assert table.loc[0, "robust_lo"] == pytest.approx(wilson(19, 20)[0])
 
 
+def _jobs(results: Path, sweep: str) -> int:
+    """How many jobs of the sweep folder ``results/sweep`` wrote their results."""
+    return len(list((results / sweep).glob("*/metrics.json")))
+
+
 def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
     report = tiny_report
     t1 = pd.read_csv(report / "table1.csv")
@@ -177,7 +183,8 @@ def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
     assert "\\begin{tabular}" in (report / "table1.tex").read_text()
     entrance = pd.read_csv(report / "table1_entrance.csv")
     assert len(entrance) == 5 and (entrance["frame"] == "entrance").all()
-    assert (entrance["robust_n_seeds"] == 1).all() and (t1["robust_n_seeds"] == 3).all()
+    assert (entrance["robust_n_seeds"] == 1).all()
+    assert (t1["robust_n_seeds"] == TINY_SEEDS).all()  # every seed the tiny sweeps ran
     friction = pd.read_csv(report / "friction.csv")
     assert list(friction["policy"]) == ["DMP_0.05", "DMP_0.6"] and friction.shape == (2, 3)
     stability = pd.read_csv(report / "stability.csv")
@@ -194,7 +201,10 @@ def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
     text = (report / "report.md").read_text()
     assert "## Table I" in text and "elapsed (min)" in text
     maps_row = next(line for line in text.splitlines() if line.startswith("| maps |"))
-    assert maps_row.startswith(f"| maps | {SWEEPS['pih'] + SWEEPS['mmpih']} |")
+    # the maps stage read every job of the two Table I sweeps (the tiny ones: two seeds of three)
+    jobs = _jobs(tiny_results, "pih") + _jobs(tiny_results, "mmpih")
+    assert jobs == (SWEEPS["pih"] + SWEEPS["mmpih"]) * TINY_SEEDS // 3
+    assert maps_row.startswith(f"| maps | {jobs} |")
 
 
 def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
@@ -294,9 +304,12 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
     from conftest import RL_SWEEPS
 
     unread = ("_uncalibrated", "_baselines")
-    reported = sum(n for s, n in SWEEPS.items() if s not in RL_SWEEPS and not s.endswith(unread))
+    read = [s for s in SWEEPS if s not in RL_SWEEPS and not s.endswith(unread)]
+    assert all(_jobs(tiny_results, s) for s in read), read
+    reported = sum(_jobs(tiny_results, s) for s in read)
     assert len(list((figs / "curves").glob("*.png"))) == reported
-    assert len(list((tiny_results / "maps").glob("*.csv"))) == SWEEPS["pih"] + SWEEPS["mmpih"]
+    table1_jobs = _jobs(tiny_results, "pih") + _jobs(tiny_results, "mmpih")
+    assert len(list((tiny_results / "maps").glob("*.csv"))) == table1_jobs
 
 
 def test_targets_are_judged_from_the_table():
