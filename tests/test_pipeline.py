@@ -17,7 +17,7 @@ from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 from mcexp.analysis.report.targets import table1_targets
 from mcexp.analysis.stats import wilson
 from mcexp.experiment.app import precheck
-from mcexp.experiment.jobfolder import read_curve, read_trials
+from mcexp.experiment.jobfolder import find_jobs, read_curve, read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
@@ -171,7 +171,7 @@ def test_table1_pairs_methods_and_puts_the_paper_beside():
 
 def _jobs(results: Path, sweep: str) -> int:
     """How many jobs of the sweep folder ``results/sweep`` wrote their results."""
-    return len(list((results / sweep).glob("*/metrics.json")))
+    return len(find_jobs([results / sweep]))
 
 
 def test_tiny_paper_writes_every_table(tiny_results, tiny_report):
