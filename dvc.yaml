@@ -381,11 +381,9 @@ stages:
     outs:
       - results/mmpih_rl_paper:
           cache: false
-  # PPO at ten times the DMP's budget (rl.budget=10): two rows so far, pih 0.128 and 0.256 with
-  # seeds 0, 1 and 2, about 2 h each alone on a 2-core VM (pih 0.128's seed 1 on an AVX-512
-  # processor, the other five on the AMD EPYC one that made the 1x jobs: PyTorch is not pinned).
-  # The baselines want every Table I row with 3 seeds (15 jobs, about 30 h here); widening this
-  # sweep's rows and seeds reruns only the jobs not yet finished.
+  # PPO at ten times the DMP's budget (rl.budget=10): the three pih rows with seeds 0, 1 and 2,
+  # about 2 to 2.5 h a job on a 2-core VM (pih 0.128's seed 1 on an AVX-512 processor, the other
+  # eight on the AMD EPYC one that made the 1x jobs: PyTorch is not pinned); mmpih's below.
   pih_rl_x10:
     cmd: >-
       python -m mcexp +task=pih method=ppo study=baselines rl.budget=10 -m
@@ -399,6 +397,23 @@ stages:
       - conf
     outs:
       - results/pih_rl_x10:
+          cache: false
+  # mmpih at ten times the budget: one row so far, 0.192 with seeds 0, 1 and 2, about 2.5 h a job
+  # two side by side on the AMD EPYC VM. The baselines want both rows; widening this sweep's rows
+  # reruns only the jobs not yet finished.
+  mmpih_rl_x10:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines rl.budget=10 -m
+      task.chamfer_ratio=0.192 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_x10
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_x10:
           cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
@@ -429,7 +444,8 @@ stages:
       mcexp baselines results/pih results/mmpih results/pih_dr results/mmpih_dr results/cmaes
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
       results/pih_rl_proxy results/mmpih_rl_proxy results/pih_paper results/mmpih_paper
-      results/pih_rl_paper results/mmpih_rl_paper results/pih_rl_x10 --out results/baselines
+      results/pih_rl_paper results/mmpih_rl_paper results/pih_rl_x10 results/mmpih_rl_x10
+      --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -452,6 +468,7 @@ stages:
       - results/pih_rl_paper
       - results/mmpih_rl_paper
       - results/pih_rl_x10
+      - results/mmpih_rl_x10
     outs:
       - results/baselines:
           cache: false
@@ -461,8 +478,8 @@ stages:
   validation:
     cmd: >-
       mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
-      results/pih_rl_proxy results/mmpih_rl_proxy results/pih_rl_x10 --method robust
-      --method ppo --out results/validation
+      results/pih_rl_proxy results/mmpih_rl_proxy results/pih_rl_x10 results/mmpih_rl_x10
+      --method robust --method ppo --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -479,6 +496,7 @@ stages:
       - results/pih_rl_proxy
       - results/mmpih_rl_proxy
       - results/pih_rl_x10
+      - results/mmpih_rl_x10
     outs:
       - results/validation:
           cache: false
@@ -486,7 +504,7 @@ stages:
   # (the mean action) on the validation poses: each episode's cost by term (mcexp exploration).
   exploration:
     cmd: >-
-      mcexp exploration results/pih_rl results/mmpih_rl results/pih_rl_x10
+      mcexp exploration results/pih_rl results/mmpih_rl results/pih_rl_x10 results/mmpih_rl_x10
       --out results/exploration
     deps:
       - mcexp/__init__.py
@@ -499,6 +517,7 @@ stages:
       - results/pih_rl
       - results/mmpih_rl
       - results/pih_rl_x10
+      - results/mmpih_rl_x10
     outs:
       - results/exploration:
           cache: false
@@ -660,5 +679,6 @@ stages:
       - results/pih_rl
       - results/mmpih_rl
       - results/pih_rl_x10
+      - results/mmpih_rl_x10
     outs:
       - book/_build/html

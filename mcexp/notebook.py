@@ -323,7 +323,7 @@ def validation() -> pd.DataFrame:
     return pd.read_csv(folder / "validation.csv")
 
 
-EXPLORATION = ("pih_rl", "mmpih_rl", "pih_rl_x10")
+EXPLORATION = ("pih_rl", "mmpih_rl", "pih_rl_x10", "mmpih_rl_x10")
 """The PPO sweeps of the ``exploration`` stage."""
 
 

@@ -53,6 +53,7 @@ EXPERIMENTS = (
     "pih_rl_paper",
     "mmpih_rl_paper",
     "pih_rl_x10",
+    "mmpih_rl_x10",
 )
 RL_SWEEPS = tuple(s for s in EXPERIMENTS if "_rl" in s)
 """The PPO sweeps of :data:`EXPERIMENTS` (``*_rl``, ``*_rl_proxy``, ``*_rl_paper``,

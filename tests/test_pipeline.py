@@ -42,6 +42,7 @@ SWEEPS = {
     "pih_rl_paper": 9,
     "mmpih_rl_paper": 6,
     "pih_rl_x10": 9,
+    "mmpih_rl_x10": 3,
 }
 
 
@@ -232,10 +233,11 @@ def test_the_literal_costs_sweeps_are_rows_of_the_baselines_table(tiny_results):
             assert row["success"] == counted[(row["task"], round(row["chamfer_ratio"], 3))]
 
 
-def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_results):
-    """``pih_rl_x10``'s job trains on ten times the physics steps of ``pih_rl``'s (the same
-    tiny sizes), the baselines table gives it as ``ppo ×10`` with its trials' successes, and
-    the validation stage draws its curve as ``ppo ×10``."""
+@pytest.mark.parametrize("task", ["pih", "mmpih"])
+def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_results, task):
+    """``<task>_rl_x10``'s job trains on ten times the physics steps of ``<task>_rl``'s (the
+    same tiny sizes), the baselines table gives it as ``ppo ×10`` on its task's row with its
+    trials' successes, and the validation stage draws its curve as ``ppo ×10``."""
     from conftest import HAS_RL
 
     if not HAS_RL:
@@ -243,12 +245,13 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
     table = pd.read_csv(tiny_results / "baselines" / "baselines.csv")
     curves = pd.read_csv(tiny_results / "validation" / "validation.csv")
     trained = {}
-    for name in ("pih_rl", "pih_rl_x10"):
+    for name in (f"{task}_rl", f"{task}_rl_x10"):
         (job,) = (j.parent for j in (tiny_results / name).glob("*/metrics.json"))
         trained[name] = read_curve(job)["physics_steps"].iloc[-1]
         config = yaml.safe_load((job / "config.yaml").read_text())
         budget, chamfer = config["rl"]["budget"], config["task"]["chamfer_ratio"]
-        rows = table[table["method"] == f"ppo ×{float(budget):g}"]
+        assert config["task"]["name"] == task, config["task"]
+        rows = table[(table["method"] == f"ppo ×{float(budget):g}") & (table["task"] == task)]
         row = rows[(rows["chamfer_ratio"] - chamfer).abs() < 1e-9]
         assert len(row) == 1, (name, rows)
         assert row["success"].item() == read_trials(job)["success"].sum()
@@ -256,7 +259,7 @@ def test_the_ten_times_sweep_is_the_ppo_x10_row_of_the_baselines_table(tiny_resu
         drawn = curves[curves["job"] == f"{name}/{job.name}"]
         assert set(drawn["curve"]) == {f"ppo ×{float(budget):g}"}, (name, drawn)
         assert list(drawn["validation_success"]) == list(read_curve(job)["validation_success"])
-    assert trained["pih_rl_x10"] == 10 * trained["pih_rl"] > 0
+    assert trained[f"{task}_rl_x10"] == 10 * trained[f"{task}_rl"] > 0
 
 
 def test_the_exploration_stage_replays_every_ppo_job_on_its_validation_poses(tiny_results):
@@ -272,10 +275,10 @@ def test_the_exploration_stage_replays_every_ppo_job_on_its_validation_poses(tin
     episodes = pd.read_csv(tiny_results / "exploration" / "episodes.csv")
     jobs = {
         f"{name}/{j.parent.name}": j.parent
-        for name in ("pih_rl", "mmpih_rl", "pih_rl_x10")
+        for name in ("pih_rl", "mmpih_rl", "pih_rl_x10", "mmpih_rl_x10")
         for j in (tiny_results / name).glob("*/metrics.json")
     }
-    assert set(summary["job"]) == set(jobs) and len(jobs) == 3
+    assert set(summary["job"]) == set(jobs) and len(jobs) == 4
     for key, job in jobs.items():
         mine = episodes[episodes["job"] == key]
         mean, exploring = mine[mine["mode"] == "mean"], mine[mine["mode"] == "exploring"]
