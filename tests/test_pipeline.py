@@ -273,12 +273,15 @@ def test_the_exploration_stage_replays_every_ppo_job_on_its_validation_poses(tin
         pytest.skip("the rl extra is not installed (make install RL=1)")
     summary = pd.read_csv(tiny_results / "exploration" / "summary.csv")
     episodes = pd.read_csv(tiny_results / "exploration" / "episodes.csv")
+    from mcexp.notebook import EXPLORATION
+
     jobs = {
-        f"{name}/{j.parent.name}": j.parent
-        for name in ("pih_rl", "mmpih_rl", "pih_rl_x10", "mmpih_rl_x10")
-        for j in (tiny_results / name).glob("*/metrics.json")
+        f"{name}/{job.name}": job
+        for name in EXPLORATION
+        for job in find_jobs([tiny_results / name])
     }
-    assert set(summary["job"]) == set(jobs) and len(jobs) == 4
+    # the tiny pipeline trains one job a PPO sweep
+    assert set(summary["job"]) == set(jobs) and len(jobs) == len(EXPLORATION) == 4
     for key, job in jobs.items():
         mine = episodes[episodes["job"] == key]
         mean, exploring = mine[mine["mode"] == "mean"], mine[mine["mode"] == "exploring"]
