@@ -398,13 +398,12 @@ stages:
     outs:
       - results/pih_rl_x10:
           cache: false
-  # mmpih at ten times the budget: one row so far, 0.192 with seeds 0, 1 and 2, about 2.5 h a job
-  # two side by side on the AMD EPYC VM. The baselines want both rows; widening this sweep's rows
-  # reruns only the jobs not yet finished.
+  # mmpih at ten times the budget: both rows, 0.128 and 0.192, seeds 0, 1 and 2 each, about 2.5 h
+  # a job two side by side on the AMD EPYC VM (a job already finished is skipped on a rerun).
   mmpih_rl_x10:
     cmd: >-
       python -m mcexp +task=mmpih method=ppo study=baselines rl.budget=10 -m
-      task.chamfer_ratio=0.192 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_x10
+      task.chamfer_ratio=0.128,0.192 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_x10
     deps:
       - mcexp/__init__.py
       - mcexp/__main__.py

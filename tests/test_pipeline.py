@@ -42,7 +42,7 @@ SWEEPS = {
     "pih_rl_paper": 9,
     "mmpih_rl_paper": 6,
     "pih_rl_x10": 9,
-    "mmpih_rl_x10": 3,
+    "mmpih_rl_x10": 6,
 }
 
 
