@@ -133,12 +133,12 @@ hydra:
     - method=ppo
     - study=baselines
     - rl.budget=10
-    - task.chamfer_ratio=0.192
+    - task.chamfer_ratio=0.128,0.192
     - seed=0,1,2
   job:
     name: app
     chdir: false
-    override_dirname: method=ppo,rl.budget=10,seed=0,1,2,study=baselines,task.chamfer_ratio=0.192
+    override_dirname: method=ppo,rl.budget=10,seed=0,1,2,study=baselines,task.chamfer_ratio=0.128,0.192
     id: ???
     num: ???
     config_name: config

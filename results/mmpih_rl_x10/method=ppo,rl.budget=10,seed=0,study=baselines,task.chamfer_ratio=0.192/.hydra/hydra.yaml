@@ -139,8 +139,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=ppo,rl.budget=10,seed=0,study=baselines,task.chamfer_ratio=0.192
-    id: app_0
-    num: 0
+    id: app_3
+    num: 3
     config_name: config
     env_set: {}
     env_copy: []

@@ -139,8 +139,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=ppo,rl.budget=10,seed=1,study=baselines,task.chamfer_ratio=0.192
-    id: app_1
-    num: 1
+    id: app_4
+    num: 4
     config_name: config
     env_set: {}
     env_copy: []

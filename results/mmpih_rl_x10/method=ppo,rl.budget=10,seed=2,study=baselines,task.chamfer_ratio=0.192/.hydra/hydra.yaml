@@ -139,8 +139,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=ppo,rl.budget=10,seed=2,study=baselines,task.chamfer_ratio=0.192
-    id: app_2
-    num: 2
+    id: app_5
+    num: 5
     config_name: config
     env_set: {}
     env_copy: []
