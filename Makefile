@@ -103,7 +103,9 @@ study: $(STAMP)
 
 # The report as a Jupyter Book, from results/ or RESULTS=<a folder of sweeps named like the
 # stages, e.g. multirun after python -m mcexp +task=pih -m>; each page says which sweep it
-# shows, and runs a small stand-in (saying so) for a sweep that is absent.
+# shows, and runs a small stand-in (saying so) for a sweep that is absent. --all: Sphinx
+# otherwise rebuilds only the pages whose source changed, and a notebook whose results (or
+# RESULTS) changed would keep the pages of its last build.
 RESULTS ?= $(if $(MCEXP_RESULTS),$(MCEXP_RESULTS),results)
 book-results:
 ifeq ($(origin RESULTS),command line)
@@ -112,7 +114,7 @@ endif
 
 book: book-results $(STAMP) $(MATHJAX)
 	MCEXP_RESULTS="$(abspath $(RESULTS))" $(VENV)/bin/jupyter-book build book \
-	  --warningiserror --keep-going
+	  --all --warningiserror --keep-going
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis book/_build .coverage .coverage.*

@@ -342,3 +342,19 @@ def test_the_exploration_section_reads_the_stage_or_studies_the_ppo_jobs_at_hand
     ]
     assert list(table["mode"]) == ["mean"]
     assert "results/exploration is absent: priced the PPO jobs" in capsys.readouterr().out
+
+
+def test_make_book_rebuilds_every_page():
+    """``make book`` builds with ``--all``: Sphinx alone rebuilds only the pages whose source
+    changed, so a second ``make book RESULTS=<other folder>`` (or a book stage run again
+    because results changed) would keep every unchanged notebook's page of the last build."""
+    dry = subprocess.run(
+        ["make", "-n", "book", "RESULTS=results"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    ).stdout
+    (command,) = dry.split("jupyter-book build book")[1:]  # the one build, and its options
+    assert "--all" in command.split("\n\n")[0], dry
