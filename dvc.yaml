@@ -221,6 +221,38 @@ stages:
     outs:
       - results/training:
           cache: false
+  # Twice the default budget (not part of the book's pipeline: `make study`, about 35 min on
+  # 2 cores): every Table I robust job trained for 48 updates (15,400 rollouts) instead of 24,
+  # each the same training carried on (its first 24 updates are the recorded job's), then
+  # paired trial by trial with the recorded jobs (mcexp compare), its learning curves on the
+  # validation poses (mcexp validation) and its verdicts against the training-free baselines
+  # (mcexp baselines). The book's "Terminal cost" chapter shows it where it is present.
+  budget:
+    cmd:
+      - >-
+        python -m mcexp +task=pih -m method=robust budget.updates=48 budget.patience=48
+        hydra.sweep.dir=results/budget/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust budget.updates=48 budget.patience=48
+        hydra.sweep.dir=results/budget/mmpih
+      - mcexp compare results/pih results/budget/pih --out results/budget/compare/pih
+      - mcexp compare results/mmpih results/budget/mmpih --out results/budget/compare/mmpih
+      - >-
+        mcexp validation results/budget/pih results/budget/mmpih --method robust
+        --out results/budget/validation
+      - >-
+        mcexp baselines results/budget/pih results/budget/mmpih results/pih_baselines
+        results/mmpih_baselines --out results/budget/baselines
+    deps:
+      - mcexp
+      - conf
+      - results/pih
+      - results/mmpih
+      - results/pih_baselines
+      - results/mmpih_baselines
+    outs:
+      - results/budget:
+          cache: false
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:
