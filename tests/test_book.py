@@ -62,6 +62,17 @@ def _report_beside(request, tmp_path_factory, results: Path) -> threading.Thread
     return thread
 
 
+SOURCES: dict[str, set[str]] = {}
+"""The files under ``notebooks/`` and ``book/`` (but ``book/_build``) before and after the
+``built`` fixture's build."""
+
+
+def _sources() -> set[str]:
+    files = [*(ROOT / "notebooks").rglob("*"), *(ROOT / "book").rglob("*")]
+    build = ROOT / "book" / "_build"
+    return {str(f.relative_to(ROOT)) for f in files if build not in f.parents and f != build}
+
+
 @pytest.fixture(scope="module")
 def built(request, tiny_results, tmp_path_factory):
     """The book built on the tiny results, which hold every stage the notebooks read (each
@@ -71,6 +82,7 @@ def built(request, tiny_results, tmp_path_factory):
     subprocess.run(
         ["make", "-s", "book/_static/mathjax/tex-chtml.js"], cwd=ROOT, check=True, timeout=300
     )
+    before = _sources()
     env = {
         **os.environ,
         "MCEXP_RESULTS": str(tiny_results),
@@ -94,6 +106,7 @@ def built(request, tiny_results, tmp_path_factory):
     )
     if report is not None:
         report.join()
+    SOURCES.update(before=before, after=_sources())
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     return out / "_build" / "html", proc.stdout + proc.stderr
 
@@ -112,9 +125,11 @@ def test_every_chapter_is_built_without_warnings(built):
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name
     # the tiny results hold every stage the pages read: none runs a stand-in (the training
-    # study aside, which the book shows only where present)
+    # and budget studies aside, which the book shows only where present)
     for page in (html / "notebooks").glob("*.html"):
-        text = page.read_text().replace("results/training is absent", "")
+        text = page.read_text()
+        for outside in ("training", "budget"):
+            text = text.replace(f"results/{outside} is absent", "")
         assert "is absent" not in text, page.name
     calibration = (html / "notebooks" / "11_calibration.html").read_text()
     assert "results: results/calibration" in calibration and "is absent" not in calibration
@@ -129,6 +144,14 @@ def test_every_chapter_is_built_without_warnings(built):
     assert (html / "_images" / "table1_seeds.png").exists()
     performance = (html / "performance.html").read_text()
     assert "Rollouts to convergence" in performance and "2-core" in performance
+
+
+@needs_jupyter_book
+def test_building_the_book_writes_nothing_beside_its_sources(built):
+    """The pages execute in ``notebooks/``, a dependency of the ``book`` stage: a file they
+    left there (a rendered video, say) would make the stage look changed to DVC after every
+    build, and on a fresh clone, which lacks it."""
+    assert SOURCES["after"] - SOURCES["before"] == set()
 
 
 @needs_jupyter_book

@@ -66,6 +66,22 @@ def test_the_cmaes_stage_trains_the_hardware_rows_robust_seed_0():
         assert "task.chamfer_ratio=0.128" in args and precheck(args) == 1
 
 
+def test_the_budget_stage_carries_every_table1_robust_job_on_to_48_updates():
+    """Outside the book's pipeline: the Table I sweeps' robust jobs (3 chamfers x 3 seeds on
+    pih, 2 x 3 on mmpih) with twice the default budget, each paired with its recorded job."""
+    sweeps, studies = STAGES["budget"]["cmd"][:2], STAGES["budget"]["cmd"][2:]
+    for cmd, task, jobs in zip(sweeps, ("pih", "mmpih"), (9, 6), strict=True):
+        args = shlex.split(cmd)[3:]
+        assert f"+task={task}" in args and f"hydra.sweep.dir=results/budget/{task}" in args
+        assert {"method=robust", "budget.updates=48", "budget.patience=48"} <= set(args)
+        assert precheck(args) == jobs
+    for task in ("pih", "mmpih"):
+        compare = f"mcexp compare results/{task} results/budget/{task}"
+        assert f"{compare} --out results/budget/compare/{task}" in studies
+    assert STAGES["budget"]["outs"] == [{"results/budget": {"cache": False}}]
+    assert "results/budget" not in STAGES["book"]["deps"]
+
+
 def _out(out) -> str:
     """An output's path, written plain (``results/x``) or with its options."""
     return out if isinstance(out, str) else next(iter(out))
@@ -335,8 +351,8 @@ def test_targets_are_judged_from_the_table():
 
 def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
     """Every results folder a notebook reads (through the notebook helpers) is a dependency
-    of the book stage, and the stage depends on no other (results/training is read only
-    where present: the training study stays outside the book's pipeline)."""
+    of the book stage, and the stage depends on no other (results/training and results/budget
+    are read only where present: those studies stay outside the book's pipeline)."""
     from mcexp.notebook import EXPLORATION, TERMINAL, TRANSFERRED
 
     read = set()
@@ -366,7 +382,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
         if "exploration()" in text:
             read |= {"results/exploration", *(f"results/{s}" for s in EXPLORATION)}
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
-        assert optional <= {"training"}, optional
+        assert optional <= {"training", "budget"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
     assert deps == read
 
