@@ -221,13 +221,13 @@ stages:
     outs:
       - results/training:
           cache: false
-  # Twice the default budget (not part of the book's pipeline: `make study`, about 35 min on
-  # 2 cores): every Table I robust job trained for 48 updates (15,360 training rollouts)
+  # Twice the default budget (not part of the book's pipeline: `make study`; 25 min on the
+  # 2-core VM): every Table I robust job trained for 48 updates (15,360 training rollouts)
   # instead of 24, each the same training carried on (its first 24 updates are the recorded
-  # job's), then
-  # paired trial by trial with the recorded jobs (mcexp compare), its learning curves on the
-  # validation poses (mcexp validation) and its verdicts against the training-free baselines
-  # (mcexp baselines). The book's "Terminal cost" chapter shows it where it is present.
+  # job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
+  # curves on the validation poses (mcexp validation) and its verdicts against the
+  # training-free baselines (mcexp baselines). The book's "Terminal cost" chapter shows it
+  # where it is present.
   budget:
     cmd:
       - >-
