@@ -254,6 +254,57 @@ stages:
     outs:
       - results/budget:
           cache: false
+  # Samples per update at the default budget (not part of the book's pipeline: `make study`; 33
+  # min on the 2-core VM): every Table I robust job trained with the same 7,680 training rollouts
+  # in more, smaller updates: R = 7 samples (48 updates) with the default's decay of the
+  # exploration per update (0.95) or per rollout (0.975, about 0.95^(8/16)), and R = 3 (96 updates)
+  # with the per-rollout decay (0.9875). Judged on each seed's validation poses only (mcexp
+  # validation); their held-out trials are eval.seed=7's, never Table I's. The rule, set before
+  # these runs: the option with the most validation successes after its last update (15 jobs x 20
+  # poses) replaces the default (R = 15, 24 updates: results/validation) only if it also beats it
+  # paired by row and seed (Wilcoxon signed-rank over the 15 jobs, one-sided p < 0.05).
+  samples:
+    cmd:
+      - >-
+        python -m mcexp +task=pih -m method=robust optimizer.popsize=7 budget.updates=48
+        budget.patience=48 eval.seed=7 hydra.sweep.dir=results/samples/popsize7_decay0.95/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust optimizer.popsize=7 budget.updates=48
+        budget.patience=48 eval.seed=7 hydra.sweep.dir=results/samples/popsize7_decay0.95/mmpih
+      - >-
+        python -m mcexp +task=pih -m method=robust optimizer.popsize=7
+        optimizer.covariance_decay=0.975 budget.updates=48 budget.patience=48 eval.seed=7
+        hydra.sweep.dir=results/samples/popsize7_decay0.975/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust optimizer.popsize=7
+        optimizer.covariance_decay=0.975 budget.updates=48 budget.patience=48 eval.seed=7
+        hydra.sweep.dir=results/samples/popsize7_decay0.975/mmpih
+      - >-
+        python -m mcexp +task=pih -m method=robust optimizer.popsize=3
+        optimizer.covariance_decay=0.9875 budget.updates=96 budget.patience=96 eval.seed=7
+        hydra.sweep.dir=results/samples/popsize3_decay0.9875/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust optimizer.popsize=3
+        optimizer.covariance_decay=0.9875 budget.updates=96 budget.patience=96 eval.seed=7
+        hydra.sweep.dir=results/samples/popsize3_decay0.9875/mmpih
+      - >-
+        mcexp validation results/samples/popsize7_decay0.95/pih
+        results/samples/popsize7_decay0.95/mmpih --method robust
+        --out results/samples/popsize7_decay0.95/validation
+      - >-
+        mcexp validation results/samples/popsize7_decay0.975/pih
+        results/samples/popsize7_decay0.975/mmpih --method robust
+        --out results/samples/popsize7_decay0.975/validation
+      - >-
+        mcexp validation results/samples/popsize3_decay0.9875/pih
+        results/samples/popsize3_decay0.9875/mmpih --method robust
+        --out results/samples/popsize3_decay0.9875/validation
+    deps:
+      - mcexp
+      - conf
+    outs:
+      - results/samples:
+          cache: false
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:

@@ -82,6 +82,30 @@ def test_the_budget_stage_carries_every_table1_robust_job_on_to_48_updates():
     assert "results/budget" not in STAGES["book"]["deps"]
 
 
+def test_the_samples_stage_spends_the_default_budget_in_smaller_updates():
+    """Outside the book's pipeline: every Table I robust job at R + 1 rollouts per scenario
+    and update times its updates = 16 x 24, the default's training rollouts, judged on the
+    validation poses; its held-out trials are never Table I's (eval.seed)."""
+    sweeps, studies = STAGES["samples"]["cmd"][:6], STAGES["samples"]["cmd"][6:]
+    options = set()
+    for cmd in sweeps:
+        args = dict(a.split("=", 1) for a in shlex.split(cmd)[3:] if "=" in a)
+        task, out = args["+task"], args["hydra.sweep.dir"]
+        option = out.removeprefix("results/samples/").removesuffix(f"/{task}")
+        options.add(option)
+        popsize, updates = int(args["optimizer.popsize"]), int(args["budget.updates"])
+        assert (popsize + 1) * updates == 16 * 24 and args["budget.patience"] == str(updates)
+        assert args["eval.seed"] != "2024" and args["method"] == "robust"
+        assert option == f"popsize{popsize}_decay{args.get('optimizer.covariance_decay', 0.95)}"
+        assert precheck(shlex.split(cmd)[3:]) == {"pih": 9, "mmpih": 6}[task]
+    assert len(options) == 3 and len(studies) == 3
+    for option in options:
+        folders = f"results/samples/{option}/pih results/samples/{option}/mmpih"
+        assert f"mcexp validation {folders} --method robust" in " ".join(studies)
+    assert STAGES["samples"]["outs"] == [{"results/samples": {"cache": False}}]
+    assert "results/samples" not in STAGES["book"]["deps"]
+
+
 def _out(out) -> str:
     """An output's path, written plain (``results/x``) or with its options."""
     return out if isinstance(out, str) else next(iter(out))
@@ -382,7 +406,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
         if "exploration()" in text:
             read |= {"results/exploration", *(f"results/{s}" for s in EXPLORATION)}
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
-        assert optional <= {"training", "budget"}, optional
+        assert optional <= {"training", "budget", "samples"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
     assert deps == read
 

@@ -1,0 +1,9 @@
+- task.chamfer_ratio=0.128
+- method=robust
+- seed=2
+- +task=mmpih
+- optimizer.popsize=3
+- optimizer.covariance_decay=0.9875
+- budget.updates=96
+- budget.patience=96
+- eval.seed=7

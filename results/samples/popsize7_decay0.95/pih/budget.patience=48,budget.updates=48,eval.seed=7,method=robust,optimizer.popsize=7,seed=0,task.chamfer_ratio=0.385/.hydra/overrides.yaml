@@ -1,0 +1,8 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=0
+- +task=pih
+- optimizer.popsize=7
+- budget.updates=48
+- budget.patience=48
+- eval.seed=7

@@ -1,0 +1,9 @@
+- task.chamfer_ratio=0.192
+- method=robust
+- seed=1
+- +task=mmpih
+- optimizer.popsize=7
+- optimizer.covariance_decay=0.975
+- budget.updates=48
+- budget.patience=48
+- eval.seed=7
