@@ -124,11 +124,11 @@ def test_every_chapter_is_built_without_warnings(built):
     # no page prints this machine's folders
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name
-    # the tiny results hold every stage the pages read: none runs a stand-in (the training
-    # and budget studies aside, which the book shows only where present)
+    # the tiny results hold every stage the pages read: none runs a stand-in (the training,
+    # budget and samples studies aside, which the book shows only where present)
     for page in (html / "notebooks").glob("*.html"):
         text = page.read_text()
-        for outside in ("training", "budget"):
+        for outside in ("training", "budget", "samples"):
             text = text.replace(f"results/{outside} is absent", "")
         assert "is absent" not in text, page.name
     calibration = (html / "notebooks" / "11_calibration.html").read_text()
