@@ -17,6 +17,7 @@ from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 from mcexp.analysis.report.targets import table1_targets
 from mcexp.analysis.stats import wilson
 from mcexp.experiment.app import precheck
+from mcexp.experiment.config import compose_config
 from mcexp.experiment.jobfolder import find_jobs, read_curve, read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,8 +98,13 @@ def test_the_samples_stage_spends_the_default_budget_in_smaller_updates():
         assert (popsize + 1) * updates == 16 * 24 and args["budget.patience"] == str(updates)
         assert args["eval.seed"] != "2024" and args["method"] == "robust"
         assert option == f"popsize{popsize}_decay{args.get('optimizer.covariance_decay', 0.95)}"
-        if "optimizer.covariance_decay" in args:  # every key the stage sets, and its jobs
-            assert precheck(shlex.split(cmd)[3:]) == {"pih": 9, "mmpih": 6}[task]
+        one = [a for a in shlex.split(cmd)[3:] if a != "-m" and not a.startswith("hydra.")]
+        cfg = compose_config(one)  # every key the stage sets exists, with the value it sets
+        assert (cfg.optimizer.popsize, cfg.budget.updates) == (popsize, updates)
+        assert cfg.optimizer.covariance_decay == float(args.get("optimizer.covariance_decay", 0.95))
+    # the sweep's jobs are the Table I robust jobs (the count of one; the others differ only
+    # in options a job takes, which the compositions above check)
+    assert precheck(shlex.split(sweeps[-2])[3:]) == 9
     assert len(options) == 3 and len(studies) == 3
     for option in options:
         folders = f"results/samples/{option}/pih results/samples/{option}/mmpih"
