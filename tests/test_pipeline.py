@@ -177,6 +177,30 @@ def test_dvc_reads_the_pipeline(tmp_path):
         assert stage in proc.stdout
 
 
+def test_dvc_ignores_what_python_and_jupyter_write_beside_the_sources():
+    """The stages hash mcexp/, conf/ and notebooks/ whole: a bytecode cache (Python writes
+    one wherever PYTHONDONTWRITEBYTECODE is unset) or a JupyterLab checkpoint must not mark
+    every stage changed, and the sources themselves must still count."""
+    dvc = str(Path(sys.executable).parent / "dvc")
+    env = {"DVC_NO_ANALYTICS": "1", "PATH": str(Path(sys.executable).parent)}
+    written = [
+        "mcexp/analysis/__pycache__/samples.cpython-311.pyc",
+        "mcexp/__pycache__/cli.cpython-311.opt-1.pyc",
+        "notebooks/.ipynb_checkpoints/13_terminal-checkpoint.md",
+    ]
+    sources = ["mcexp/analysis/samples.py", "conf/config.yaml", "notebooks/13_terminal.md"]
+    proc = subprocess.run(
+        [dvc, "check-ignore", *written, *sources],
+        cwd=ROOT,
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.stdout.split() == written, proc.stdout + proc.stderr
+
+
 def test_wilson_bounds_solve_the_score_equation():
     z = 1.959963984540054
     for k, n in [(0, 20), (6, 20), (17, 20), (20, 20), (3, 7)]:
