@@ -19,24 +19,29 @@ $(UV): | $(PY)
 # the reinforcement-learning baseline's extra, stable-baselines3 with PyTorch (about 5 GB with
 # its CUDA libraries), which `make repro` always installs because its baselines stage trains PPO
 # (and the drake extra, for its Drake stage).
-# --compile-bytecode: every job process, notebook kernel and test subprocess imports SciPy,
-# pandas and Matplotlib, and where Python may not write its bytecode caches
-# (PYTHONDONTWRITEBYTECODE, as on the team's VMs) each compiled them again, about 4 s a
-# process: 130 of the test suite's 670 core-seconds.
+# Bytecode: every job process, notebook kernel and test subprocess imports SciPy, pandas and
+# Matplotlib, and where Python may not write its bytecode caches (PYTHONDONTWRITEBYTECODE, as
+# on the team's VMs) each compiled them again, about 4 s a process: 130 of the test suite's
+# 670 core-seconds. So this Makefile's commands let Python write them (unexport below): the
+# first process to import a module compiles it once, into .venv or beside the sources
+# (__pycache__, ignored by git and by DVC's hashes, .dvcignore). Compiling every installed
+# package at install instead (uv's --compile-bytecode) took 21.0 s of the default install's
+# 24.5 s on the 2-core VM, against 3.5 s without, mostly for modules no command imports.
+unexport PYTHONDONTWRITEBYTECODE
 LOCK := requirements.lock
 BASE_STAMP := $(VENV)/.installed
 RL_STAMP := $(VENV)/.installed-rl
 DRAKE_STAMP := $(VENV)/.installed-drake
 STAMP := $(if $(RL),$(RL_STAMP),$(BASE_STAMP)) $(if $(DRAKE),$(DRAKE_STAMP))
 $(BASE_STAMP): pyproject.toml $(LOCK) | $(UV)
-	$(UV) pip install --quiet --compile-bytecode --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book]'
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book]'
 	touch $(BASE_STAMP)
 $(RL_STAMP): pyproject.toml $(LOCK) | $(UV)
-	$(UV) pip install --quiet --compile-bytecode --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,rl]'
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,rl]'
 	touch $(RL_STAMP) $(BASE_STAMP)
 # `DRAKE=1` adds the drake extra (pydrake, about 210 MB): the planar scenes in Drake.
 $(DRAKE_STAMP): pyproject.toml $(LOCK) | $(BASE_STAMP)
-	$(UV) pip install --quiet --compile-bytecode --python $(PY) -c $(LOCK) -e '.[drake]'
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[drake]'
 	touch $(DRAKE_STAMP)
 
 # Refresh the lock from pyproject.toml's ranges (Linux x86_64, this Python), keeping every pin
@@ -60,7 +65,7 @@ install: $(STAMP)
 LAB_STAMP := $(VENV)/.lab
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 $(LAB_STAMP): pyproject.toml $(LOCK) notebooks/lab-settings.json | $(STAMP)
-	$(UV) pip install --quiet --compile-bytecode --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
+	$(UV) pip install --quiet --python $(PY) -c $(LOCK) -e '.[dev,pipeline,book,notebook]'
 	mkdir -p $(dir $(LAB_SETTINGS)) && cp notebooks/lab-settings.json $(LAB_SETTINGS)
 	touch $(LAB_STAMP)
 

@@ -1,7 +1,10 @@
 """requirements.lock pins what pyproject.toml asks for, within its ranges, and make installs
 from it."""
 
+import os
 import re
+import subprocess
+import sys
 import tomllib
 from importlib import metadata
 from pathlib import Path
@@ -96,14 +99,35 @@ def test_make_installs_from_the_lock_and_says_how_to_refresh_it():
         assert "$(LOCK)" in stamp.split("|")[0] and "LOCK := requirements.lock" in make
     installs = re.findall(r"^\t(.*)pip install --quiet (.*)$", make, flags=re.M)
     project = [(tool, i) for tool, i in installs if "-e '." in i]
-    # uv into the venv's python, every project install constrained by the lock and compiled
-    # to bytecode (a process need not compile what it imports)
+    # uv into the venv's python, every project install constrained by the lock; nothing is
+    # compiled ahead, and the Makefile's commands may write bytecode caches (each module is
+    # compiled once, by the first process that imports it, even where the caller's
+    # environment sets PYTHONDONTWRITEBYTECODE)
     assert project and all(t == "$(UV) " for t, _ in project), project
-    start = "--compile-bytecode --python $(PY) -c $(LOCK) "
+    start = "--python $(PY) -c $(LOCK) "
     assert all(i.startswith(start) for _, i in project), project
+    assert re.search(r"^unexport PYTHONDONTWRITEBYTECODE$", make, flags=re.M)
     assert "$(UV): | $(PY)" in make and "pip install --quiet 'uv>=" in make
     assert "-c $(LOCK) -e '.[dev,pipeline,book]'" in make  # no PyTorch by default
     assert "-c $(LOCK) -e '.[dev,pipeline,book,rl]'" in make
     assert re.search(r"^lock: ", make, flags=re.M) and "$(UV) pip compile pyproject.toml" in make
     for extra in EXTRAS:
         assert f"--extra {extra}" in make, extra
+
+
+def test_make_lets_python_write_bytecode_where_the_caller_forbids_it():
+    """A recipe's Python writes its bytecode caches even under PYTHONDONTWRITEBYTECODE=1, so
+    no process of make's compiles SciPy and pandas again (the install compiles nothing)."""
+    probe = f'probe: ; @{sys.executable} -c "import sys; print(sys.dont_write_bytecode)"'
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    proc = subprocess.run(
+        ["make", "-s", "-f", "Makefile", "--eval", probe, "probe"],
+        cwd=ROOT,
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False"]
