@@ -160,11 +160,12 @@ def test_dvc_stages_cover_the_paper_and_keep_hydra_out():
     shutil.which("dvc", path=str(Path(sys.executable).parent)) is None,
     reason="dvc is not installed (the pipeline extra)",
 )
-def test_dvc_reads_the_pipeline(tmp_path):
-    dvc = str(Path(sys.executable).parent / "dvc")
-    env = {"DVC_NO_ANALYTICS": "1", "PATH": str(Path(sys.executable).parent)}
-    proc = subprocess.run(
-        [dvc, "dag", "--mermaid"],
+def _dvc(*args: str) -> subprocess.CompletedProcess:
+    """The venv's ``dvc ARGS`` in the checkout, its output captured."""
+    bin_dir = Path(sys.executable).parent
+    env = {"DVC_NO_ANALYTICS": "1", "PATH": str(bin_dir)}
+    return subprocess.run(
+        [str(bin_dir / "dvc"), *args],
         cwd=ROOT,
         env=env,
         text=True,
@@ -172,6 +173,10 @@ def test_dvc_reads_the_pipeline(tmp_path):
         timeout=120,
         check=False,
     )
+
+
+def test_dvc_reads_the_pipeline(tmp_path):
+    proc = _dvc("dag", "--mermaid")
     assert proc.returncode == 0, proc.stderr
     for stage in STAGES:
         assert stage in proc.stdout
@@ -181,23 +186,13 @@ def test_dvc_ignores_what_python_and_jupyter_write_beside_the_sources():
     """The stages hash mcexp/, conf/ and notebooks/ whole: a bytecode cache (Python writes
     one wherever PYTHONDONTWRITEBYTECODE is unset) or a JupyterLab checkpoint must not mark
     every stage changed, and the sources themselves must still count."""
-    dvc = str(Path(sys.executable).parent / "dvc")
-    env = {"DVC_NO_ANALYTICS": "1", "PATH": str(Path(sys.executable).parent)}
     written = [
         "mcexp/analysis/__pycache__/samples.cpython-311.pyc",
         "mcexp/__pycache__/cli.cpython-311.opt-1.pyc",
         "notebooks/.ipynb_checkpoints/13_terminal-checkpoint.md",
     ]
     sources = ["mcexp/analysis/samples.py", "conf/config.yaml", "notebooks/13_terminal.md"]
-    proc = subprocess.run(
-        [dvc, "check-ignore", *written, *sources],
-        cwd=ROOT,
-        env=env,
-        text=True,
-        capture_output=True,
-        timeout=120,
-        check=False,
-    )
+    proc = _dvc("check-ignore", *written, *sources)
     assert proc.stdout.split() == written, proc.stdout + proc.stderr
 
 
