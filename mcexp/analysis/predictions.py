@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy.stats import fisher_exact, norm, wilcoxon
+from scipy.stats import fisher_exact, norm
 
-from mcexp.analysis.stats import ALPHA, as_bool, mcnemar, paired_discordant
+from mcexp.analysis.stats import ALPHA, as_bool, mcnemar, paired_discordant, signed_rank_greater
 from mcexp.core.paper import TABLE1
 from mcexp.experiment.jobfolder import read_trials
 
@@ -334,7 +334,7 @@ def friction_tests(df: pd.DataFrame) -> dict:
             b[["trial", "mean_squeeze_N"]], on="trial", suffixes=("_low", "_high")
         )
         diff = pairs["mean_squeeze_N_low"] - pairs["mean_squeeze_N_high"]
-        p = float(wilcoxon(diff, alternative="greater").pvalue) if np.any(diff != 0) else 1.0
+        p = signed_rank_greater(diff)
         out[f"squeeze_world_{world:g}"] = {
             "DMP_0.05": float(pairs["mean_squeeze_N_low"].mean()),
             "DMP_0.6": float(pairs["mean_squeeze_N_high"].mean()),

@@ -11,9 +11,9 @@ trials are never read.
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
-from scipy.stats import wilcoxon
+
+from mcexp.analysis.stats import signed_rank_greater
 
 __all__ = ["ALPHA", "JOB", "last_update", "verdicts"]
 
@@ -55,7 +55,7 @@ def verdicts(default: pd.DataFrame, options: dict[str, pd.DataFrame]) -> pd.Data
                 f"missing {missing}, extra {extra}"
             )
         diff = (mine["successes"] - base.loc[mine.index, "successes"]).to_numpy(dtype=float)
-        p = float(wilcoxon(diff, alternative="greater").pvalue) if np.any(diff != 0) else 1.0
+        p = signed_rank_greater(diff)
         rows.append(
             {
                 "option": name,

@@ -1,6 +1,6 @@
 """The statistics that the report, the comparisons and the predictions share: Wilson
-intervals, the exact McNemar test, and the pairing of two policies' trials on their index
-(one seed, or pooled over training seeds)."""
+intervals, the exact McNemar test, the one-sided signed-rank test, and the pairing of two
+policies' trials on their index (one seed, or pooled over training seeds)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import warnings
 
 import numpy as np
 import pandas as pd
-from scipy.stats import binomtest
+from scipy.stats import binomtest, wilcoxon
 
 __all__ = [
     "ALPHA",
@@ -18,6 +18,7 @@ __all__ = [
     "mcnemar",
     "paired_discordant",
     "pooled_discordant",
+    "signed_rank_greater",
     "wilson",
 ]
 
@@ -51,6 +52,13 @@ def mcnemar(b: int, c: int) -> float:
     if b + c == 0:
         return 1.0
     return float(binomtest(int(b), int(b + c), 0.5).pvalue)
+
+
+def signed_rank_greater(diff) -> float:
+    """One-sided Wilcoxon signed-rank p-value that the paired differences ``diff`` are
+    positive (zeros dropped, SciPy's default; 1 where every difference is zero)."""
+    diff = np.asarray(diff, dtype=float)
+    return float(wilcoxon(diff, alternative="greater").pvalue) if np.any(diff != 0) else 1.0
 
 
 def as_bool(values: pd.Series) -> pd.Series:
