@@ -99,13 +99,14 @@ run: $(STAMP)
 	$(PY) -m mcexp +task=mmpih -m
 
 # The whole paper: every experiment sweep, the sensitivity study, the success maps, the Drake
-# check, the report and the book (dvc.yaml); `study` adds the three studies outside the book's
-# pipeline: the training options, twice the default budget and the samples per update.
+# check, the report and the book (dvc.yaml); `study` adds the four studies outside the book's
+# pipeline: the training options, twice the default budget, the samples per update and the
+# start policy.
 repro: $(RL_STAMP) $(DRAKE_STAMP) $(MATHJAX)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro report book
 
 study: $(STAMP)
-	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training budget samples
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training budget samples start
 
 # The report as a Jupyter Book, from results/ or RESULTS=<a folder of sweeps named like the
 # stages, e.g. multirun after python -m mcexp +task=pih -m>; each page says which sweep it

@@ -305,6 +305,33 @@ stages:
     outs:
       - results/samples:
           cache: false
+  # The start policy at the default budget (not part of the book's pipeline: `make study`):
+  # every Table I robust job trained from the spiral search's set points projected onto the
+  # DMP (method.start=spiral, mcexp.experiment.job.start_weights) instead of the straight
+  # insertion (Θ = 0), with the default's 7,680 training rollouts. Judged on each seed's
+  # validation poses only (mcexp validation); the held-out trials are eval.seed=7's, never
+  # Table I's. The rule, set before these runs (the samples stage's,
+  # mcexp.analysis.samples.verdicts): the spiral start replaces the default start only if it
+  # beats it paired by row and seed (Wilcoxon signed-rank over the 15 jobs' validation
+  # successes after the last update, one-sided p < 0.05). A probe on pih 0.128's three seeds
+  # (their validation poses) preceded the rule.
+  start:
+    cmd:
+      - >-
+        python -m mcexp +task=pih -m method=robust method.start=spiral eval.seed=7
+        hydra.sweep.dir=results/start/spiral/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust method.start=spiral eval.seed=7
+        hydra.sweep.dir=results/start/spiral/mmpih
+      - >-
+        mcexp validation results/start/spiral/pih results/start/spiral/mmpih --method robust
+        --out results/start/spiral/validation
+    deps:
+      - mcexp
+      - conf
+    outs:
+      - results/start:
+          cache: false
   friction:
     cmd: python -m mcexp +experiment=friction -m hydra.sweep.dir=results/friction
     deps:

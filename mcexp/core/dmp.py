@@ -194,3 +194,23 @@ class DMP:
         theta, u0, uT = self._check(theta, u0, uT)
         shaped = np.einsum("...kp,tp->...tk", theta, self._dmodes)
         return self._dphi[:, None] * (uT - u0)[..., None, :] + shaped
+
+    def fit(self, u: np.ndarray, u0: np.ndarray, uT: np.ndarray) -> np.ndarray:
+        """The weights ``Θ (K, P)`` whose rollout from ``u0`` to ``uT`` is nearest to the
+        trajectory ``u (n_steps, K)`` on :attr:`times` in least squares (imitation of a
+        demonstration, Ijspeert et al. 2013, Section 2.1, in the linear form of this class's
+        rollout): ``u − (1 − φ) u0 − φ uT`` projected onto the weight modes ``M_j``, one
+        control dimension at a time.  A rollout of this DMP is fitted exactly: ``fit``
+        returns its ``Θ``; any other ``u`` leaves a residual orthogonal to every mode."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.n_steps, self.n_dims):
+            raise ValueError(
+                f"u must have shape ({self.n_steps}, {self.n_dims}) (times x controls), "
+                f"got {u.shape}"
+            )
+        if not np.all(np.isfinite(u)):
+            raise ValueError("u must be finite")
+        zero = np.zeros(self.shape)
+        residual = u - self.rollout(zero, u0, uT)
+        theta, *_ = np.linalg.lstsq(self._modes, residual, rcond=None)
+        return theta.T

@@ -58,6 +58,7 @@ from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
     "METHODS",
+    "STARTS",
     "UNTRAINED",
     "Config",
     "ConfigError",
@@ -147,6 +148,20 @@ search (:mod:`mcexp.core.spiral`); their jobs only test."""
 class MethodConfig:
     name: str = "robust"
     scenarios: int = 20  # S for robust; base always trains on the estimated pose alone (S = 1)
+
+
+STARTS = ("straight", "spiral")
+"""Where a robust training may start (``method.start``): the straight insertion (Θ = 0) or
+the spiral search's set points projected onto the DMP
+(:func:`mcexp.experiment.job.start_weights`)."""
+
+
+@dataclass
+class RobustMethodConfig(MethodConfig):
+    """``method=robust`` and ``method=robust_dr``: MethodConfig and ``start``, the weights the
+    training starts from (one of :data:`STARTS`)."""
+
+    start: str = "straight"
 
 
 SpiralMethodConfig = dataclasses.make_dataclass(
@@ -285,6 +300,7 @@ def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="mcexp_schema", node=Config)
     cs.store(group="schema", name="method_spiral", node=SpiralMethodConfig)
+    cs.store(group="schema", name="method_robust", node=RobustMethodConfig)
     for group, node in (
         ("task", TaskConfig),
         ("physics", PhysicsConfig),
@@ -503,6 +519,8 @@ def _check_own_keys(cfg: DictConfig) -> None:
     m, b, e = cfg.method, cfg.budget, cfg.eval
     _need(m.name in METHODS, "method.name", m.name, "one of " + ", ".join(map(repr, METHODS)))
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
+    if "start" in m:
+        _need(m.start in STARTS, "method.start", m.start, " or ".join(map(repr, STARTS)))
     _check_rl(cfg.rl)
     target = cfg.optimizer.get("_target_")
     _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))

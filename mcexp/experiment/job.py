@@ -34,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from mcexp.core.costs import COMPONENTS, CostParams
 from mcexp.core.dmp import DMP
-from mcexp.core.spiral import SetPoints, spiral_for, spiral_setpoints
+from mcexp.core.spiral import SetPoints, SpiralRule, spiral_for, spiral_setpoints
 from mcexp.core.uncertainty import sample_hole_poses
 from mcexp.core.world import TrialPhysics, sample_physics
 from mcexp.experiment import checkpoint
@@ -84,6 +84,7 @@ __all__ = [
     "evaluate_trained",
     "make_optimizer",
     "run_job",
+    "start_weights",
     "train_job",
     "untrained_setup",
     "write_results",
@@ -225,12 +226,31 @@ def build(cfg: DictConfig, params: SceneParams) -> Setup:
     )
 
 
-def make_optimizer(cfg: DictConfig, dmp: DMP):
+def start_weights(cfg: DictConfig, setup: Setup, u0: np.ndarray) -> np.ndarray:
+    """The DMP weights ``(K·P,)`` a training starts from: ``method.start``.
+
+    ``straight`` (and every method without ``method.start``: base plans for the estimate
+    alone, so there is nothing to search): Θ = 0, the straight insertion.  ``spiral``: the
+    spiral search that the spiral's rule makes for the camera's error on this scene
+    (:class:`~mcexp.core.spiral.SpiralRule`'s defaults, ``method=spiral``'s), from the
+    settled grasp's controls ``u0`` to the goal, projected onto the DMP in least squares
+    (:meth:`mcexp.core.dmp.DMP.fit`).  Eight basis functions a control cannot follow the
+    spiral's turns; what they keep is its descent, its push onto the fixture and a sweep
+    across the camera's error, which the training then shapes."""
+    if cfg.method.get("start", "straight") == "straight":
+        return np.zeros(setup.dmp.n_weights)
+    spiral = spiral_for(SpiralRule(), pose_uncertainty(cfg), setup.params)
+    u = spiral_setpoints(spiral, np.ravel(u0), setup.goal, setup.dmp.times)
+    return setup.dmp.fit(u, np.ravel(u0), setup.goal).ravel()
+
+
+def make_optimizer(cfg: DictConfig, dmp: DMP, mean: np.ndarray | None = None):
     """The optimiser of ``cfg.optimizer`` (its ``_target_`` class with its own options),
-    starting at the straight insertion (Θ = 0) with the per-weight exploration of
-    ``optimizer.sigma``."""
+    starting at ``mean`` (default Θ = 0, the straight insertion; a job passes
+    :func:`start_weights`) with the per-weight exploration of ``optimizer.sigma``."""
     factory = instantiate(cfg.optimizer, _partial_=True, _convert_="all")
-    return factory(mean=np.zeros(dmp.n_weights), sigma=exploration(dmp, cfg.optimizer.sigma))
+    start = np.zeros(dmp.n_weights) if mean is None else np.asarray(mean, dtype=float)
+    return factory(mean=start, sigma=exploration(dmp, cfg.optimizer.sigma))
 
 
 def untrained_setup(cfg: DictConfig, setup: Setup, sim: Simulator) -> Setup:
@@ -261,7 +281,8 @@ def train_job(cfg, setup: Setup, sim: Simulator, out: Path, digest: str, started
     resumed = _resume(out, digest)
     if resumed is None:
         rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(2)[1])
-        state, earlier = TrainState(make_optimizer(cfg, setup.dmp), rng), 0.0
+        start = start_weights(cfg, setup, sim.u0)
+        state, earlier = TrainState(make_optimizer(cfg, setup.dmp, start), rng), 0.0
     else:
         state, earlier = resumed
         log.info("%s: resuming after update %d", out, state.updates_done)
@@ -346,7 +367,14 @@ def _policy(cfg, setup: Setup, sim: Simulator, state: TrainState | None, theta) 
         if state is None
         else np.reshape(state.incumbents, (len(state.incumbents), -1)),
         controls=setup.dmp.controls if setpoints else None,
+        start=None if state is None else _nonzero(start_weights(cfg, setup, sim.u0)),
     )
+
+
+def _nonzero(theta: np.ndarray) -> np.ndarray | None:
+    """``theta``, or None for Θ = 0 (the straight insertion, what a policy without a start
+    means), so that a straight start's policy.npz is the file it was before starts."""
+    return theta if np.any(theta) else None
 
 
 def _training(cfg, state: TrainState, objective: Objective, theta, tested: int) -> Training:

@@ -10,7 +10,8 @@ A finished job folder (written by :func:`mcexp.experiment.job.run_job` through
   replay the controls without the config; and ``incumbents (updates, K·P)``, the policy after
   every update (a training stopped after ``k`` updates returns row ``k − 1``: what the
   convergence study tests); a method without DMP weights (the spiral search) keeps its set
-  points ``controls (n, K)`` instead, with ``theta`` zeros and no incumbents;
+  points ``controls (n, K)`` instead, with ``theta`` zeros and no incumbents; a training
+  that started elsewhere than Θ = 0 (``method.start=spiral``) keeps its start ``start (K·P,)``;
 - ``curve.csv`` (:data:`CURVE`): one row per update (every cost component of the mean policy,
   the best so far, the rollouts simulated); its columns and no row for an untrained method;
 - ``trials.csv`` (:data:`TRIALS`): one row per test trial in the model's world (the hole's

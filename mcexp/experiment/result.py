@@ -232,7 +232,9 @@ class Policy:
     ``scenario_poses (S, 3)`` and ``incumbents (updates, K·P)``, the policy after every
     update (None: a folder from before jobs kept them, or an untrained method's), and
     ``controls (duration/dt + 1, K)``, the set points of a method that has no DMP weights
-    (the spiral search; its ``theta`` is zeros), None for a DMP's (and in older folders)."""
+    (the spiral search; its ``theta`` is zeros), None for a DMP's (and in older folders), and
+    ``start (K·P,)``, the weights the training started from (``method.start``; None: Θ = 0,
+    the straight insertion, and an untrained method's)."""
 
     theta: np.ndarray
     u0: np.ndarray
@@ -247,6 +249,7 @@ class Policy:
     scenario_poses: np.ndarray | None = None
     incumbents: np.ndarray | None = None
     controls: np.ndarray | None = None
+    start: np.ndarray | None = None
 
     ORDER = (
         "theta",
@@ -262,6 +265,7 @@ class Policy:
         "scenario_poses",
         "incumbents",
         "controls",
+        "start",
     )
     """The arrays of ``policy.npz``, in the order they are written."""
 
@@ -291,7 +295,7 @@ class Policy:
         missing = [k for k in ("theta", "u0", "uT", *scalars) if k not in arrays]
         if missing:
             raise ResultError(f"policy.npz: no array {missing[0]!r}")
-        optional = ("scenario_poses", "incumbents", "controls")
+        optional = ("scenario_poses", "incumbents", "controls", "start")
         values = {k: arrays.get(k) for k in ("theta", "u0", "uT", *optional)}
         values |= {k: kind(arrays[k]) for k, kind in scalars.items()}
         if "physics_timestep" in arrays:

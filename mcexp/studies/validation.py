@@ -8,9 +8,10 @@ entropy: never the held-out test trials, never a training scenario), and every m
 trained with that seed is measured on them:
 
 - a DMP job (PI-BB or CMA-ES) keeps the policy after every update (``policy.npz``'s
-  ``incumbents``); they are replayed here, with the straight insertion (Θ = 0, where every
-  training starts) as update 0, all of a job's in one batched rollout on the validation
-  poses in the job's test world, and judged by :func:`mcexp.sim.success.judge`.  The
+  ``incumbents``); they are replayed here, with the policy the training started from
+  (``policy.npz``'s ``start``; Θ = 0, the straight insertion, where it has none) as
+  update 0, all of a job's in one batched rollout on the validation poses in the job's
+  test world, and judged by :func:`mcexp.sim.success.judge`.  The
   physics steps after update ``k`` are the rollouts its first ``k`` updates simulated
   (``curve.csv``'s ``simulated``) times the physics steps of one rollout
   (:func:`mcexp.analysis.baselines.steps_per_rollout`); the replay's own rollouts are a
@@ -90,20 +91,23 @@ def _identity(job: Path, cfg=None) -> dict:
 
 
 def incumbent_success(job: str | Path, threads: int | None = None) -> np.ndarray:
-    """``(updates + 1, trials)``: whether each update's incumbent (row 0: Θ = 0, where every
-    training starts) succeeds on each validation pose of the job's seed, in the job's test
-    world; all of them in one batched rollout, judged by :func:`~mcexp.sim.success.judge`."""
+    """``(updates + 1, trials)``: whether each update's incumbent (row 0: the start, Θ = 0
+    where policy.npz keeps none) succeeds on each validation pose of the job's seed, in the
+    job's test world; all of them in one batched rollout, judged by
+    :func:`~mcexp.sim.success.judge`."""
     return _replay(Path(job), threads)[1]
 
 
 def _replay(job: Path, threads: int | None):
     """``(cfg, success)``: the job's config and :func:`incumbent_success`'s table."""
     cfg, scene, dmp, _, u0, goal = load_job(job)
-    incumbents = read_policy(job).incumbents
+    policy = read_policy(job)
+    incumbents = policy.incumbents
     if incumbents is None:
         raise ValueError(f"{job}: no incumbents in policy.npz (made before jobs kept them)")
     poses = validation_poses(int(cfg.seed), pose_uncertainty(cfg), scene.params)
-    thetas = np.concatenate([np.zeros((1, dmp.n_weights)), incumbents]).reshape(-1, *dmp.shape)
+    start = np.zeros((1, dmp.n_weights)) if policy.start is None else policy.start[None]
+    thetas = np.concatenate([start, incumbents]).reshape(-1, *dmp.shape)
     with Simulator(scene, nthread=threads) as sim:
         if not np.allclose(sim.u0.ravel(), u0, atol=1e-12):
             raise ValueError(f"{job}: the settled start differs from the recorded one")
@@ -113,7 +117,7 @@ def _replay(job: Path, threads: int | None):
 
 
 def dmp_curve(job: str | Path, threads: int | None = None) -> pd.DataFrame:
-    """A DMP job's validation curve: per update ``k`` (0: Θ = 0) the rollouts and physics
+    """A DMP job's validation curve: per update ``k`` (0: the start) the rollouts and physics
     steps its training had simulated and the successes of its incumbent on the validation
     poses of its seed (:func:`incumbent_success`)."""
     job = Path(job)
