@@ -136,3 +136,34 @@ def test_bad_shapes_are_rejected(dmp):
         dmp.rollout(np.zeros((4, 7)), np.zeros(4), np.zeros(4))
     with pytest.raises(ValueError, match=r"uT must have shape \(\.\.\., 4\)"):
         dmp.rollout(np.zeros((4, 8)), np.zeros(4), np.zeros(3))
+
+
+def test_fit_recovers_the_weights_of_a_rollout(dmp, rng):
+    theta = rng.normal(size=dmp.shape)
+    u0, uT = rng.normal(size=4), rng.normal(size=4)
+    assert dmp.fit(dmp.rollout(theta, u0, uT), u0, uT) == pytest.approx(theta, abs=1e-9)
+
+
+def test_fit_leaves_a_residual_orthogonal_to_every_weight_mode(dmp, rng):
+    """Least squares against the normal equations: perturbing any one weight of the fit
+    makes its rollout farther from the trajectory (a brute-force check of optimality)."""
+    u0, uT = rng.normal(size=4), rng.normal(size=4)
+    t = dmp.times / dmp.duration
+    u = np.stack([np.sin(2 * np.pi * 3 * t + k) for k in range(4)], axis=1)  # off the span
+    theta = dmp.fit(u, u0, uT)
+    gap = np.sum((dmp.rollout(theta, u0, uT) - u) ** 2)
+    assert gap > 1e-3  # u is not a rollout: the check is not the exact case above
+    for k, j in np.ndindex(*dmp.shape):
+        for step in (1e-3, -1e-3):
+            nudged = theta.copy()
+            nudged[k, j] += step
+            assert np.sum((dmp.rollout(nudged, u0, uT) - u) ** 2) > gap
+
+
+def test_fit_refuses_a_trajectory_of_the_wrong_shape_or_not_finite(dmp):
+    u = np.zeros((dmp.n_steps, 4))
+    with pytest.raises(ValueError, match=r"u must have shape \(\d+, 4\)"):
+        dmp.fit(u[:-1], np.zeros(4), np.zeros(4))
+    u[3, 1] = np.nan
+    with pytest.raises(ValueError, match="u must be finite"):
+        dmp.fit(u, np.zeros(4), np.zeros(4))

@@ -17,7 +17,7 @@ from mcexp.analysis.report.tables import PAPER_TABLE1, table1
 from mcexp.analysis.report.targets import table1_targets
 from mcexp.analysis.stats import wilson
 from mcexp.experiment.app import precheck
-from mcexp.experiment.config import compose_config
+from mcexp.experiment.config import STARTS, compose_config
 from mcexp.experiment.jobfolder import find_jobs, read_curve, read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -111,6 +111,32 @@ def test_the_samples_stage_spends_the_default_budget_in_smaller_updates():
         assert f"mcexp validation {folders} --method robust" in " ".join(studies)
     assert STAGES["samples"]["outs"] == [{"results/samples": {"cache": False}}]
     assert "results/samples" not in STAGES["book"]["deps"]
+
+
+def test_the_start_stage_trains_the_other_start_at_the_default_budget():
+    """Outside the book's pipeline: every Table I robust job, started where the default does
+    not start, at the default budget, judged on the validation poses; its held-out trials are
+    never Table I's (eval.seed)."""
+    sweeps, studies = STAGES["start"]["cmd"][:2], STAGES["start"]["cmd"][2:]
+    default = compose_config(["+task=pih"]).method.start
+    folders = []
+    for task, cmd in zip(("pih", "mmpih"), sweeps, strict=True):
+        args = dict(a.split("=", 1) for a in shlex.split(cmd)[3:] if "=" in a)
+        start = args["method.start"]
+        assert start in STARTS and start != default
+        assert args["+task"] == task and args["method"] == "robust"
+        assert args["eval.seed"] != "2024" and "budget.updates" not in args
+        assert args["hydra.sweep.dir"] == f"results/start/{start}/{task}"
+        folders.append(args["hydra.sweep.dir"])
+        one = [a for a in shlex.split(cmd)[3:] if a != "-m" and not a.startswith("hydra.")]
+        assert compose_config(one).method.start == start
+    assert precheck(shlex.split(sweeps[0])[3:]) == 9
+    assert precheck(shlex.split(sweeps[1])[3:]) == 6
+    (study,) = studies
+    out = folders[0].removesuffix("/pih") + "/validation"
+    assert study == f"mcexp validation {' '.join(folders)} --method robust --out {out}"
+    assert STAGES["start"]["outs"] == [{"results/start": {"cache": False}}]
+    assert "results/start" not in STAGES["book"]["deps"]
 
 
 def _out(out) -> str:
