@@ -306,26 +306,28 @@ stages:
       - results/samples:
           cache: false
   # The start policy at the default budget (not part of the book's pipeline: `make study`):
-  # every Table I robust job trained from the spiral search's set points projected onto the
-  # DMP (method.start=spiral, mcexp.experiment.job.start_weights) instead of the straight
-  # insertion (Θ = 0), with the default's 7,680 training rollouts. Judged on each seed's
-  # validation poses only (mcexp validation); the held-out trials are eval.seed=7's, never
-  # Table I's. The rule, set before these runs (the samples stage's,
-  # mcexp.analysis.samples.verdicts): the spiral start replaces the default start only if it
-  # beats it paired by row and seed (Wilcoxon signed-rank over the 15 jobs' validation
-  # successes after the last update, one-sided p < 0.05). A probe on pih 0.128's three seeds
-  # (their validation poses) preceded the rule.
+  # every Table I robust job trained from the straight insertion (Θ = 0, method.start=straight)
+  # instead of the default's start, the spiral search's set points projected onto the DMP
+  # (mcexp.experiment.job.start_weights), with the default's 7,680 training rollouts. Judged on
+  # each seed's validation poses only (mcexp validation); the held-out trials are eval.seed=7's,
+  # never Table I's. The rule, set before its first run (the samples stage's,
+  # mcexp.analysis.samples.verdicts), when the straight start was the default and this stage
+  # trained the spiral start (commit 3ccd512, results/start/spiral): the other start replaces
+  # the default only if it beats it paired by row and seed (Wilcoxon signed-rank over the 15
+  # jobs' validation successes after the last update, one-sided p < 0.05). The spiral start
+  # did (279 against 252 of 300, 9:2:4, p = 0.0078) and became the default. A probe on pih
+  # 0.128's three seeds (their validation poses) preceded the rule.
   start:
     cmd:
       - >-
-        python -m mcexp +task=pih -m method=robust method.start=spiral eval.seed=7
-        hydra.sweep.dir=results/start/spiral/pih
+        python -m mcexp +task=pih -m method=robust method.start=straight eval.seed=7
+        hydra.sweep.dir=results/start/straight/pih
       - >-
-        python -m mcexp +task=mmpih -m method=robust method.start=spiral eval.seed=7
-        hydra.sweep.dir=results/start/spiral/mmpih
+        python -m mcexp +task=mmpih -m method=robust method.start=straight eval.seed=7
+        hydra.sweep.dir=results/start/straight/mmpih
       - >-
-        mcexp validation results/start/spiral/pih results/start/spiral/mmpih --method robust
-        --out results/start/spiral/validation
+        mcexp validation results/start/straight/pih results/start/straight/mmpih --method robust
+        --out results/start/straight/validation
     deps:
       - mcexp
       - conf

@@ -82,7 +82,10 @@ def test_the_validation_curve_starts_at_the_start(spiral_job):
 
 
 def test_a_straight_start_keeps_no_start_and_base_has_no_start(tmp_path):
-    job = tiny_job(tmp_path / "pih" / "straight", FULL_LENGTH)
+    """The straight start trains from Θ = 0 and writes the policy.npz of before starts;
+    base plans for the estimate alone and has no start; robust and robust_dr default to
+    the spiral's."""
+    job = tiny_job(tmp_path / "pih" / "straight", [*FULL_LENGTH, "method.start=straight"])
     assert read_policy(job).start is None
     cfg, scene, dmp, _, _, goal = load_job(job)
     poses = read_policy(job).scenario_poses
@@ -97,7 +100,7 @@ def test_a_straight_start_keeps_no_start_and_base_has_no_start(tmp_path):
             compose("config", overrides=["+task=pih", "method=base", "method.start=spiral"])
         for method in ("robust", "robust_dr"):
             cfg = compose("config", overrides=["+task=pih", f"method={method}"])
-            assert cfg.method.start == "straight"
+            assert cfg.method.start == "spiral"  # the default (the start stage's rule)
 
 
 def test_an_unknown_start_is_refused_in_one_line():

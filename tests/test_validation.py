@@ -18,7 +18,7 @@ from mcexp.experiment.replay import load_job
 from mcexp.sim.rollout import Simulator
 from mcexp.studies.validation import dmp_curve, incumbent_success, study
 
-FULL_LENGTH = ["policy.duration=2.0", "task.chamfer_ratio=0.385"]
+FULL_LENGTH = ["policy.duration=2.0", "task.chamfer_ratio=0.128"]
 """A tiny training but the paper's 2 s horizon: a straight insertion reaches the hole, so
 the validation poses split into successes and failures."""
 
@@ -31,10 +31,12 @@ def job(tmp_path_factory):
 def test_each_update_is_its_incumbent_evaluated_directly_on_the_validation_poses(job):
     ok = incumbent_success(job)
     cfg, scene, dmp, _, _, goal = load_job(job)
-    incumbents = read_policy(job).incumbents
+    policy = read_policy(job)
+    incumbents = policy.incumbents
     poses = validation_poses(int(cfg.seed), pose_uncertainty(cfg), scene.params)
     assert ok.shape == (len(incumbents) + 1, len(poses)) == (3, 20)
-    thetas = [np.zeros(dmp.shape), *(t.reshape(dmp.shape) for t in incumbents)]
+    start = policy.start.reshape(dmp.shape)  # the default start: the spiral's (test_start)
+    thetas = [start, *(t.reshape(dmp.shape) for t in incumbents)]
     with Simulator(scene) as sim:
         objective = Objective(sim, dmp, poses, goal)
         for k, theta in enumerate(thetas):

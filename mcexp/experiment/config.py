@@ -159,9 +159,12 @@ the spiral search's set points projected onto the DMP
 @dataclass
 class RobustMethodConfig(MethodConfig):
     """``method=robust`` and ``method=robust_dr``: MethodConfig and ``start``, the weights the
-    training starts from (one of :data:`STARTS`)."""
+    training starts from (one of :data:`STARTS`).  The default, ``spiral``, was chosen by the
+    ``start`` stage's rule on validation poses only: over the 15 Table I robust jobs at the
+    default budget it inserted 279 of 300 against the straight start's 252 (better on 9 jobs,
+    worse on 2, one-sided Wilcoxon p = 0.0078)."""
 
-    start: str = "straight"
+    start: str = "spiral"
 
 
 SpiralMethodConfig = dataclasses.make_dataclass(
