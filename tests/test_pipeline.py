@@ -458,7 +458,7 @@ def test_the_book_stage_depends_on_exactly_the_results_its_notebooks_read():
         if "exploration()" in text:
             read |= {"results/exploration", *(f"results/{s}" for s in EXPLORATION)}
         optional = set(re.findall(r'results_dir\(\) / "([a-z_]+)"', text))
-        assert optional <= {"training", "budget", "samples"}, optional
+        assert optional <= {"training", "budget", "samples", "start"}, optional
     deps = {d for d in STAGES["book"]["deps"] if d.startswith("results/")}
     assert deps == read
 

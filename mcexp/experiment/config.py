@@ -53,7 +53,7 @@ from mcexp.core.spiral import SpiralRule
 from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
 from mcexp.core.world import WorldError, WorldRanges
 from mcexp.experiment.memory import available_memory, gib, largest_arrays, peak_bytes
-from mcexp.experiment.rlconfig import RLConfig
+from mcexp.experiment.rlconfig import RLConfig, rl_checks
 from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
@@ -524,7 +524,8 @@ def _check_own_keys(cfg: DictConfig) -> None:
     _need(m.scenarios >= 1, "method.scenarios", m.scenarios, "an integer >= 1 (S)")
     if "start" in m:
         _need(m.start in STARTS, "method.start", m.start, " or ".join(map(repr, STARTS)))
-    _check_rl(cfg.rl)
+    for ok, key, value, accepted in rl_checks(cfg.rl):
+        _need(ok, key, value, accepted)
     target = cfg.optimizer.get("_target_")
     _need(target in OPTIMIZERS, "optimizer._target_", target, " or ".join(OPTIMIZERS))
     _need(b.updates >= 1, "budget.updates", b.updates, "an integer >= 1")
@@ -542,24 +543,6 @@ def _check_own_keys(cfg: DictConfig) -> None:
     )
     threads = cfg.physics.threads
     _need(threads is None or threads >= 1, "physics.threads", threads, "null or >= 1")
-
-
-def _check_rl(r: DictConfig) -> None:
-    _need(r.budget > 0, "rl.budget", r.budget, "> 0 (a multiple of the DMP's physics steps)")
-    for key in ("episodes", "n_envs", "n_steps", "n_epochs", "hidden", "curve_points"):
-        _need(r[key] >= 1, f"rl.{key}", r[key], "an integer >= 1")
-    _need(
-        1 <= r.batch_size <= r.n_envs * r.n_steps,
-        "rl.batch_size",
-        r.batch_size,
-        "an integer between 1 and rl.n_envs * rl.n_steps",
-    )
-    _need(r.learning_rate > 0, "rl.learning_rate", r.learning_rate, "> 0")
-    _need(0 < r.gamma <= 1, "rl.gamma", r.gamma, "in (0, 1]")
-    _need(0 <= r.gae_lambda <= 1, "rl.gae_lambda", r.gae_lambda, "in [0, 1]")
-    _need(r.clip_range > 0, "rl.clip_range", r.clip_range, "> 0")
-    _need(r.ent_coef >= 0, "rl.ent_coef", r.ent_coef, ">= 0")
-    _need(r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m: the largest offset)")
 
 
 def _check_optimizer(cfg: DictConfig, n_weights: int) -> None:

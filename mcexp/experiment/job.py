@@ -235,8 +235,8 @@ def start_weights(cfg: DictConfig, setup: Setup, u0: np.ndarray) -> np.ndarray:
     (:class:`~mcexp.core.spiral.SpiralRule`'s defaults, ``method=spiral``'s), from the
     settled grasp's controls ``u0`` to the goal, projected onto the DMP in least squares
     (:meth:`mcexp.core.dmp.DMP.fit`).  Eight basis functions a control cannot follow the
-    spiral's turns; what they keep is its descent, its push onto the fixture and a sweep
-    across the camera's error, which the training then shapes."""
+    spiral's turns; what they keep is its descent, its push onto the fixture and its last,
+    widest swing to one side and back, which the training then shapes."""
     if cfg.method.get("start", "straight") == "straight":
         return np.zeros(setup.dmp.n_weights)
     spiral = spiral_for(SpiralRule(), pose_uncertainty(cfg), setup.params)

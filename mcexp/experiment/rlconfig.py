@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["RLConfig"]
+__all__ = ["RLConfig", "rl_checks"]
 
 
 @dataclass
@@ -42,3 +42,26 @@ class RLConfig:
     max_step: float = 0.064
     residual: bool = True
     curve_points: int = 10
+
+
+def rl_checks(r) -> list[tuple[bool, str, object, str]]:
+    """The ``rl`` group's checks, in order, as ``(ok, key, value, accepted)``: what
+    :func:`mcexp.experiment.config.validate` refuses in one line where ``ok`` is false."""
+    checks = [(r.budget > 0, "rl.budget", r.budget, "> 0 (a multiple of the DMP's physics steps)")]
+    for key in ("episodes", "n_envs", "n_steps", "n_epochs", "hidden", "curve_points"):
+        checks.append((r[key] >= 1, f"rl.{key}", r[key], "an integer >= 1"))
+    return [
+        *checks,
+        (
+            1 <= r.batch_size <= r.n_envs * r.n_steps,
+            "rl.batch_size",
+            r.batch_size,
+            "an integer between 1 and rl.n_envs * rl.n_steps",
+        ),
+        (r.learning_rate > 0, "rl.learning_rate", r.learning_rate, "> 0"),
+        (0 < r.gamma <= 1, "rl.gamma", r.gamma, "in (0, 1]"),
+        (0 <= r.gae_lambda <= 1, "rl.gae_lambda", r.gae_lambda, "in [0, 1]"),
+        (r.clip_range > 0, "rl.clip_range", r.clip_range, "> 0"),
+        (r.ent_coef >= 0, "rl.ent_coef", r.ent_coef, ">= 0"),
+        (r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m: the largest offset)"),
+    ]
