@@ -1,6 +1,0 @@
-- task.chamfer_ratio=0.192
-- method=robust
-- seed=2
-- +task=mmpih
-- method.start=spiral
-- eval.seed=7

@@ -1,6 +1,0 @@
-- task.chamfer_ratio=0.385
-- method=robust
-- seed=2
-- +task=pih
-- method.start=spiral
-- eval.seed=7

@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.192
+- method=robust
+- seed=2
+- +task=mmpih
+- method.start=straight
+- eval.seed=7

@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=0
+- +task=pih
+- method.start=straight
+- eval.seed=7
