@@ -125,10 +125,10 @@ def test_every_chapter_is_built_without_warnings(built):
     for page in (html / "notebooks").glob("*.html"):
         assert str(ROOT) not in page.read_text(), page.name
     # the tiny results hold every stage the pages read: none runs a stand-in (the training,
-    # budget and samples studies aside, which the book shows only where present)
+    # budget, samples and start studies aside, which the book shows only where present)
     for page in (html / "notebooks").glob("*.html"):
         text = page.read_text()
-        for outside in ("training", "budget", "samples"):
+        for outside in ("training", "budget", "samples", "start"):
             text = text.replace(f"results/{outside} is absent", "")
         assert "is absent" not in text, page.name
     calibration = (html / "notebooks" / "11_calibration.html").read_text()
