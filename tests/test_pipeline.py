@@ -30,7 +30,7 @@ SWEEPS = {
     "mmpih_dr": 6,
     "pih_entrance": 6,
     "mmpih_entrance": 4,
-    "friction": 4,
+    "friction": 12,
     "stability": 2,
     "pih_uncalibrated": 6,
     "mmpih_uncalibrated": 4,

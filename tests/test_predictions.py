@@ -123,6 +123,47 @@ def test_friction_tests_pair_the_trials(tmp_path):
     assert cross["p"] == pytest.approx(2 / 2**8) and cross["holds"]
 
 
+def test_friction_tests_pool_the_seeds_pairing_within_each(tmp_path):
+    """Two seeds reuse the trial numbers 0-9 on different holes: the pairs are (seed, trial),
+    so the pooled counts are the sums of each seed's own pairing, counted by hand here."""
+    trial = np.arange(10)
+
+    def cell(name, seed, mu, world, success, squeeze):
+        frame = pd.DataFrame({"trial": trial, "success": success, "mean_squeeze_N": squeeze})
+        return _job(tmp_path, name, mu=mu, eval_mu=world, seed=seed, trials=frame)
+
+    jobs = [
+        # seed 0: DMP_0.05 inserts all 10, DMP_0.6 only trials 0 and 1 (b = 8, c = 0)
+        cell("a0", 0, 0.05, 0.05, trial >= 0, 30.0 + trial),
+        cell("b0", 0, 0.6, 0.05, trial < 2, 20.0 + 0.5 * trial),
+        # seed 1: DMP_0.05 fails trials 0-2, DMP_0.6 inserts all (b = 0, c = 3)
+        cell("a1", 1, 0.05, 0.05, trial >= 3, 21.0 + 0.1 * trial),
+        cell("b1", 1, 0.6, 0.05, trial >= 0, 20.0 + 0 * trial),
+    ]
+    out = pred.friction_tests(pd.DataFrame(jobs))
+    cross = out["cross_low"]
+    assert (cross["b"], cross["c"], cross["trials"], cross["seeds"]) == (8, 3, 20, 2)
+    assert (cross["DMP_0.05"], cross["DMP_0.6"]) == (17, 12)
+    assert cross["per_seed"] == {
+        0: {"DMP_0.05": 10, "DMP_0.6": 2, "b": 8, "c": 0},
+        1: {"DMP_0.05": 7, "DMP_0.6": 10, "b": 0, "c": 3},
+    }
+    # exact two-sided binomial of 8 against 3 discordant pairs
+    from scipy.stats import binomtest
+
+    assert cross["p"] == pytest.approx(binomtest(8, 11, 0.5).pvalue)
+    assert not cross["holds"]  # p = 0.23
+    squeeze = out["squeeze_world_0.05"]
+    assert squeeze["pairs"] == 20
+    assert squeeze["DMP_0.05"] == pytest.approx(
+        (np.mean(30.0 + trial) + np.mean(21 + 0.1 * trial)) / 2
+    )
+    # 20 distinct positive differences: the exact one-sided p is 2^-20
+    assert squeeze["holds"] and squeeze["p"] == pytest.approx(1 / 2**20)
+    cells = {(c["policy"], c["world_mu"]): c for c in out["cells"]}
+    assert cells[("DMP_0.6", 0.05)]["successes"] == 12 and cells[("DMP_0.6", 0.05)]["seeds"] == 2
+
+
 def test_straight_table_counts_what_training_won_and_lost(tmp_path):
     trials = pd.DataFrame(
         {"trial": range(4), "success": [1, 1, 0, 0], "straight_success": [1, 0, 1, 0]}

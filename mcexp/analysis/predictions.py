@@ -301,24 +301,30 @@ def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[di
 
 
 def friction_tests(df: pd.DataFrame) -> dict:
-    """The friction study's tests on the paired trials (every friction job of one seed faces
-    the same holes): per world μ, each policy's successes and mean squeeze (N); DMP_0.05's
-    squeeze against DMP_0.6's (paired Wilcoxon signed-rank over the trials, one-sided: does
-    DMP_0.05 squeeze harder?), and the cross-test DMP_0.6 against DMP_0.05 at μ = 0.05
-    (exact McNemar).  Empty without both policies."""
+    """The friction study's tests on the paired trials, pooled over its training seeds (the
+    jobs of one seed face the same holes, so trials pair on (seed, trial)): per world μ, each
+    policy's successes and mean squeeze (N); DMP_0.05's squeeze against DMP_0.6's (paired
+    Wilcoxon signed-rank over the pairs, one-sided: does DMP_0.05 squeeze harder?), and the
+    cross-test DMP_0.6 against DMP_0.05 at μ = 0.05 (exact McNemar of the pooled discordant
+    pairs; ``per_seed``: each seed's successes and ``b``, ``c``).  Empty without both
+    policies."""
     sel = df[df["study"] == "friction"] if "study" in df else df.iloc[:0]
     if sel.empty:
         return {}
-    cells = {}
+    cells: dict[tuple[float, float], dict[int, pd.DataFrame]] = {}
     for r in sel.itertuples():
-        cells[(round(float(r.mu), 3), round(float(r.eval_mu), 3))] = read_trials(r.path)
+        key = (round(float(r.mu), 3), round(float(r.eval_mu), 3))
+        seed = int(r.seed) if "seed" in sel else 0
+        cells.setdefault(key, {})[seed] = read_trials(r.path)
     low, high = 0.05, 0.6
-    out = {"cells": []}
-    for (mu, world), trials in sorted(cells.items()):
+    out: dict = {"cells": []}
+    for (mu, world), by_seed in sorted(cells.items()):
+        trials = pd.concat(by_seed.values(), ignore_index=True)
         out["cells"].append(
             {
                 "policy": f"DMP_{mu:g}",
                 "world_mu": world,
+                "seeds": len(by_seed),
                 "successes": int(as_bool(trials["success"]).sum()),
                 "trials": len(trials),
                 "mean_squeeze_N": float(trials["mean_squeeze_N"].mean())
@@ -328,32 +334,60 @@ def friction_tests(df: pd.DataFrame) -> dict:
         )
     for world in (low, high):
         a, b = cells.get((low, world)), cells.get((high, world))
-        if a is None or b is None or "mean_squeeze_N" not in a or "mean_squeeze_N" not in b:
+        if a is None or b is None:
             continue
-        pairs = a[["trial", "mean_squeeze_N"]].merge(
-            b[["trial", "mean_squeeze_N"]], on="trial", suffixes=("_low", "_high")
+        seeds = sorted(set(a) & set(b))
+        if not seeds or any("mean_squeeze_N" not in t for s in seeds for t in (a[s], b[s])):
+            continue
+        pairs = pd.concat(
+            [
+                a[s][["trial", "mean_squeeze_N"]].merge(
+                    b[s][["trial", "mean_squeeze_N"]],
+                    on="trial",
+                    suffixes=("_low", "_high"),
+                    validate="1:1",
+                )
+                for s in seeds
+            ],
+            ignore_index=True,
         )
         diff = pairs["mean_squeeze_N_low"] - pairs["mean_squeeze_N_high"]
         p = signed_rank_greater(diff)
         out[f"squeeze_world_{world:g}"] = {
             "DMP_0.05": float(pairs["mean_squeeze_N_low"].mean()),
             "DMP_0.6": float(pairs["mean_squeeze_N_high"].mean()),
+            "pairs": len(pairs),
             "p": p,
             "holds": bool(diff.mean() > 0 and p < ALPHA),
         }
     a, b = cells.get((low, low)), cells.get((high, low))
-    if a is not None and b is not None:
+    if a is not None and b is not None and set(a) & set(b):
+        seeds = sorted(set(a) & set(b))
         # b: DMP_0.05 succeeds where DMP_0.6 fails; c: the reverse
-        gained, lost, pairs = paired_discordant(b, a, ("DMP_0.6", "DMP_0.05"))
-        k_low, k_high = int(as_bool(a["success"]).sum()), int(as_bool(b["success"]).sum())
+        gained = lost = pairs = 0
+        per_seed = {}
+        for s in seeds:
+            g, c, n = paired_discordant(b[s], a[s], ("DMP_0.6", "DMP_0.05"))
+            gained, lost, pairs = gained + g, lost + c, pairs + n
+            per_seed[s] = {
+                "DMP_0.05": int(as_bool(a[s]["success"]).sum()),
+                "DMP_0.6": int(as_bool(b[s]["success"]).sum()),
+                "b": g,
+                "c": c,
+            }
+        k_low = sum(v["DMP_0.05"] for v in per_seed.values())
+        k_high = sum(v["DMP_0.6"] for v in per_seed.values())
+        p = mcnemar(gained, lost)
         out["cross_low"] = {
             "DMP_0.05": k_low,
             "DMP_0.6": k_high,
+            "seeds": len(seeds),
+            "per_seed": per_seed,
             "trials": pairs,
             "b": gained,
             "c": lost,
-            "p": mcnemar(gained, lost),
-            "holds": bool(k_high < k_low and mcnemar(gained, lost) < ALPHA),
+            "p": p,
+            "holds": bool(k_high < k_low and p < ALPHA),
         }
     return out
 

@@ -86,8 +86,15 @@ def _studies(df: pd.DataFrame, figs: Path) -> list[Path]:
     )
     own = df[(df["study"] == "friction") & (df["eval_mu"] == df["mu"])]
     if not own.empty:
+        # one seed's pair (the first): two policies' pads per figure stay readable, and the
+        # tables pool every seed
+        if "seed" in own:
+            own = own[own["seed"] == own["seed"].min()]
         made += policy_figures(
-            own, lambda r: f"DMP_{r['mu']:g}", figs / "friction", {"squeeze": FRICTION_CLAIM}
+            own,
+            lambda r: f"DMP_{r['mu']:g}" + (f", seed {int(r['seed'])}" if "seed" in r else ""),
+            figs / "friction",
+            {"squeeze": FRICTION_CLAIM},
         )
     thin = df[df["study"] == "stability"]
     if not thin.empty:
