@@ -23,7 +23,7 @@ hydra:
     params:
       task.chamfer_ratio: '0.385'
       method: robust
-      seed: '0'
+      seed: 0,1,2
       task.mu: 0.6,0.05
       eval.mu: 0.6,0.05
   help:

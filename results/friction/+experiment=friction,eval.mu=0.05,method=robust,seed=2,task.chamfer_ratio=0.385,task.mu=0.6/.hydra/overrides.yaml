@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=2
+- task.mu=0.6
+- eval.mu=0.05
+- +experiment=friction
