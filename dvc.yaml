@@ -205,7 +205,7 @@ stages:
     outs:
       - results/calibration:
           cache: false
-  # The training study (not part of the book's pipeline: `make study`, about 20 min): the
+  # The training study (not part of the book's pipeline: `make study`, about 6 min): the
   # exploration scale, the elitist update and CMA-ES on the largest and smallest pih chamfer.
   training:
     cmd:
@@ -221,7 +221,7 @@ stages:
     outs:
       - results/training:
           cache: false
-  # Twice the default budget (not part of the book's pipeline: `make study`; 25 min on the
+  # Twice the default budget (not part of the book's pipeline: `make study`; 19 min on the
   # 2-core VM): every Table I robust job trained for 48 updates (15,360 training rollouts)
   # instead of 24, each the same training carried on (its first 24 updates are the recorded
   # job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
@@ -254,7 +254,7 @@ stages:
     outs:
       - results/budget:
           cache: false
-  # Samples per update at the default budget (not part of the book's pipeline: `make study`; 33
+  # Samples per update at the default budget (not part of the book's pipeline: `make study`; 31
   # min on the 2-core VM): every Table I robust job trained with the same 7,680 training rollouts
   # in more, smaller updates: R = 7 samples (48 updates) with the default's decay of the
   # exploration per update (0.95) or per rollout (0.975, about 0.95^(8/16)), and R = 3 (96 updates)
@@ -263,6 +263,9 @@ stages:
   # these runs: the option with the most validation successes after its last update (15 jobs x 20
   # poses) replaces the default (R = 15, 24 updates: results/validation) only if it also beats it
   # paired by row and seed (Wilcoxon signed-rank over the 15 jobs, one-sided p < 0.05).
+  # From the straight start no option passed. From the spiral start (d2d3e26, 3a5b03a) R = 7 in 48
+  # updates with decay 0.95 passes (292 against 279 of 300, 7 better, 0 worse, p = 0.008): by
+  # the rule it replaces the default, which takes every DMP sweep trained again (not yet done).
   samples:
     cmd:
       - >-

@@ -220,6 +220,7 @@ physics:
 method:
   name: robust
   scenarios: 20
+  start: spiral
 optimizer:
   _target_: mcexp.core.optim.PIBB
   popsize: 7

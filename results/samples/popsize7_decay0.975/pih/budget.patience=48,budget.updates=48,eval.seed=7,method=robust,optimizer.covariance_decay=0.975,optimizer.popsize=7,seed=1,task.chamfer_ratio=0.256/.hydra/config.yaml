@@ -31,6 +31,7 @@ physics:
 method:
   name: robust
   scenarios: 20
+  start: spiral
 optimizer:
   _target_: mcexp.core.optim.PIBB
   popsize: 7

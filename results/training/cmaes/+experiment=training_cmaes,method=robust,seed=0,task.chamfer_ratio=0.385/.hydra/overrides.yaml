@@ -1,0 +1,4 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=0
+- +experiment=training_cmaes

@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.128
+- method=robust
+- seed=0
+- optimizer.sigma=0.005
+- optimizer.elitist=True
+- +experiment=training
