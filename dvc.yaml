@@ -221,7 +221,7 @@ stages:
     outs:
       - results/training:
           cache: false
-  # Twice the default budget (not part of the book's pipeline: `make study`; 19 min on the
+  # Twice the default budget (not part of the book's pipeline: `make study`; 17 min on the
   # 2-core VM): every Table I robust job trained for 48 updates (15,360 training rollouts)
   # instead of 24, each the same training carried on (its first 24 updates are the recorded
   # job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
