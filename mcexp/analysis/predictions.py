@@ -300,6 +300,78 @@ def observations(t1: pd.DataFrame, proxy: pd.DataFrame | None = None) -> list[di
 # -------------------------------------------------------------------------------- friction
 
 
+_LOW, _HIGH = 0.05, 0.6
+"""The friction study's two pad frictions (the paper's DMP_0.05 and DMP_0.6)."""
+
+
+def _friction_cells(sel: pd.DataFrame) -> dict[tuple[float, float], dict[int, pd.DataFrame]]:
+    """The friction jobs' trials: (trained μ, world μ) → seed → ``trials.csv``."""
+    cells: dict[tuple[float, float], dict[int, pd.DataFrame]] = {}
+    for r in sel.itertuples():
+        key = (round(float(r.mu), 3), round(float(r.eval_mu), 3))
+        seed = int(r.seed) if "seed" in sel else 0
+        cells.setdefault(key, {})[seed] = read_trials(r.path)
+    return cells
+
+
+def _squeeze_test(low: dict, high: dict) -> dict | None:
+    """DMP_0.05's mean squeeze against DMP_0.6's in one world, paired on (seed, trial) over
+    the seeds both have: one-sided Wilcoxon signed-rank (does DMP_0.05 squeeze harder?)."""
+    seeds = sorted(set(low) & set(high))
+    if not seeds or any("mean_squeeze_N" not in t for s in seeds for t in (low[s], high[s])):
+        return None
+    pairs = pd.concat(
+        [
+            low[s][["trial", "mean_squeeze_N"]].merge(
+                high[s][["trial", "mean_squeeze_N"]],
+                on="trial",
+                suffixes=("_low", "_high"),
+                validate="1:1",
+            )
+            for s in seeds
+        ],
+        ignore_index=True,
+    )
+    diff = pairs["mean_squeeze_N_low"] - pairs["mean_squeeze_N_high"]
+    p = signed_rank_greater(diff)
+    return {
+        "DMP_0.05": float(pairs["mean_squeeze_N_low"].mean()),
+        "DMP_0.6": float(pairs["mean_squeeze_N_high"].mean()),
+        "pairs": len(pairs),
+        "p": p,
+        "holds": bool(diff.mean() > 0 and p < ALPHA),
+    }
+
+
+def _cross_test(low: dict, high: dict) -> dict | None:
+    """DMP_0.6 against DMP_0.05 in the low-friction world: the discordant pairs of each seed
+    (``b``: DMP_0.05 succeeds where DMP_0.6 fails, ``c`` the reverse), pooled, and the exact
+    McNemar test of the pooled counts."""
+    seeds = sorted(set(low) & set(high))
+    if not seeds:
+        return None
+    per_seed, pairs = {}, 0
+    for s in seeds:
+        b, c, n = paired_discordant(high[s], low[s], ("DMP_0.6", "DMP_0.05"))
+        per_seed[s] = {
+            "DMP_0.05": int(as_bool(low[s]["success"]).sum()),
+            "DMP_0.6": int(as_bool(high[s]["success"]).sum()),
+            "b": b,
+            "c": c,
+        }
+        pairs += n
+    total = {k: sum(v[k] for v in per_seed.values()) for k in ("DMP_0.05", "DMP_0.6", "b", "c")}
+    p = mcnemar(total["b"], total["c"])
+    return {
+        **total,
+        "seeds": len(seeds),
+        "per_seed": per_seed,
+        "trials": pairs,
+        "p": p,
+        "holds": bool(total["DMP_0.6"] < total["DMP_0.05"] and p < ALPHA),
+    }
+
+
 def friction_tests(df: pd.DataFrame) -> dict:
     """The friction study's tests on the paired trials, pooled over its training seeds (the
     jobs of one seed face the same holes, so trials pair on (seed, trial)): per world μ, each
@@ -311,12 +383,7 @@ def friction_tests(df: pd.DataFrame) -> dict:
     sel = df[df["study"] == "friction"] if "study" in df else df.iloc[:0]
     if sel.empty:
         return {}
-    cells: dict[tuple[float, float], dict[int, pd.DataFrame]] = {}
-    for r in sel.itertuples():
-        key = (round(float(r.mu), 3), round(float(r.eval_mu), 3))
-        seed = int(r.seed) if "seed" in sel else 0
-        cells.setdefault(key, {})[seed] = read_trials(r.path)
-    low, high = 0.05, 0.6
+    cells = _friction_cells(sel)
     out: dict = {"cells": []}
     for (mu, world), by_seed in sorted(cells.items()):
         trials = pd.concat(by_seed.values(), ignore_index=True)
@@ -332,63 +399,15 @@ def friction_tests(df: pd.DataFrame) -> dict:
                 else math.nan,
             }
         )
-    for world in (low, high):
-        a, b = cells.get((low, world)), cells.get((high, world))
-        if a is None or b is None:
-            continue
-        seeds = sorted(set(a) & set(b))
-        if not seeds or any("mean_squeeze_N" not in t for s in seeds for t in (a[s], b[s])):
-            continue
-        pairs = pd.concat(
-            [
-                a[s][["trial", "mean_squeeze_N"]].merge(
-                    b[s][["trial", "mean_squeeze_N"]],
-                    on="trial",
-                    suffixes=("_low", "_high"),
-                    validate="1:1",
-                )
-                for s in seeds
-            ],
-            ignore_index=True,
-        )
-        diff = pairs["mean_squeeze_N_low"] - pairs["mean_squeeze_N_high"]
-        p = signed_rank_greater(diff)
-        out[f"squeeze_world_{world:g}"] = {
-            "DMP_0.05": float(pairs["mean_squeeze_N_low"].mean()),
-            "DMP_0.6": float(pairs["mean_squeeze_N_high"].mean()),
-            "pairs": len(pairs),
-            "p": p,
-            "holds": bool(diff.mean() > 0 and p < ALPHA),
-        }
-    a, b = cells.get((low, low)), cells.get((high, low))
-    if a is not None and b is not None and set(a) & set(b):
-        seeds = sorted(set(a) & set(b))
-        # b: DMP_0.05 succeeds where DMP_0.6 fails; c: the reverse
-        gained = lost = pairs = 0
-        per_seed = {}
-        for s in seeds:
-            g, c, n = paired_discordant(b[s], a[s], ("DMP_0.6", "DMP_0.05"))
-            gained, lost, pairs = gained + g, lost + c, pairs + n
-            per_seed[s] = {
-                "DMP_0.05": int(as_bool(a[s]["success"]).sum()),
-                "DMP_0.6": int(as_bool(b[s]["success"]).sum()),
-                "b": g,
-                "c": c,
-            }
-        k_low = sum(v["DMP_0.05"] for v in per_seed.values())
-        k_high = sum(v["DMP_0.6"] for v in per_seed.values())
-        p = mcnemar(gained, lost)
-        out["cross_low"] = {
-            "DMP_0.05": k_low,
-            "DMP_0.6": k_high,
-            "seeds": len(seeds),
-            "per_seed": per_seed,
-            "trials": pairs,
-            "b": gained,
-            "c": lost,
-            "p": p,
-            "holds": bool(k_high < k_low and p < ALPHA),
-        }
+    for world in (_LOW, _HIGH):
+        low, high = cells.get((_LOW, world)), cells.get((_HIGH, world))
+        squeeze = _squeeze_test(low, high) if low and high else None
+        if squeeze:
+            out[f"squeeze_world_{world:g}"] = squeeze
+    low, high = cells.get((_LOW, _LOW)), cells.get((_HIGH, _LOW))
+    cross = _cross_test(low, high) if low and high else None
+    if cross:
+        out["cross_low"] = cross
     return out
 
 
