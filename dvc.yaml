@@ -222,19 +222,19 @@ stages:
       - results/training:
           cache: false
   # Twice the default budget (not part of the book's pipeline: `make study`; 17 min on the
-  # 2-core VM): every Table I robust job trained for 48 updates (15,360 training rollouts)
-  # instead of 24, each the same training carried on (its first 24 updates are the recorded
-  # job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
+  # 2-core VM at R = 15): every Table I robust job trained for 96 updates of R = 7 (15,360
+  # training rollouts) instead of the default's 48, each the same training carried on (its
+  # first 48 updates are the recorded job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
   # curves on the validation poses (mcexp validation) and its verdicts against the
   # training-free baselines (mcexp baselines). The book's "Terminal cost" chapter shows it
   # where it is present.
   budget:
     cmd:
       - >-
-        python -m mcexp +task=pih -m method=robust budget.updates=48 budget.patience=48
+        python -m mcexp +task=pih -m method=robust budget.updates=96 budget.patience=96
         hydra.sweep.dir=results/budget/pih
       - >-
-        python -m mcexp +task=mmpih -m method=robust budget.updates=48 budget.patience=48
+        python -m mcexp +task=mmpih -m method=robust budget.updates=96 budget.patience=96
         hydra.sweep.dir=results/budget/mmpih
       - mcexp compare results/pih results/budget/pih --out results/budget/compare/pih
       - mcexp compare results/mmpih results/budget/mmpih --out results/budget/compare/mmpih
@@ -265,7 +265,9 @@ stages:
   # paired by row and seed (Wilcoxon signed-rank over the 15 jobs, one-sided p < 0.05).
   # From the straight start no option passed. From the spiral start (d2d3e26, 3a5b03a) R = 7 in 48
   # updates with decay 0.95 passes (292 against 279 of 300, 7 better, 0 worse, p = 0.008): by
-  # the rule it replaces the default, which takes every DMP sweep trained again (not yet done).
+  # the rule it replaced the default for the robust methods, the study's scope
+  # (conf/method_optimizer_budget/). The earlier default, R = 15 in 24 updates, is trained here
+  # by name (popsize15_decay0.95), the reference the rule compared against.
   samples:
     cmd:
       - >-
@@ -290,6 +292,16 @@ stages:
         python -m mcexp +task=mmpih -m method=robust optimizer.popsize=3
         optimizer.covariance_decay=0.9875 budget.updates=96 budget.patience=96 eval.seed=7
         hydra.sweep.dir=results/samples/popsize3_decay0.9875/mmpih
+      - >-
+        python -m mcexp +task=pih -m method=robust optimizer.popsize=15 budget.updates=24
+        budget.patience=24 eval.seed=7 hydra.sweep.dir=results/samples/popsize15_decay0.95/pih
+      - >-
+        python -m mcexp +task=mmpih -m method=robust optimizer.popsize=15 budget.updates=24
+        budget.patience=24 eval.seed=7 hydra.sweep.dir=results/samples/popsize15_decay0.95/mmpih
+      - >-
+        mcexp validation results/samples/popsize15_decay0.95/pih
+        results/samples/popsize15_decay0.95/mmpih --method robust
+        --out results/samples/popsize15_decay0.95/validation
       - >-
         mcexp validation results/samples/popsize7_decay0.95/pih
         results/samples/popsize7_decay0.95/mmpih --method robust

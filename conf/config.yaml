@@ -6,6 +6,9 @@ defaults:
   - method: robust
   - optimizer: pibb
   - budget: fixed
+  # the robust methods' training at the default budget: R = 7 in 48 updates
+  # (conf/method_optimizer_budget/, chosen by the samples study; absent for other choices)
+  - optional method_optimizer_budget: ${method}_${optimizer}_${budget}
   - policy: dmp
   - cost: tip
   - uncertainty: camera

@@ -111,7 +111,7 @@ def test_public_keys_exist_with_their_defaults():
     from mcexp.experiment import config
 
     cfg = compose_cfg(["+task=pih"])
-    assert cfg.optimizer.popsize == 15 and cfg.eval.trials == 20
+    assert cfg.optimizer.popsize == 7 and cfg.eval.trials == 20  # robust's R (specialised)
     assert cfg.uncertainty.sigma_xy == pytest.approx(0.34e-3)
     assert cfg.uncertainty.sigma_theta_deg == pytest.approx(3.63)
     # each public key holds the value its group file (read here with plain YAML) gives it,
@@ -130,6 +130,7 @@ def test_public_keys_exist_with_their_defaults():
         "task.mu",
         "task.mu_hole",
         "method.scenarios",
+        "optimizer.popsize",
         "optimizer.elitist",
         "optimizer.eliteness",
         "budget.updates",
@@ -142,7 +143,58 @@ def test_public_keys_exist_with_their_defaults():
         path, schema = files[group]
         data = yaml.safe_load(path.read_text()) or {}
         data = data.get("task", {}) if group == "task" else data
-        assert OmegaConf.select(cfg, key) == data.get(leaf, getattr(schema, leaf)), key
+        # the default method (robust) with pibb and fixed: its specialisation file wins
+        special = yaml.safe_load((CONF_DIR / SPECIAL / "robust_pibb_fixed.yaml").read_text())
+        want = special.get(group, {}).get(leaf, data.get(leaf, getattr(schema, leaf)))
+        assert OmegaConf.select(cfg, key) == want, key
+
+
+SPECIAL = "method_optimizer_budget"
+
+
+@pytest.mark.parametrize(
+    "overrides, special",
+    [
+        (["+task=pih"], "robust_pibb_fixed"),
+        (["+task=mmpih", "method=robust_dr", "world=proxy"], "robust_dr_pibb_fixed"),
+        (["+task=pih", "method=base"], None),
+        (["+task=pih", "optimizer=cmaes"], None),
+        (["+task=pih", "budget=full"], None),
+        (["+experiment=friction"], "robust_pibb_fixed"),
+    ],
+)
+def test_robust_training_shape_is_specialised_by_method_optimizer_and_budget(overrides, special):
+    """conf/method_optimizer_budget/<method>_<optimizer>_<budget>.yaml applies exactly for its
+    three choices; every other combination keeps its groups' values (read with plain YAML)."""
+    cfg = compose_cfg(overrides)
+    choice = cfg.optimizer._target_.rsplit(".", 1)[-1].lower()
+    optimizer = yaml.safe_load((CONF_DIR / "optimizer" / f"{choice}.yaml").read_text()) or {}
+    budget_name = "full" if "budget=full" in overrides else "fixed"
+    budget = yaml.safe_load((CONF_DIR / "budget" / f"{budget_name}.yaml").read_text()) or {}
+    from mcexp.experiment import config
+
+    schema = config.OPTIMIZER_SCHEMAS[choice if choice == "cmaes" else "pibb"]
+    want = {
+        "popsize": optimizer.get("popsize", schema.popsize),
+        "updates": budget.get("updates", config.BudgetConfig.updates),
+        "patience": budget.get("patience", config.BudgetConfig.patience),
+    }
+    if special is not None:
+        data = yaml.safe_load((CONF_DIR / SPECIAL / f"{special}.yaml").read_text())
+        want.update(data["optimizer"], **data["budget"])
+    got = {
+        "popsize": cfg.optimizer.popsize,
+        "updates": cfg.budget.updates,
+        "patience": cfg.budget.patience,
+    }
+    assert got == want
+    if special is not None:  # the same 7,680 training rollouts as R = 15 in 24 updates
+        assert (got["popsize"] + 1) * got["updates"] == 16 * 24
+
+
+def test_command_line_values_win_over_the_specialisation():
+    cfg = compose_cfg(["+task=pih", "optimizer.popsize=15", "budget.updates=24"])
+    assert (cfg.optimizer.popsize, cfg.budget.updates) == (15, 24)
 
 
 def mcexp(args, cwd, timeout=300, check=True):

@@ -67,14 +67,18 @@ def test_the_cmaes_stage_trains_the_hardware_rows_robust_seed_0():
         assert "task.chamfer_ratio=0.128" in args and precheck(args) == 1
 
 
-def test_the_budget_stage_carries_every_table1_robust_job_on_to_48_updates():
+def test_the_budget_stage_carries_every_table1_robust_job_on_to_twice_its_updates():
     """Outside the book's pipeline: the Table I sweeps' robust jobs (3 chamfers x 3 seeds on
     pih, 2 x 3 on mmpih) with twice the default budget, each paired with its recorded job."""
     sweeps, studies = STAGES["budget"]["cmd"][:2], STAGES["budget"]["cmd"][2:]
+    default = compose_config(["+task=pih", "method=robust"])
+    twice = 2 * default.budget.updates
     for cmd, task, jobs in zip(sweeps, ("pih", "mmpih"), (9, 6), strict=True):
         args = shlex.split(cmd)[3:]
         assert f"+task={task}" in args and f"hydra.sweep.dir=results/budget/{task}" in args
-        assert {"method=robust", "budget.updates=48", "budget.patience=48"} <= set(args)
+        assert {"method=robust", f"budget.updates={twice}", f"budget.patience={twice}"} <= set(args)
+        cfg = compose_config([a for a in args if a != "-m" and not a.startswith("hydra.")])
+        assert cfg.optimizer.popsize == default.optimizer.popsize  # the default's R
         assert precheck(args) == jobs
     for task in ("pih", "mmpih"):
         compare = f"mcexp compare results/{task} results/budget/{task}"
@@ -87,7 +91,8 @@ def test_the_samples_stage_spends_the_default_budget_in_smaller_updates():
     """Outside the book's pipeline: every Table I robust job at R + 1 rollouts per scenario
     and update times its updates = 16 x 24, the default's training rollouts, judged on the
     validation poses; its held-out trials are never Table I's (eval.seed)."""
-    sweeps, studies = STAGES["samples"]["cmd"][:6], STAGES["samples"]["cmd"][6:]
+    sweeps = [c for c in STAGES["samples"]["cmd"] if c.startswith("python -m mcexp")]
+    studies = [c for c in STAGES["samples"]["cmd"] if c not in sweeps]
     options = set()
     for cmd in sweeps:
         args = dict(a.split("=", 1) for a in shlex.split(cmd)[3:] if "=" in a)
@@ -105,7 +110,8 @@ def test_the_samples_stage_spends_the_default_budget_in_smaller_updates():
     # the sweep's jobs are the Table I robust jobs (the count of one; the others differ only
     # in options a job takes, which the compositions above check)
     assert precheck(shlex.split(sweeps[-2])[3:]) == 9
-    assert len(options) == 3 and len(studies) == 3
+    # the three options and the earlier default, R = 15 in 24 updates, trained by name
+    assert len(options) == 4 and len(studies) == 4 and "popsize15_decay0.95" in options
     for option in options:
         folders = f"results/samples/{option}/pih results/samples/{option}/mmpih"
         assert f"mcexp validation {folders} --method robust" in " ".join(studies)

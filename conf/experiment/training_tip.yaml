@@ -14,6 +14,9 @@ study: training_tip
 eval:
   seed: 7
 
+optimizer:
+  popsize: 15  # R, pinned: 25 x 16 x 20 = 8,000 rollouts, as when it ran
+
 budget:
   updates: 25
   patience: 25

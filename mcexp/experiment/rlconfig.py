@@ -13,8 +13,8 @@ class RLConfig:
     """``rl``: the reinforcement-learning baseline (``method=ppo``, :mod:`mcexp.experiment.rl`).
 
     ``budget`` multiplies ``episodes``, the robust DMP's training spend: the training
-    rollouts of a robust job under ``budget=fixed`` (24 updates × (R + 1) × S = 24 × 16 × 20
-    = 7,680; 3,988 was the mean of Table I's robust jobs under ``budget=fast``), so
+    rollouts of a robust job under ``budget=fixed`` (48 updates × (R + 1) × S = 48 × 8 × 20
+    = 7,680, as R = 15 in 24 updates gave before; 3,988 was the mean of Table I's robust jobs under ``budget=fast``), so
     ``budget=1`` simulates the physics steps a robust DMP job spends and ``budget=10`` ten
     times that.  The rest are PPO's (stable-baselines3's names): ``n_envs`` environments of
     ``n_steps`` steps per update, ``batch_size``, ``n_epochs``, ``learning_rate``, ``gamma``,
