@@ -174,6 +174,7 @@ hydra:
       optimizer: pibb
       method: base
       physics: calibrated
+      method_optimizer_budget: base_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default

@@ -175,6 +175,7 @@ hydra:
       optimizer: pibb
       method: robust_dr
       physics: calibrated
+      method_optimizer_budget: robust_dr_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default

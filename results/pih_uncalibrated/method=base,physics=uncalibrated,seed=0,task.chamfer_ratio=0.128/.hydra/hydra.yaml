@@ -175,6 +175,7 @@ hydra:
       optimizer: pibb
       method: base
       physics: uncalibrated
+      method_optimizer_budget: base_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default
