@@ -221,8 +221,8 @@ stages:
     outs:
       - results/training:
           cache: false
-  # Twice the default budget (not part of the book's pipeline: `make study`; 17 min on the
-  # 2-core VM at R = 15): every Table I robust job trained for 96 updates of R = 7 (15,360
+  # Twice the default budget (not part of the book's pipeline: `make study`; 21 min on the
+  # 2-core VM): every Table I robust job trained for 96 updates of R = 7 (15,360
   # training rollouts) instead of the default's 48, each the same training carried on (its
   # first 48 updates are the recorded job's), then paired trial by trial with the recorded jobs (mcexp compare), its learning
   # curves on the validation poses (mcexp validation) and its verdicts against the
@@ -255,13 +255,14 @@ stages:
       - results/budget:
           cache: false
   # Samples per update at the default budget (not part of the book's pipeline: `make study`; 31
-  # min on the 2-core VM): every Table I robust job trained with the same 7,680 training rollouts
+  # min on the 2-core VM for the three options, 15 more for the earlier default by name): every Table I robust job trained with the same 7,680 training rollouts
   # in more, smaller updates: R = 7 samples (48 updates) with the default's decay of the
   # exploration per update (0.95) or per rollout (0.975, about 0.95^(8/16)), and R = 3 (96 updates)
   # with the per-rollout decay (0.9875). Judged on each seed's validation poses only (mcexp
   # validation); their held-out trials are eval.seed=7's, never Table I's. The rule, set before
   # these runs: the option with the most validation successes after its last update (15 jobs x 20
-  # poses) replaces the default (R = 15, 24 updates: results/validation) only if it also beats it
+  # poses) replaces the default (then R = 15 in 24 updates, the Table I jobs of that time;
+  # popsize15_decay0.95 below trains it by name, the same 375 validation points) only if it beats it
   # paired by row and seed (Wilcoxon signed-rank over the 15 jobs, one-sided p < 0.05).
   # From the straight start no option passed. From the spiral start (d2d3e26, 3a5b03a) R = 7 in 48
   # updates with decay 0.95 passes (292 against 279 of 300, 7 better, 0 worse, p = 0.008): by

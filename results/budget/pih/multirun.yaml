@@ -131,12 +131,12 @@ hydra:
     task:
     - +task=pih
     - method=robust
-    - budget.updates=48
-    - budget.patience=48
+    - budget.updates=96
+    - budget.patience=96
   job:
     name: app
     chdir: false
-    override_dirname: budget.patience=48,budget.updates=48,method=robust
+    override_dirname: budget.patience=96,budget.updates=96,method=robust
     id: ???
     num: ???
     config_name: config
@@ -174,6 +174,7 @@ hydra:
       optimizer: pibb
       method: robust
       physics: calibrated
+      method_optimizer_budget: robust_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default
@@ -220,7 +221,7 @@ method:
   start: spiral
 optimizer:
   _target_: mcexp.core.optim.PIBB
-  popsize: 15
+  popsize: 7
   sigma: 0.01
   eliteness: 10.0
   covariance_decay: 0.95
@@ -230,9 +231,9 @@ optimizer:
   elitist: true
   reuse: 0
 budget:
-  updates: 48
+  updates: 96
   tol: 0.01
-  patience: 48
+  patience: 96
   shrunk: 1.0
 policy:
   n_basis: 8

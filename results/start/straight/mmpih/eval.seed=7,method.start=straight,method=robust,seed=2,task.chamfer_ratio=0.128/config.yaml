@@ -34,7 +34,7 @@ method:
   start: straight
 optimizer:
   _target_: mcexp.core.optim.PIBB
-  popsize: 15
+  popsize: 7
   sigma: 0.01
   eliteness: 10.0
   covariance_decay: 0.95
@@ -44,9 +44,9 @@ optimizer:
   elitist: true
   reuse: 0
 budget:
-  updates: 24
+  updates: 48
   tol: 0.01
-  patience: 24
+  patience: 48
   shrunk: 1.0
 policy:
   n_basis: 8

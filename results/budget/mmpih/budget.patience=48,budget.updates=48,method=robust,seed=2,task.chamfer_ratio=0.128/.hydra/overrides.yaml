@@ -1,6 +1,0 @@
-- task.chamfer_ratio=0.128
-- method=robust
-- seed=2
-- +task=mmpih
-- budget.updates=48
-- budget.patience=48

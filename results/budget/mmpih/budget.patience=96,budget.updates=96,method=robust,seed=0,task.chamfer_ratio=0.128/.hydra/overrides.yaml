@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.128
+- method=robust
+- seed=0
+- +task=mmpih
+- budget.updates=96
+- budget.patience=96

@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.192
+- method=robust
+- seed=2
+- +task=mmpih
+- budget.updates=96
+- budget.patience=96

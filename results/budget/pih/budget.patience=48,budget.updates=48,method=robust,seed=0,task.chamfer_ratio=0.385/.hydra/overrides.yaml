@@ -1,6 +1,0 @@
-- task.chamfer_ratio=0.385
-- method=robust
-- seed=0
-- +task=pih
-- budget.updates=48
-- budget.patience=48

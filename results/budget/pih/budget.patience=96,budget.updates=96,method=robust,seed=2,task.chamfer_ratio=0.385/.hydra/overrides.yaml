@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=2
+- +task=pih
+- budget.updates=96
+- budget.patience=96

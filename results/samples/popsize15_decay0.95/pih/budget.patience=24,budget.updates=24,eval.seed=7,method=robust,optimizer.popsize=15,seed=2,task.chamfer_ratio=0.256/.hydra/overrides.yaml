@@ -1,0 +1,8 @@
+- task.chamfer_ratio=0.256
+- method=robust
+- seed=2
+- +task=pih
+- optimizer.popsize=15
+- budget.updates=24
+- budget.patience=24
+- eval.seed=7
