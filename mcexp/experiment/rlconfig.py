@@ -14,7 +14,8 @@ class RLConfig:
 
     ``budget`` multiplies ``episodes``, the robust DMP's training spend: the training
     rollouts of a robust job under ``budget=fixed`` (48 updates × (R + 1) × S = 48 × 8 × 20
-    = 7,680, as R = 15 in 24 updates gave before; 3,988 was the mean of Table I's robust jobs under ``budget=fast``), so
+    = 7,680, as R = 15 in 24 updates gave before; 3,988 was the mean of Table I's robust jobs
+    under ``budget=fast``), so
     ``budget=1`` simulates the physics steps a robust DMP job spends and ``budget=10`` ten
     times that.  The rest are PPO's (stable-baselines3's names): ``n_envs`` environments of
     ``n_steps`` steps per update, ``batch_size``, ``n_epochs``, ``learning_rate``, ``gamma``,
