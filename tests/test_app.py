@@ -432,7 +432,10 @@ BAD = [
     (["+task=pih", "uncertainty.pivot_depth=-0.1"], "uncertainty.pivot_depth=-0.1: must be >= 0"),
     (["+task=pih", "seed=-1"], "seed=-1: must be an integer >= 0"),
     (["+task=pih", "optimizer.popsize=1"], "optimizer.popsize=1: must be an integer >= 2"),
-    (["+task=pih", "optimizer.reuse=14"], "optimizer.reuse=14: must be an integer in [0, 13]"),
+    (
+        ["+task=pih", "method=base", "optimizer.reuse=14"],
+        "optimizer.reuse=14: must be an integer in [0, 13]",
+    ),
     (["+task=pih", "optimizer=cmaes", "optimizer.reuse=2"], "optimizer.reuse: Key"),
     (["+task=pih", "method.scenarios=0"], "method.scenarios=0: must be an integer >= 1"),
     (["+task=pih", "eval.trials=0"], "eval.trials=0: must be an integer >= 1"),

@@ -51,7 +51,8 @@ def test_each_optimizer_schema_is_its_class_signature(name):
     assert options.pop("sigma") == config.SIGMA  # the config's own: m of control motion
     assert options == keyword_defaults(cls)  # a mapping default compares equal to its dict
     # and the object a default config builds is the class's default object
-    cfg = compose_cfg(["+task=pih", f"optimizer={name}"])
+    # base: the class's defaults (robust's R and updates are specialised, test_app)
+    cfg = compose_cfg(["+task=pih", f"optimizer={name}", "method=base"])
     dmp = config.policy_dmp(cfg)
     built = make_optimizer(cfg, dmp)
     plain = cls(built.mean, built.sigma, elitist=True) if name == "pibb" else cls(built.mean, 0.1)
@@ -185,7 +186,7 @@ def test_a_value_is_checked_by_its_class_and_named_by_its_key(override, build):
     with pytest.raises(ParamError) as own:
         build()
     with pytest.raises(ConfigError) as err:
-        validate(compose_cfg(["+task=pih", override]))
+        validate(compose_cfg(["+task=pih", "method=base", override]))  # R = 15, the class's
     assert str(err.value) == f"{override.split('.')[0]}.{own.value}"
 
 
@@ -321,7 +322,8 @@ def test_a_job_larger_than_the_memory_is_refused_in_one_line(monkeypatch):
     with pytest.raises(ConfigError) as err:
         precheck(["+task=pih"])
     message = str(err.value)
-    assert message.startswith("optimizer.popsize=15, method.scenarios=20, policy.duration=2.0:")
+    popsize = compose_cfg(["+task=pih"]).optimizer.popsize  # the default method's R
+    assert message.startswith(f"optimizer.popsize={popsize}, method.scenarios=20, policy.duration")
     assert "more than the 0.00977 GiB available" in message
     precheck(["+task=pih", "+experiment=smoke"])  # a small job still fits
 

@@ -207,7 +207,7 @@ def test_the_budget_files_are_the_studys_full_and_fast_rules():
             "shrunk": rule.shrunk,
         }
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        default = compose("config", overrides=["+task=pih"])  # budget=fixed
+        default = compose("config", overrides=["+task=pih", "method=base"])  # budget=fixed
         fast = compose("config", overrides=["+task=pih", "budget=fast"])
         full = compose("config", overrides=["+task=pih", "budget=full"])
         stability = compose("config", overrides=["+experiment=stability"])
