@@ -130,10 +130,11 @@ stages:
       - results/mmpih_dr:
           cache: false
   # Table I in the scene from before the calibration study (physics=uncalibrated: a 50 mm peg),
-  # one training seed: what the calibration changed, on the same code.
+  # with Table I's 3 training seeds (the task's sweep), so that its rows are judged as Table I's
+  # are, by the median over seeds: what the calibration changed, on the same code.
   pih_uncalibrated:
     cmd: >-
-      python -m mcexp +task=pih -m physics=uncalibrated seed=0
+      python -m mcexp +task=pih -m physics=uncalibrated
       hydra.sweep.dir=results/pih_uncalibrated
     deps:
       - mcexp/__init__.py
@@ -147,7 +148,7 @@ stages:
           cache: false
   mmpih_uncalibrated:
     cmd: >-
-      python -m mcexp +task=mmpih -m physics=uncalibrated seed=0
+      python -m mcexp +task=mmpih -m physics=uncalibrated
       hydra.sweep.dir=results/mmpih_uncalibrated
     deps:
       - mcexp/__init__.py

@@ -131,11 +131,10 @@ hydra:
     task:
     - +task=mmpih
     - physics=uncalibrated
-    - seed=0
   job:
     name: app
     chdir: false
-    override_dirname: physics=uncalibrated,seed=0
+    override_dirname: physics=uncalibrated
     id: ???
     num: ???
     config_name: config

@@ -138,8 +138,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=base,physics=uncalibrated,seed=0,task.chamfer_ratio=0.128
-    id: app_2
-    num: 2
+    id: app_6
+    num: 6
     config_name: config
     env_set: {}
     env_copy: []

@@ -138,8 +138,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=robust,physics=uncalibrated,seed=0,task.chamfer_ratio=0.192
-    id: app_1
-    num: 1
+    id: app_3
+    num: 3
     config_name: config
     env_set: {}
     env_copy: []

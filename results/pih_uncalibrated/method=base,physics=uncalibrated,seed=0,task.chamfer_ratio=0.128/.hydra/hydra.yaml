@@ -138,8 +138,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=base,physics=uncalibrated,seed=0,task.chamfer_ratio=0.128
-    id: app_4
-    num: 4
+    id: app_12
+    num: 12
     config_name: config
     env_set: {}
     env_copy: []

@@ -138,8 +138,8 @@ hydra:
     name: app
     chdir: false
     override_dirname: method=robust,physics=uncalibrated,seed=0,task.chamfer_ratio=0.128
-    id: app_5
-    num: 5
+    id: app_15
+    num: 15
     config_name: config
     env_set: {}
     env_copy: []

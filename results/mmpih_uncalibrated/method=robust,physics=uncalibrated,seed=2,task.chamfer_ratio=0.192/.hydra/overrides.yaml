@@ -1,0 +1,5 @@
+- task.chamfer_ratio=0.192
+- method=robust
+- seed=2
+- +task=mmpih
+- physics=uncalibrated

@@ -1,0 +1,5 @@
+- task.chamfer_ratio=0.128
+- method=base
+- seed=2
+- +task=pih
+- physics=uncalibrated

@@ -1,0 +1,5 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=1
+- +task=pih
+- physics=uncalibrated
