@@ -99,11 +99,15 @@ run: $(STAMP)
 	$(PY) -m mcexp +task=mmpih -m
 
 # The whole paper: every experiment sweep, the sensitivity study, the success maps, the Drake
-# check, the report and the book (dvc.yaml); `study` adds the four studies outside the book's
-# pipeline: the training options, twice the default budget, the samples per update and the
-# start policy.
+# check, the report and the book (dvc.yaml), each stage run where it changed. PPO's trainings
+# (about 26 h of the 2-core VM, against about 90 min for every other stage) are held unless
+# RL=1: the stages that read them (the baselines table, the curves, PPO's exploration) run on
+# their recorded results, so the RL extra is installed either way (mcexp repro --help).
+# FORCE=1 runs every stage, changed or not: the pipeline's length from nothing.
+# `study` adds the four studies outside the book's pipeline: the training options, twice the
+# default budget, the samples per update and the start policy.
 repro: $(RL_STAMP) $(DRAKE_STAMP) $(MATHJAX)
-	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro report book
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/mcexp repro $(if $(RL),--rl) $(if $(FORCE),--force)
 
 study: $(STAMP)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training budget samples start

@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "drake": ("mcexp.studies.crosssim", "capture law and policies in Drake beside MuJoCo"),
     "bench": ("mcexp.studies.bench", "rollout and training throughput"),
     "doctor": ("mcexp.studies.doctor", "whether this machine computes the recorded bits"),
+    "repro": ("mcexp.studies.repro", "the book's pipeline (dvc.yaml), PPO's trainings opt-in"),
 }
 
 

@@ -95,7 +95,7 @@ def test_a_missing_folder_is_named_by_the_command_itself(name, tmp_path, capsys)
 
 
 def test_every_folder_reading_command_is_in_the_missing_folder_test():
-    no_sweeps = {"replay", "run", "probe", "calibration", "sensitivity", "bench", "doctor"}
+    no_sweeps = {"replay", "run", "probe", "calibration", "sensitivity", "bench", "doctor", "repro"}
     assert set(READS_FOLDERS) == set(COMMANDS) - no_sweeps
 
 
