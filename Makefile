@@ -105,12 +105,13 @@ run: $(STAMP)
 # their recorded results, so the RL extra is installed either way (mcexp repro --help).
 # FORCE=1 runs every stage, changed or not: the pipeline's length from nothing.
 # `study` adds the four studies outside the book's pipeline: the training options, twice the
-# default budget, the samples per update and the start policy.
+# default budget, the samples per update and the start policy, and the uncalibrated scene's
+# pih 0.385 row trained as before the samples study (R = 15 in 24 updates).
 repro: $(RL_STAMP) $(DRAKE_STAMP) $(MATHJAX)
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/mcexp repro $(if $(RL),--rl) $(if $(FORCE),--force)
 
 study: $(STAMP)
-	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training budget samples start
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" DVC_NO_ANALYTICS=1 $(VENV)/bin/dvc repro training budget samples start pih_uncalibrated_r15
 
 # The report as a Jupyter Book, from results/ or RESULTS=<a folder of sweeps named like the
 # stages, e.g. multirun after python -m mcexp +task=pih -m>; each page says which sweep it

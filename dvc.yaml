@@ -160,6 +160,25 @@ stages:
     outs:
       - results/mmpih_uncalibrated:
           cache: false
+  # The robust DMP of pih_uncalibrated's worst row (0.385) trained in the earlier shape, R = 15
+  # samples in 24 updates (the same 7,680 rollouts): what the samples study's R = 7, judged in
+  # the calibrated scene only, changed there. A diagnostic of a missed target, read by no choice
+  # (make study).
+  pih_uncalibrated_r15:
+    cmd: >-
+      python -m mcexp +task=pih -m physics=uncalibrated method=robust task.chamfer_ratio=0.385
+      seed=0,1,2 optimizer.popsize=15 budget.updates=24 budget.patience=24
+      hydra.sweep.dir=results/pih_uncalibrated_r15
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_uncalibrated_r15:
+          cache: false
   # The training-free baselines (not in the paper): the straight insertion and the spiral search
   # (conf/experiment/baselines.yaml) on the Table I rows and seeds, each seed on the same held-out
   # trials as its Table I jobs in results/pih and results/mmpih. Seconds per job, no training.

@@ -32,8 +32,9 @@ SWEEPS = {
     "mmpih_entrance": 4,
     "friction": 12,
     "stability": 2,
-    "pih_uncalibrated": 6,
-    "mmpih_uncalibrated": 4,
+    "pih_uncalibrated": 18,
+    "mmpih_uncalibrated": 12,
+    "pih_uncalibrated_r15": 3,  # robust on one row, 3 seeds
     "pih_baselines": 18,
     "mmpih_baselines": 12,
     "pih_rl": 9,  # (the tiny pipeline runs only the first: conftest.TINY_RL)

@@ -1,0 +1,8 @@
+- task.chamfer_ratio=0.385
+- method=robust
+- seed=1
+- +task=pih
+- physics=uncalibrated
+- optimizer.popsize=15
+- budget.updates=24
+- budget.patience=24
