@@ -173,6 +173,7 @@ hydra:
       optimizer: pibb
       method: robust
       physics: calibrated
+      method_optimizer_budget: robust_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default
@@ -219,7 +220,7 @@ method:
   start: spiral
 optimizer:
   _target_: mcexp.core.optim.PIBB
-  popsize: 15
+  popsize: 7
   sigma: 0.01
   eliteness: 10.0
   covariance_decay: 0.95
@@ -229,9 +230,9 @@ optimizer:
   elitist: true
   reuse: 0
 budget:
-  updates: 24
+  updates: 48
   tol: 0.01
-  patience: 24
+  patience: 48
   shrunk: 1.0
 policy:
   n_basis: 8

@@ -176,6 +176,7 @@ hydra:
       optimizer: pibb
       method: spiral
       physics: calibrated
+      method_optimizer_budget: spiral_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default

@@ -176,6 +176,7 @@ hydra:
       optimizer: pibb
       method: straight
       physics: calibrated
+      method_optimizer_budget: straight_pibb_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default

@@ -173,6 +173,7 @@ hydra:
       optimizer: pibb
       method: base
       physics: calibrated
+      method_optimizer_budget: base_pibb_full
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default

@@ -176,6 +176,7 @@ hydra:
       optimizer: cmaes
       method: robust
       physics: calibrated
+      method_optimizer_budget: robust_cmaes_fixed
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default
