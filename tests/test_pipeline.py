@@ -405,10 +405,11 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
         for suffix in (".png", ".svg"):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
-    # for their strategy alone; the baselines are the baselines table's)
+    # for their strategy alone; the baselines are the baselines table's; the R = 15 diagnostic
+    # is make study's, outside the pipeline)
     from conftest import RL_SWEEPS
 
-    unread = ("_uncalibrated", "_baselines")
+    unread = ("_uncalibrated", "_uncalibrated_r15", "_baselines")
     read = [s for s in SWEEPS if s not in RL_SWEEPS and not s.endswith(unread)]
     assert all(_jobs(tiny_results, s) for s in read), read
     reported = sum(_jobs(tiny_results, s) for s in read)
