@@ -75,6 +75,16 @@ def test_an_unknown_target_is_refused_in_one_line(capsys):
     assert line.startswith("mcexp repro: error: no stage reprot in ") and "accepted: " in line
 
 
+def test_a_ppo_target_without_rl_is_refused_rather_than_left_out(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        repro.main(["--root", str(ROOT), "--dry-run", "pih_rl"])
+    assert exit_.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line == "mcexp repro: error: stage pih_rl trains PPO: add --rl (make repro RL=1)"
+    run, held = repro.plan(ROOT, ["pih_rl"], rl=True)
+    assert run == ["pih_rl"] and held == []
+
+
 def _toy_pipeline(root: Path) -> None:
     """A three-stage DVC project: ``a`` and a PPO training ``rl`` feed ``b``; each stage writes
     its output and adds its name to ``runs.txt`` (not an output: a record of what ran)."""

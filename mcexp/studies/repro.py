@@ -60,17 +60,22 @@ def plan(root: str | Path, targets=DEFAULT_TARGETS, rl: bool = False) -> tuple[l
             f"no stage {', '.join(missing)} in {Path(root) / 'dvc.yaml'}; "
             f"accepted: {', '.join(sorted(stages))}"
         )
-    needed = set()
-    for t in targets:
-        needed |= {stages[t], *nx.descendants(graph, stages[t])}
+    needed = _upstream(graph, [stages[t] for t in targets])
     held = set() if rl else {s for s in needed if s.cmd and trains_rl(s.cmd)}
+    asked = sorted(t for t in targets if stages[t] in held)
+    if asked:
+        raise ValueError(f"stage {', '.join(asked)} trains PPO: add --rl (make repro RL=1)")
     kept = graph.subgraph(needed - held)
-    reach = set()
-    for t in targets:
-        reach |= {stages[t], *nx.descendants(kept, stages[t])}
+    reach = _upstream(kept, [stages[t] for t in targets])
     order = nx.lexicographical_topological_sort(kept.subgraph(reach).reverse(), key=_name)
-    held_all = sorted(_name(s) for s in needed - reach)
-    return [_name(s) for s in order], held_all
+    return [_name(s) for s in order], sorted(_name(s) for s in needed - reach)
+
+
+def _upstream(graph, nodes) -> set:
+    """``nodes`` and every stage they need, in ``graph`` (its edges run to what a stage reads)."""
+    import networkx as nx
+
+    return set(nodes).union(*(nx.descendants(graph, n) for n in nodes))
 
 
 def _name(stage) -> str | None:
