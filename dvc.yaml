@@ -563,6 +563,41 @@ stages:
     outs:
       - results/mmpih_rl_x10:
           cache: false
+  # PPO at the setting that meets the bench's target (mcexp bench --ppo: f/g <= 3 on the 2-core
+  # VM): 128 environments of 16 steps, one epoch of one 2048-sample minibatch an iteration, at
+  # the DMP's budget on every Table I row with seeds 0, 1 and 2. Compared with the defaults'
+  # pih_rl and mmpih_rl on their validation poses by the rule stated in book/performance.md
+  # (mcexp compare results/pih_rl results/pih_rl_light).
+  pih_rl_light:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines rl.n_envs=128 rl.n_steps=16
+      rl.batch_size=2048 rl.n_epochs=1 -m task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2
+      hydra.sweep.dir=results/pih_rl_light
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_light:
+          cache: false
+  mmpih_rl_light:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines rl.n_envs=128 rl.n_steps=16
+      rl.batch_size=2048 rl.n_epochs=1 -m task.chamfer_ratio=0.192,0.128 seed=0,1,2
+      hydra.sweep.dir=results/mmpih_rl_light
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_light:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:

@@ -329,3 +329,40 @@ def test_episodes_stepped_together_are_the_episodes_stepped_alone():
         np.testing.assert_array_equal(together.trajectories.state[i], e.trajectories.state[0])
         assert together.cost[i] == pytest.approx(total, rel=1e-12)
     e.close()
+
+
+def _feedback(obs, gains):
+    """Actions of a feedback policy on observations ``(B, 16)``, one gain per episode."""
+    return np.clip(np.tanh(obs[:, 4:8] * gains[:, None]), -1, 1) * 0.3
+
+
+def test_a_proxy_batch_with_episodes_ending_early_steps_as_each_episode_alone(monkeypatch):
+    """Lockstep episodes in the proxy world (each trial's latency, set-point noise and physics)
+    where some end early, judged diverged at different steps (a watched speed limit lowered
+    to 0.5 m/s, which the policy's own motion crosses), against each episode stepped alone:
+    the same states step for step, the same costs to the last bit, the same ends."""
+    from mcexp.experiment import envbatch
+    from mcexp.experiment.rl import run_episodes
+
+    monkeypatch.setattr(envbatch, "MAX_SPEED", 0.5)
+    e = envmod.InsertionEnv("pih", [*ROW, "world=proxy", "eval.trials=4"], carry_warm_start=False)
+    params = e.scene.params
+    poses, physics, _ = proxy_trials(e.cfg, params, params.timestep)
+    assert physics.latency.any() and physics.noise_std > 0
+    gains = np.array([0.5, 2.0, 8.0, 30.0])  # one per episode: a faster motion ends sooner
+    with envmod.Stepper(2) as stepper:
+        together = run_episodes(e, lambda obs: _feedback(obs, gains), poses, physics, stepper)
+    lengths = []
+    for i, pose in enumerate(poses):
+        obs, _ = e.reset(options={"hole": pose, "physics": physics.take([i])})
+        total, done, info = 0.0, False, {}
+        while not done:
+            obs, reward, done, _, info = e.step(_feedback(obs[None], gains[i : i + 1])[0])
+            total -= reward
+        n = e.trajectories.state.shape[1]
+        lengths.append(n)
+        np.testing.assert_array_equal(together.trajectories.state[i, :n], e.trajectories.state[0])
+        assert together.cost[i] == total
+        assert info["diverged"] == (n < e.horizon * e.substeps)
+    assert len(set(lengths)) > 2 and min(lengths) < e.horizon * e.substeps  # ends differ
+    e.close()

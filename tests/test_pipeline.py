@@ -45,6 +45,8 @@ SWEEPS = {
     "mmpih_rl_paper": 6,
     "pih_rl_x10": 9,
     "mmpih_rl_x10": 6,
+    "pih_rl_light": 9,
+    "mmpih_rl_light": 6,
 }
 
 

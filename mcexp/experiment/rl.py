@@ -53,6 +53,7 @@ from mcexp.experiment.config import (
     validate,
 )
 from mcexp.experiment.env import InsertionEnv, Stepper, advance_all, running_costs
+from mcexp.experiment.envbatch import conclude_all
 from mcexp.experiment.evaluate import (
     evaluate_trials,
     evaluation_metrics,
@@ -120,19 +121,14 @@ class Episodes:
             options = {"hole": pose, "physics": None if physics is None else physics.take([i])}
             obs.append(e.reset(options=options)[0])
         obs, costs = np.stack(obs), np.zeros(len(envs))
-        running = list(range(len(envs)))
-        while running:
+        running = np.arange(len(envs))
+        while running.size:
             actions = np.asarray(act(obs), dtype=float).reshape(len(envs), 4)
             batch = [envs[i] for i in running]
             diverged = advance_all(batch, actions[running], stepper)
-            paid = running_costs(batch)
-            still = []
-            for i, gone, cost in zip(running, diverged, paid, strict=True):
-                obs[i], reward, done, _, _ = envs[i].conclude(gone, cost)
-                costs[i] -= reward
-                if not done:
-                    still.append(i)
-            running = still
+            obs[running], rewards, dones, _ = conclude_all(batch, diverged, running_costs(batch))
+            costs[running] -= rewards
+            running = running[~dones]
         n = env.horizon * env.substeps
         states, sensors, controls = [], [], []
         for e in envs:
@@ -205,19 +201,12 @@ class _Batched:
 
     def step_wait(self):
         diverged = advance_all(self.envs, self._actions, self.stepper)
-        running = running_costs(self.envs)
-        obs, rewards, dones, infos = [], [], [], []
-        for i, env in enumerate(self.envs):
-            o, r, done, _, info = env.conclude(diverged[i], running[i])
-            if done:
-                info["terminal_observation"] = o
-                info["TimeLimit.truncated"] = False
-                o, self.reset_infos[i] = env.reset()
-            obs.append(o)
-            rewards.append(r)
-            dones.append(done)
-            infos.append(info)
-        return np.stack(obs), np.array(rewards, np.float32), np.array(dones), infos
+        obs, rewards, dones, infos = conclude_all(self.envs, diverged, running_costs(self.envs))
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = False
+            obs[i], self.reset_infos[i] = self.envs[i].reset()
+        return obs, rewards.astype(np.float32), dones, infos
 
     def close(self):  # the stepper is its owner's (run_rl_job's) to close
         for env in self.envs:
