@@ -61,3 +61,31 @@ def test_the_command_prints_the_table_and_refuses_bad_folders(tmp_path, capsys):
         assert err.value.code == 2
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and message in lines[0]
+
+
+def test_last_validation_successes_are_paired_where_the_curves_record_them(tmp_path):
+    import math
+
+    import pandas as pd
+
+    from mcexp.experiment.result import VALIDATION_TRIALS
+
+    a, b = _sweeps(tmp_path)
+    # base's jobs record their validation success at each curve point (as PPO's do), the last
+    # point's a NaN where a curve point did not measure it; robust's do not
+    last = {("a", 0): 0.35, ("a", 1): 0.5, ("b", 0): 0.6, ("b", 1): 0.05}
+    for (sweep, seed), value in last.items():
+        path = tmp_path / sweep / f"frame=target,method=base,seed={seed},task.chamfer_ratio=0.385"
+        curve = pd.read_csv(path / "curve.csv")
+        curve["validation_success"] = [0.9, 0.1, 0.2, value, float("nan")]
+        curve.to_csv(path / "curve.csv", index=False)
+    per_job, _ = compare([a], [b])
+    rows = per_job.set_index(["method", "seed"])
+    for seed in (0, 1):
+        got = rows.loc[("base", seed), ["validation_a", "validation_b"]].tolist()
+        assert got == [last["a", seed] * VALIDATION_TRIALS, last["b", seed] * VALIDATION_TRIALS]
+    assert math.isnan(rows.loc[("robust", 0), "validation_a"])
+    table = summary(per_job).set_index(["task", "method"])
+    assert table.loc[("pih", "base"), "validation_a"] == round((0.35 + 0.5) * VALIDATION_TRIALS)
+    assert table.loc[("pih", "base"), "validation_b"] == round((0.6 + 0.05) * VALIDATION_TRIALS)
+    assert math.isnan(table.loc[("pih", "robust"), "validation_b"])

@@ -6,7 +6,11 @@ method, seed, friction, α4, uncertainty frame), and each pair's held-out trials
 trial by trial (the same trials: a job draws them from ``(eval.seed, seed)``, whatever else
 changed).  Per row and method it gives the successes of A and of B, the trials B gains and
 loses against A with the exact McNemar p-value, and the rollouts, updates, wall time and
-incumbent cost of B against A.  Jobs that only one side has are listed, not compared.
+incumbent cost of B against A.  Where a job's learning curve records its success on its seed's
+fixed validation poses (PPO's jobs), the last curve point's successes of the
+:data:`~mcexp.experiment.result.VALIDATION_TRIALS` poses are given for A and B too (a choice
+between two settings made on validation poses, the test trials left out of it).  Jobs that
+only one side has are listed, not compared.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import pandas as pd
 from mcexp.analysis.refusal import refuse, refuse_missing
 from mcexp.analysis.report.collect import collect
 from mcexp.analysis.stats import mcnemar, paired_discordant
-from mcexp.experiment.jobfolder import check_out, read_trials, write_csv
+from mcexp.experiment.jobfolder import check_out, read_curve, read_trials, write_csv
+from mcexp.experiment.result import VALIDATION_TRIALS
 
 __all__ = ["KEY", "compare", "main", "pair", "summary"]
 
@@ -49,6 +54,17 @@ def pair(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     return both[both["_merge"] == "both"].drop(columns="_merge"), unpaired[[*KEY, "only"]]
 
 
+def last_validation(job: str | Path) -> float:
+    """The successes of a job's validation poses at its last curve point that measured them
+    (``validation_success`` × :data:`~mcexp.experiment.result.VALIDATION_TRIALS`), NaN where
+    its curve has none."""
+    curve = read_curve(job)
+    if "validation_success" not in curve:
+        return NAN
+    measured = pd.to_numeric(curve["validation_success"], errors="coerce").dropna()
+    return float(round(measured.iloc[-1] * VALIDATION_TRIALS)) if len(measured) else NAN
+
+
 def compare(a_paths, b_paths) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(per_job, unpaired)``: one row per paired job with both sides' successes, the
     paired trials B gains (``gained``: B succeeds, A fails) and loses, rollouts, updates,
@@ -67,6 +83,8 @@ def compare(a_paths, b_paths) -> tuple[pd.DataFrame, pd.DataFrame]:
             # NaN where neither sweep's jobs have it (an untrained method has no best_cost)
             row[f"{what}_a"], row[f"{what}_b"] = (job.get(f"{what}_{s}", NAN) for s in "ab")
         row |= {"gained": gained, "lost": lost, "trials": trials}
+        for side in "ab":
+            row[f"validation_{side}"] = last_validation(job[f"path_{side}"])
         row["job_a"], row["job_b"] = job["path_a"], job["path_b"]
         rows.append(row)
     return pd.DataFrame(rows), unpaired
@@ -74,7 +92,8 @@ def compare(a_paths, b_paths) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 def summary(per_job: pd.DataFrame) -> pd.DataFrame:
     """Per row (task, chamfer ratio, method) and per method over all rows: jobs, successes of
-    A and B of the trials, gained, lost, McNemar p, and B over A for rollouts (sum), updates
+    A and B of the trials, gained, lost, McNemar p, the last validation successes of A and B
+    (summed over the jobs; NaN unless every job has them), and B over A for rollouts (sum), updates
     (mean), wall time (sum) and incumbent cost (median of the per-job ratios)."""
     df = per_job.assign(cost_ratio=per_job["best_cost_b"] / per_job["best_cost_a"])
 
@@ -89,6 +108,8 @@ def summary(per_job: pd.DataFrame) -> pd.DataFrame:
                 "gained": gained,
                 "lost": lost,
                 "mcnemar_p": mcnemar(gained, lost),
+                "validation_a": g["validation_a"].sum(min_count=len(g)),
+                "validation_b": g["validation_b"].sum(min_count=len(g)),
                 "rollouts_b_over_a": g["rollouts_simulated_b"].sum()
                 / g["rollouts_simulated_a"].sum(),
                 "updates_a": g["updates_a"].mean(),

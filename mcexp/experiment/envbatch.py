@@ -17,7 +17,7 @@ batching (the recorded PPO jobs retrain to the last bit).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -26,10 +26,11 @@ from mujoco import rollout as mj_rollout
 from mcexp.core import costs, model
 from mcexp.sim.rollout import MAX_CONTROL, MAX_SPEED
 
-if TYPE_CHECKING:
-    from mcexp.experiment.env import InsertionEnv
-
 __all__ = ["DIVERGED_COST", "Rows", "Stepper", "advance_all", "conclude_all", "running_costs"]
+
+InsertionEnv = Any
+"""An :class:`mcexp.experiment.env.InsertionEnv` (that module imports this one, so this one
+names the type without importing it: no import cycle, not even for the type checker)."""
 
 DIVERGED_COST = 1e4
 """The cost of a diverged episode: of the order of the costliest failures of Table I's jobs

@@ -15,7 +15,7 @@ from mcexp.core.uncertainty import PoseUncertainty, sample_hole_poses
 from mcexp.core.world import TrialPhysics, apply_bias, sample_bias, sample_physics
 from mcexp.experiment.config import pose_uncertainty, world_ranges
 from mcexp.experiment.objective import Objective
-from mcexp.experiment.result import Evaluation
+from mcexp.experiment.result import VALIDATION_TRIALS, Evaluation
 from mcexp.sim.rollout import Trajectories
 from mcexp.sim.success import SuccessCriteria, entry_tilt, grasp_mode, judge
 
@@ -37,8 +37,6 @@ VALIDATION_SEED = 7919
 """The entropy of the validation poses that learning curves are measured on: not the test
 trials' (``eval.seed``) and not a training seed's, so a curve never looks at the held-out
 trials."""
-VALIDATION_TRIALS = 20
-"""How many validation poses a learning curve's point is measured on."""
 
 
 def trial_poses(

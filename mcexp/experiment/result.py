@@ -37,6 +37,7 @@ __all__ = [
     "GROUPS",
     "LEGACY_FRAME",
     "SCHEMA_VERSION",
+    "VALIDATION_TRIALS",
     "Evaluation",
     "Identity",
     "Metrics",
@@ -47,6 +48,11 @@ __all__ = [
     "Training",
     "upgrade",
 ]
+
+VALIDATION_TRIALS = 20
+"""How many validation poses a learning curve's point is measured on
+(:func:`mcexp.experiment.evaluate.validation_poses`; a curve's ``validation_success`` is the
+share of them a policy inserts)."""
 
 SCHEMA_VERSION = 1
 """The version of the job folder's format this code writes (``metrics.json``'s

@@ -21,8 +21,10 @@ network's weights and the observation statistics in ``rl_policy.npz`` instead of
 pickles, which the project never writes).
 
 The ``rl.n_envs`` environments are replicas of one scene stepped together
-(:func:`~mcexp.experiment.env.advance_all`: their physics in one ``mujoco.rollout`` call on
-the job's threads, their running costs in one call), and so are the episodes of an evaluation:
+(:func:`~mcexp.experiment.envbatch.advance_all`: their physics in one ``mujoco.rollout``
+call on the job's threads, their running costs in one call, their observations and rewards
+made together by :func:`~mcexp.experiment.envbatch.conclude_all`, all of it NumPy over the
+rows of the batch's shared arrays), and so are the episodes of an evaluation:
 every validation or test pose's episode in lockstep, the policy acting on the batch of
 observations each step.  For that, the environments start each policy step's physics from a
 zero warm start (``carry_warm_start=False``): PPO's episodes, its test trials included, differ

@@ -1,0 +1,9 @@
+- task.chamfer_ratio=0.192
+- method=ppo
+- seed=1
+- +task=mmpih
+- study=baselines
+- rl.n_envs=128
+- rl.n_steps=16
+- rl.batch_size=2048
+- rl.n_epochs=1
