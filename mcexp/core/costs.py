@@ -29,6 +29,7 @@ __all__ = [
     "friction_cost",
     "psi",
     "regularisation_cost",
+    "running_integrands",
     "squeeze_cost",
     "stability_cost",
     "terminal_cost",
@@ -313,6 +314,22 @@ class CostParams:
             )
 
 
+def running_integrands(
+    z: np.ndarray, u: np.ndarray, *, points: np.ndarray, normals: np.ndarray, k, params: CostParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The integrands of Eq. J_i's running terms, unweighted and summed over each sample's
+    contacts: ``(friction, squeeze, stability)``, each ``(..., T)`` for poses ``z (..., T, 3)``
+    and controls ``u (..., T, N, 2)``; contact points, normals and ``∂zzW`` those of the model
+    at ``z(t)`` (Eq. arm2center).  :func:`total_cost` integrates them over a trajectory; a
+    stepped episode prices them one step at a time."""
+    c = model.contact_points(z, points)
+    n = model.contact_normals(z, normals)
+    friction = np.sum(friction_cost(params.mu, n, u, c, params.d0), axis=(-1, -2))
+    squeeze = np.sum(squeeze_cost(u, c, params.l0, params.d0), axis=(-1, -2))
+    stability = np.sum(stability_cost(model.hessian_zz(z, u, points, k), params.k0), axis=-1)
+    return friction, squeeze, stability
+
+
 def total_cost(
     z: np.ndarray,
     u: np.ndarray,
@@ -341,19 +358,18 @@ def total_cost(
     """
     z, u = np.asarray(z, dtype=float), np.asarray(u, dtype=float)
     a1, a2, a3, a4, a5 = params.alpha
-    c = model.contact_points(z, points)
-    n = model.contact_normals(z, normals)
     if params.terminal_space == "tip":
         phi = tip_terminal_cost(z[..., -1, :], z_tgt, params.tips, params.d0, params.capture)
     else:
         phi = terminal_cost(z[..., -1, :], z_tgt, params.terminal, params.d0)
+    friction, squeeze, stability = running_integrands(
+        z, u, points=points, normals=normals, k=k, params=params
+    )
     terms = {
         "terminal": a1 * phi,
-        "friction": a2 * dt * np.sum(friction_cost(params.mu, n, u, c, params.d0), axis=(-1, -2)),
-        "squeeze": a3 * dt * np.sum(squeeze_cost(u, c, params.l0, params.d0), axis=(-1, -2)),
-        "stability": a4
-        * dt
-        * np.sum(stability_cost(model.hessian_zz(z, u, points, k), params.k0), axis=-1),
+        "friction": a2 * dt * friction,
+        "squeeze": a3 * dt * squeeze,
+        "stability": a4 * dt * stability,
         "regularisation": a5 * regularisation_cost(theta),
     }
     total = sum(terms.values())

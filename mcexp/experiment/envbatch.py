@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from mcexp.core import costs, model
+from mcexp.core import costs
 from mcexp.sim.rollout import MAX_CONTROL, MAX_SPEED
 
 __all__ = ["DIVERGED_COST", "Rows", "Stepper", "advance_all", "conclude_all", "running_costs"]
@@ -48,6 +48,9 @@ class Rows:
     model's sizes are known): ``planned``, ``applied`` and ``noise`` ``(n, steps, nu)``,
     ``state`` ``(n, steps, nstate)``, ``sensors`` ``(n, steps, nsensordata)``, ``start``
     ``(n, nstate)``, ``u`` ``(n, nu)`` (the latest set-points) and ``latency`` ``(n,)``."""
+
+    ARRAYS = ("planned", "applied", "noise", "state", "sensors", "start", "u", "latency")
+    """The per-row arrays, each ``(n, ...)``."""
 
     def __init__(self, n: int):
         self.n = int(n)
@@ -75,17 +78,16 @@ class Rows:
         if other.sizes is None:
             return
         self.allocate_like(other)
-        for name in ("planned", "applied", "noise", "state", "sensors", "start", "u", "latency"):
+        for name in self.ARRAYS:
             getattr(self, name)[i] = getattr(other, name)[j]
 
     def allocate_like(self, other: Rows) -> None:
+        """Make the arrays of ``other``'s sizes (once; rows of other sizes are refused)."""
         if self.sizes is None:
             self.sizes = other.sizes
-            n = self.n
-            for name in ("planned", "applied", "noise", "state", "sensors", "start", "u"):
+            for name in self.ARRAYS:
                 a = getattr(other, name)
-                setattr(self, name, np.empty((n, *a.shape[1:])))
-            self.latency = np.zeros(n, dtype=np.intp)
+                setattr(self, name, np.zeros((self.n, *a.shape[1:]), dtype=a.dtype))
         elif self.sizes != other.sizes:
             raise ValueError(f"rows of sizes {other.sizes} into rows of {self.sizes}")
 
@@ -208,12 +210,9 @@ def running_costs(envs: Sequence[InsertionEnv]) -> np.ndarray:
     u = r.applied[batch.index, last].reshape(-1, 1, 2, 2)
     a = p.alpha
     with np.errstate(invalid="ignore", over="ignore"):
-        c = model.contact_points(z, scene.points)
-        n = model.contact_normals(z, scene.normals)
-        friction = np.sum(costs.friction_cost(p.mu, n, u, c, p.d0), axis=(-1, -2))
-        squeeze = np.sum(costs.squeeze_cost(u, c, p.l0, p.d0), axis=(-1, -2))
-        hess = model.hessian_zz(z, u, scene.points, scene.params.kc)
-        stability = np.sum(costs.stability_cost(hess, p.k0), axis=-1)
+        friction, squeeze, stability = costs.running_integrands(
+            z, u, points=scene.points, normals=scene.normals, k=scene.params.kc, params=p
+        )
         total = first.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)
     return np.minimum(total, costs.COST_CAP)
 
