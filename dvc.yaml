@@ -598,6 +598,43 @@ stages:
     outs:
       - results/mmpih_rl_light:
           cache: false
+  # PPO acting at 10 Hz (each action held for 10 of the policy's 10 ms intervals), 32
+  # environments of 64 steps (the defaults' 2048 policy steps an iteration, minibatches of 256,
+  # 10 epochs), the defaults' discount per second (0.995 per 10 ms = 0.951 per 100 ms), at the
+  # DMP's budget on every Table I row with seeds 0, 1 and 2: the setting that meets the bench's
+  # target (mcexp bench --ppo rl.hold=10 rl.n_envs=32 rl.n_steps=64: f/g <= 3 on the 2-core VM).
+  # Compared with the defaults' pih_rl and mmpih_rl on their validation poses by the rule
+  # stated in book/performance.md (mcexp compare results/pih_rl results/pih_rl_held).
+  pih_rl_held:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines rl.hold=10 rl.n_envs=32 rl.n_steps=64
+      rl.gamma=0.951 -m task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2
+      hydra.sweep.dir=results/pih_rl_held
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_held:
+          cache: false
+  mmpih_rl_held:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines rl.hold=10 rl.n_envs=32
+      rl.n_steps=64 rl.gamma=0.951 -m task.chamfer_ratio=0.192,0.128 seed=0,1,2
+      hydra.sweep.dir=results/mmpih_rl_held
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_held:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:

@@ -307,12 +307,65 @@ def test_zero_warm_start_episodes_end_as_the_reference_loops_on_table1_trials(en
     e.close()
 
 
-def test_episodes_stepped_together_are_the_episodes_stepped_alone():
+def _held_episode(e, act, hole, physics):
+    """An episode of ``act`` on ``e``: its actions, rewards and last ``info``."""
+    obs, _ = e.reset(options={"hole": hole, "physics": physics})
+    actions, rewards, done, info = [], [], False, {}
+    while not done:
+        actions.append(act(obs[None])[0])
+        obs, reward, done, _, info = e.step(actions[-1])
+        rewards.append(reward)
+    return np.array(actions), np.array(rewards), info
+
+
+@pytest.mark.parametrize("residual", [True, False])
+def test_a_held_action_is_the_action_repeated_without_hold(residual):
+    """``hold=5`` against ``hold=1`` in the proxy world (latency, set-point noise, physics):
+    a held offset is the same offset repeated 5 times, a held motion the motion followed by
+    4 standing steps; the same states to the last bit, each held step's reward the sum of its
+    5 steps' rewards, the same judgement."""
+    overrides = [*ROW, "world=proxy", "eval.trials=2"]
+    held = envmod.InsertionEnv("pih", overrides, residual=residual, hold=5)
+    plain = envmod.InsertionEnv("pih", overrides, residual=residual)
+    assert (held.horizon, held.span) == (plain.horizon // 5, plain.substeps * 5)
+    params = held.scene.params
+    poses, physics, _ = proxy_trials(held.cfg, params, params.timestep)
+    assert physics.latency.any() and physics.noise_std > 0
+    gain = np.array([8.0])
+    for i, pose in enumerate(poses):
+        actions, rewards, info = _held_episode(
+            held, lambda obs: _feedback(obs, gain), pose, physics.take([i])
+        )
+        assert len(actions) == held.horizon
+        if residual:
+            repeated = np.repeat(actions, 5, axis=0)
+        else:
+            repeated = np.zeros((plain.horizon, 4))
+            repeated[::5] = actions
+        steps = iter(repeated)
+        _, plain_rewards, plain_info = _held_episode(
+            plain, lambda obs, steps=steps: next(steps)[None], pose, physics.take([i])
+        )
+        np.testing.assert_array_equal(held.trajectories.state, plain.trajectories.state)
+        np.testing.assert_allclose(rewards, plain_rewards.reshape(-1, 5).sum(axis=1), rtol=1e-12)
+        assert info == plain_info
+    held.close()
+    plain.close()
+
+
+@pytest.mark.parametrize("hold", [0, 3, 2.0, 400])
+def test_a_hold_that_does_not_divide_the_policys_steps_is_refused(hold):
+    with pytest.raises(ValueError, match=rf"hold={hold}: must be a divisor of the policy's 200 "):
+        envmod.InsertionEnv("pih", ROW, hold=hold)
+
+
+@pytest.mark.parametrize("hold", [1, 4])
+def test_episodes_stepped_together_are_the_episodes_stepped_alone(hold):
     """:func:`mcexp.experiment.rl.run_episodes` (every pose's episode in lockstep, the policy
     acting on the batch) against the same policy's episodes one at a time."""
     from mcexp.experiment.rl import run_episodes
 
-    e = envmod.InsertionEnv("pih", ROW, residual=True, carry_warm_start=False)
+    e = envmod.InsertionEnv("pih", ROW, residual=True, carry_warm_start=False, hold=hold)
     poses = trial_poses([2024, 0], pose_uncertainty(e.cfg), e.scene.params, 3)
 
     def act(obs):  # a feedback policy: the action depends on what is observed

@@ -53,7 +53,7 @@ from mcexp.core.spiral import SpiralRule
 from mcexp.core.uncertainty import PoseUncertainty, UncertaintyError
 from mcexp.core.world import WorldError, WorldRanges
 from mcexp.experiment.memory import available_memory, gib, largest_arrays, peak_bytes
-from mcexp.experiment.rlconfig import RLConfig, rl_checks
+from mcexp.experiment.rlconfig import RLConfig, hold_check, rl_checks
 from mcexp.sim.success import SuccessCriteria
 
 __all__ = [
@@ -465,6 +465,7 @@ def validate(cfg: DictConfig) -> SceneParams:
         cfg.policy.dt,
         f"a whole multiple of physics.timestep={scene.timestep}",
     )
+    _need(*hold_check(cfg.rl, round(duration / dt)))
     _check_optimizer(cfg, n_weights)
     pose_uncertainty(cfg)
     world = world_ranges(cfg)

@@ -26,13 +26,21 @@ composed from the same ``conf/`` as every job, so the environment is the job's s
   ``policy.dt / timestep`` physics steps of the step (the zero-order hold of
   :class:`~mcexp.experiment.objective.Objective`), after the world's latency and set-point
   noise.
+- **Hold** (``hold``, default 1): an action is held for ``hold`` of the policy's
+  intervals, so a step of the environment spans ``hold · policy.dt`` and an episode has
+  ``1/hold`` of the steps (10 Hz at ``hold=10``).  With ``residual=True`` the offset is
+  held while the straight insertion's set-points go on at their own rate (one per
+  ``policy.dt``), so ``a = 0`` is still the straight insertion, and an episode whose
+  action is held is, physics step for physics step, the one at ``hold=1`` whose action
+  repeats ``hold`` times (a test); without ``residual`` the step's motion is held.
 - **Observation** (what the robot could know, never the true hole pose): the set-points and
   the pads' measured pivot positions, both relative to the start set-points (m), the pads'
   measured normal and tangential contact forces (N), the camera's estimate of the hole
   (``(x, y, θ)`` of the scene's nominal pose, where every trial's error is centred), and the
   fraction of the episode elapsed.
 - **Reward**: minus the paper's cost (Eq. J_i) as it accrues: each step the friction,
-  squeeze and stability integrands at the step's last physics state times ``policy.dt``; at
+  squeeze and stability integrands at the last physics state of each of its ``policy.dt``
+  intervals times ``policy.dt``; at
   the end also the terminal term.  The regularisation ``|Θ|²`` penalises DMP weights and
   has no counterpart for an action policy, so the return is ``−(J − α5|Θ|²)``.  A diverged
   simulation ends the episode with the reward ``−DIVERGED_COST``.
@@ -128,6 +136,18 @@ _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 
+def _hold(hold, intervals: int) -> int:
+    """``hold`` checked to be a whole number of ``policy.dt`` intervals dividing the policy's
+    ``intervals`` (a one-line ``ValueError`` naming the accepted ones otherwise)."""
+    divisors = [d for d in range(1, intervals + 1) if intervals % d == 0]
+    if not (isinstance(hold, int | np.integer) and hold in divisors):
+        raise ValueError(
+            f"hold={hold!r}: must be a divisor of the policy's {intervals} steps, one of "
+            f"{', '.join(map(str, divisors))}"
+        )
+    return int(hold)
+
+
 def compose(task: str, overrides: Sequence[str] = ()) -> DictConfig:
     """The app's config of ``+task=task`` with ``overrides`` (Hydra's command-line syntax)."""
     return compose_config([f"+task={task}", *overrides])
@@ -145,6 +165,9 @@ class InsertionEnv(gym.Env):
         carry_warm_start: carry MuJoCo's warm start from one policy step to the next (the
             batched rollout's trial, bit for bit); ``False``: start each policy step's physics
             from a zero warm start, so that a batch steps in one call (:func:`advance_all`).
+        hold: ``policy.dt`` intervals an action is held for (a divisor of the policy's
+            steps): a step of the environment spans ``hold`` of them, so the learner acts
+            ``hold`` times less often (the module docstring's *Hold*).
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -158,6 +181,7 @@ class InsertionEnv(gym.Env):
         residual: bool = False,
         max_step: float = MAX_STEP,
         carry_warm_start: bool = True,
+        hold: int = 1,
     ):
         if not (np.isfinite(max_step) and max_step > 0):
             raise ValueError(f"max_step={max_step!r}: must be a positive number of metres")
@@ -170,8 +194,10 @@ class InsertionEnv(gym.Env):
         self.dt = dmp.dt
         goal = self.scene.insertion_goal().ravel()
         u0 = self.sim.u0.ravel()
-        self.straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)  # (horizon + 1, 4)
-        self.horizon = self.straight.shape[0] - 1
+        self.straight = dmp.rollout(np.zeros(dmp.shape), u0, goal)  # (intervals + 1, 4)
+        self.hold = _hold(hold, self.straight.shape[0] - 1)
+        self.span = self.hold * self.substeps  # physics steps a step of the environment
+        self.horizon = (self.straight.shape[0] - 1) // self.hold  # steps of an episode
         self.residual, self.max_step = bool(residual), float(max_step)
         self.carry_warm_start = bool(carry_warm_start)
         self.uncertainty = pose_uncertainty(self.cfg)
@@ -247,7 +273,7 @@ class InsertionEnv(gym.Env):
         mujoco.mj_setState(model, first, state, _FULL)
         first.ctrl[:] = self.sim.u0.ravel()
         mujoco.mj_forward(model, first)
-        n = self.horizon * self.substeps
+        n = self.horizon * self.span
         r, i = self._rows, self._row
         r.allocate(model, n)
         self._bind()
@@ -282,7 +308,7 @@ class InsertionEnv(gym.Env):
     def _simulate(self) -> None:
         """The step's physics steps: one ``mujoco.rollout`` call from the last state, on the
         episode's own data, from its warm start or from zero (``carry_warm_start``)."""
-        j0, j1 = self.k * self.substeps, (self.k + 1) * self.substeps
+        j0, j1 = self.k * self.span, (self.k + 1) * self.span
         start = self._start[0] if j0 == 0 else self._state[j0 - 1]
         if self.carry_warm_start:
             np.copyto(self._warm[0], self._data.qacc_warmstart)
@@ -295,7 +321,7 @@ class InsertionEnv(gym.Env):
             self._applied[None, j0:j1],
             control_spec=_CTRL,
             skip_checks=True,
-            nstep=self.substeps,
+            nstep=self.span,
             initial_warmstart=self._warm,
             state=self._state[None, j0:j1],
             sensordata=self._sensors[None, j0:j1],
@@ -330,7 +356,7 @@ class InsertionEnv(gym.Env):
             )
 
     def _finish(self, diverged: bool) -> dict:
-        n = self.k * self.substeps
+        n = self.k * self.span
         traj = self.sim.record(  # copies: the rows hold the next episode after a reset
             self._state[None, :n].copy(),
             self._sensors[None, :n].copy(),

@@ -103,7 +103,7 @@ class _Batch:
             raise ValueError("the environments are not replicas of one (InsertionEnv.replicas)")
         self.index = np.fromiter((e._row for e in envs), np.intp, self.b)
         self.k = np.fromiter((e.k for e in envs), np.intp, self.b)
-        s = first.substeps
+        s = first.span
         self.steps = self.k[:, None] * s + np.arange(s)  # (b, s): the policy step's physics steps
         self.at = self.index[:, None]
 
@@ -136,21 +136,23 @@ def _begin(batch: _Batch, a: np.ndarray) -> None:
     """Lay out the policy step's set-points for the checked actions ``a`` as applied, after
     each world's latency and noise (the zero-order hold)."""
     r, e, at, steps = batch.rows, batch.first, batch.at, batch.steps
-    if e.residual:  # an offset from the straight insertion's set-point
-        u = e.straight[batch.k + 1] + a * e.max_step
-    else:
-        u = r.u[batch.index] + a * e.max_step
-    r.u[batch.index] = u
-    r.planned[at, steps] = u[:, None]
+    if e.residual:  # an offset from the straight insertion's set-point of each interval
+        intervals = batch.k[:, None] * e.hold + np.arange(1, e.hold + 1)  # (b, hold)
+        u = e.straight[intervals] + (a * e.max_step)[:, None]
+    else:  # the step's motion, held
+        u = (r.u[batch.index] + a * e.max_step)[:, None]
+    r.u[batch.index] = u[:, -1]
+    held = np.repeat(u, e.substeps, axis=1) if u.shape[1] > 1 else u  # (b, span or 1, nu)
+    r.planned[at, steps] = held
     latency = r.latency[batch.index]
     if not latency.any():
-        r.applied[at, steps] = u[:, None] + r.noise[at, steps]
+        r.applied[at, steps] = held + r.noise[at, steps]
         return
     delayed = steps - latency[:, None]
-    held = np.where(
+    delivered = np.where(
         (delayed >= 0)[..., None], r.planned[at, np.maximum(delayed, 0)], e.sim.u0.ravel()
     )
-    r.applied[at, steps] = held + r.noise[at, steps]
+    r.applied[at, steps] = delivered + r.noise[at, steps]
 
 
 def _starts(batch: _Batch) -> np.ndarray:
@@ -198,23 +200,24 @@ def advance_all(
 
 def running_costs(envs: Sequence[InsertionEnv]) -> np.ndarray:
     """The running cost of each environment's latest step, ``(len(envs),)``: the friction,
-    squeeze and stability terms of Eq. J_i at the step's last physics state, times
-    ``policy.dt`` (:func:`mcexp.core.costs.total_cost`'s integrands, priced for every
-    environment in one call; a test checks an episode's sum against the whole cost).  The
-    environments are replicas of one (scene and cost)."""
+    squeeze and stability terms of Eq. J_i at the last physics state of each of the step's
+    ``hold`` intervals, times ``policy.dt``, summed (:func:`mcexp.core.costs.total_cost`'s
+    integrands, priced for every environment and interval in one call; a test checks an
+    episode's sum against the whole cost).  The environments are replicas of one (scene and
+    cost)."""
     batch = _Batch(envs)
     first, r = batch.first, batch.rows
-    p, scene = first.cost, first.scene
-    last = batch.k * first.substeps - 1
-    z = r.state[batch.index, last][:, first.sim.layout.object][:, None]
-    u = r.applied[batch.index, last].reshape(-1, 1, 2, 2)
+    p, scene, h = first.cost, first.scene, first.hold
+    ends = (batch.k - 1)[:, None] * first.span + np.arange(1, h + 1) * first.substeps - 1
+    z = r.state[batch.at, ends][..., first.sim.layout.object].reshape(-1, 1, 3)
+    u = r.applied[batch.at, ends].reshape(-1, 1, 2, 2)
     a = p.alpha
     with np.errstate(invalid="ignore", over="ignore"):
         friction, squeeze, stability = costs.running_integrands(
             z, u, points=scene.points, normals=scene.normals, k=scene.params.kc, params=p
         )
-        total = first.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)
-    return np.minimum(total, costs.COST_CAP)
+        total = (first.dt * (a[1] * friction + a[2] * squeeze + a[3] * stability)).reshape(-1, h)
+    return np.minimum(total, costs.COST_CAP).sum(axis=1)
 
 
 def observations(e: InsertionEnv, u, state, sensors, k) -> np.ndarray:
@@ -243,7 +246,7 @@ def conclude_all(envs: Sequence[InsertionEnv], diverged, running):
     batch = _Batch(envs)
     first, r = batch.first, batch.rows
     diverged = np.asarray(diverged, dtype=bool)
-    last = batch.k * first.substeps - 1
+    last = batch.k * first.span - 1
     obs = observations(
         first, r.u[batch.index], r.state[batch.index, last], r.sensors[batch.index, last], batch.k
     )
@@ -282,7 +285,7 @@ class Stepper:
         if r.sizes != self._sizes:
             self._sizes = r.sizes
             self._datas = [mujoco.MjData(first._model) for _ in range(self.threads)]
-        s, b, nstate, nsensor = first.substeps, batch.b, r.state.shape[2], r.sensors.shape[2]
+        s, b, nstate, nsensor = first.span, batch.b, r.state.shape[2], r.sensors.shape[2]
         state = np.empty((b, s, nstate))
         sensors = np.empty((b, s, nsensor))
         self._rollout.rollout(

@@ -95,8 +95,21 @@ log = logging.getLogger(__name__)
 _PACKAGES = ("mcexp", "mujoco", "dm-control", "numpy", "hydra-core", "cma", "pandas")
 
 
+ADDED_KEYS = {("rl", "hold"): 1}
+"""Config keys added after jobs were recorded, with the value every such job ran at: a job's
+digest leaves the key out where it has that value, so that a job finished before the key
+existed is still complete under it (not trained again), and any other value is a new job."""
+
+
 def _digest(resolved: dict) -> str:
-    return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()[:16]
+    """The first 16 hex digits of the SHA-256 of the resolved config (``hydra`` left out by the
+    caller), without :data:`ADDED_KEYS` at their earlier value."""
+    kept = dict(resolved)
+    for (group, key), value in ADDED_KEYS.items():
+        section = kept.get(group)
+        if isinstance(section, dict) and key in section and section[key] == value:
+            kept[group] = {k: v for k, v in section.items() if k != key}
+    return hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _complete(out: Path, digest: str) -> Metrics | None:

@@ -102,10 +102,10 @@ def _sb3():
     return torch, PPO, BaseCallback, DummyVecEnv, VecNormalize
 
 
-def physics_budget(cfg: DictConfig, horizon: int, substeps: int) -> int:
+def physics_budget(cfg: DictConfig, horizon: int, span: int) -> int:
     """The training's physics steps: ``rl.budget × rl.episodes`` episodes of ``horizon``
-    policy steps of ``substeps`` physics steps."""
-    return round(cfg.rl.budget * cfg.rl.episodes) * horizon * substeps
+    steps of ``span`` physics steps (the environment's)."""
+    return round(cfg.rl.budget * cfg.rl.episodes) * horizon * span
 
 
 class Episodes:
@@ -131,7 +131,7 @@ class Episodes:
             obs[running], rewards, dones, _ = conclude_all(batch, diverged, running_costs(batch))
             costs[running] -= rewards
             running = running[~dones]
-        n = env.horizon * env.substeps
+        n = env.horizon * env.span
         states, sensors, controls = [], [], []
         for e in envs:
             t = e.trajectories
@@ -175,8 +175,9 @@ def _acting(model, normalizer):
 
 def _make_env(cfg: DictConfig) -> InsertionEnv:
     """The job's environment, stepped in batches (a zero warm start each policy step)."""
+    r = cfg.rl
     return InsertionEnv(
-        cfg=cfg, residual=cfg.rl.residual, max_step=cfg.rl.max_step, carry_warm_start=False
+        cfg=cfg, residual=r.residual, max_step=r.max_step, carry_warm_start=False, hold=r.hold
     )
 
 
@@ -307,7 +308,7 @@ def _train(cfg: DictConfig, stepper: Stepper | None = None):
     model, normalizer = ppo_model(cfg, stepper)
     env = _make_env(cfg)
     poses = validation_poses(cfg.seed, pose_uncertainty(cfg), env.scene.params)
-    steps = physics_budget(cfg, env.horizon, env.substeps) // env.substeps
+    steps = physics_budget(cfg, env.horizon, env.span) // env.span
     counter, curve, done = _counter(BaseCallback), [], 0
     for point in range(1, r.curve_points + 1):
         chunk = steps * point // r.curve_points - done
@@ -325,7 +326,7 @@ def _train(cfg: DictConfig, stepper: Stepper | None = None):
             {
                 "update": int(model._n_updates // r.n_epochs),
                 "episodes": counter.episodes,
-                "physics_steps": int(model.num_timesteps * env.substeps),
+                "physics_steps": int(model.num_timesteps * env.span),
                 "simulated": counter.episodes,
                 "mean_total": float(np.mean(recent)) if recent else None,
                 "validation_success": float(np.mean([row["success"] for row in judged])),

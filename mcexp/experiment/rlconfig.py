@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["RLConfig", "rl_checks"]
+__all__ = ["RLConfig", "hold_check", "rl_checks"]
 
 
 @dataclass
@@ -24,7 +24,10 @@ class RLConfig:
     environment's: the actions are offsets from the straight insertion's set-points of at
     most ``max_step`` = 64 mm, twice the 32 mm standard deviation of the camera's lateral
     error at the entrance (the corrections a policy may need), and ``log_std_init`` = ln 0.1
-    starts exploring with a tenth of that; ``curve_points`` validation points on the
+    starts exploring with a tenth of that; ``hold`` is the environment's too: the
+    ``policy.dt`` intervals (10 ms) an action is held for, a divisor of the policy's 200
+    steps (1: the policy acts at 100 Hz; 10: at 10 Hz, the offset held while the straight
+    insertion goes on at 100 Hz); ``curve_points`` validation points on the
     learning curve."""
 
     budget: float = 1.0
@@ -42,6 +45,7 @@ class RLConfig:
     hidden: int = 64
     max_step: float = 0.064
     residual: bool = True
+    hold: int = 1
     curve_points: int = 10
 
 
@@ -49,7 +53,7 @@ def rl_checks(r) -> list[tuple[bool, str, object, str]]:
     """The ``rl`` group's checks, in order, as ``(ok, key, value, accepted)``: what
     :func:`mcexp.experiment.config.validate` refuses in one line where ``ok`` is false."""
     checks = [(r.budget > 0, "rl.budget", r.budget, "> 0 (a multiple of the DMP's physics steps)")]
-    for key in ("episodes", "n_envs", "n_steps", "n_epochs", "hidden", "curve_points"):
+    for key in ("episodes", "n_envs", "n_steps", "n_epochs", "hidden", "hold", "curve_points"):
         checks.append((r[key] >= 1, f"rl.{key}", r[key], "an integer >= 1"))
     return [
         *checks,
@@ -66,3 +70,10 @@ def rl_checks(r) -> list[tuple[bool, str, object, str]]:
         (r.ent_coef >= 0, "rl.ent_coef", r.ent_coef, ">= 0"),
         (r.max_step > 0, "rl.max_step", r.max_step, "> 0 (m: the largest offset)"),
     ]
+
+
+def hold_check(r, intervals: int) -> tuple[bool, str, object, str]:
+    """``rl.hold``'s check (as :func:`rl_checks`', after them): a divisor of the policy's
+    ``intervals`` steps (``policy.duration / policy.dt``)."""
+    why = f"a divisor of the policy's {intervals} steps (policy.duration / policy.dt)"
+    return intervals % r.hold == 0, "rl.hold", r.hold, why

@@ -124,7 +124,7 @@ def ppo_against_dmp(
         model, _ = rl.ppo_model(cfg, stepper)
         env = model.get_env().venv.envs[0]
         per_round = iterations * r.n_envs * r.n_steps  # policy steps
-        ppo_steps = per_round * env.substeps
+        ppo_steps = per_round * env.span
 
         trained = _timed(model, "train")  # the gradient epochs' share of (f)
 
