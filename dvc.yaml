@@ -604,7 +604,8 @@ stages:
   # DMP's budget on every Table I row with seeds 0, 1 and 2: the setting that meets the bench's
   # target (mcexp bench --ppo rl.hold=10 rl.n_envs=32 rl.n_steps=64: f/g <= 3 on the 2-core VM).
   # Compared with the defaults' pih_rl and mmpih_rl on their validation poses by the rule
-  # stated in book/performance.md (mcexp compare results/pih_rl results/pih_rl_held).
+  # stated in book/performance.md (mcexp compare results/pih_rl results/pih_rl_held); read by
+  # baselines and validation as the ppo ×1 (10 Hz) row.
   pih_rl_held:
     cmd: >-
       python -m mcexp +task=pih method=ppo study=baselines rl.hold=10 rl.n_envs=32 rl.n_steps=64
@@ -665,7 +666,7 @@ stages:
       results/pih_baselines results/mmpih_baselines results/pih_rl results/mmpih_rl
       results/pih_rl_proxy results/mmpih_rl_proxy results/pih_paper results/mmpih_paper
       results/pih_rl_paper results/mmpih_rl_paper results/pih_rl_x10 results/mmpih_rl_x10
-      --out results/baselines
+      results/pih_rl_held results/mmpih_rl_held --out results/baselines
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -689,6 +690,8 @@ stages:
       - results/mmpih_rl_paper
       - results/pih_rl_x10
       - results/mmpih_rl_x10
+      - results/pih_rl_held
+      - results/mmpih_rl_held
     outs:
       - results/baselines:
           cache: false
@@ -699,7 +702,8 @@ stages:
     cmd: >-
       mcexp validation results/pih results/mmpih results/cmaes results/pih_rl results/mmpih_rl
       results/pih_rl_proxy results/mmpih_rl_proxy results/pih_rl_x10 results/mmpih_rl_x10
-      --method robust --method ppo --out results/validation
+      results/pih_rl_held results/mmpih_rl_held --method robust --method ppo
+      --out results/validation
     deps:
       - mcexp/__init__.py
       - mcexp/cli.py
@@ -717,6 +721,8 @@ stages:
       - results/mmpih_rl_proxy
       - results/pih_rl_x10
       - results/mmpih_rl_x10
+      - results/pih_rl_held
+      - results/mmpih_rl_held
     outs:
       - results/validation:
           cache: false

@@ -54,10 +54,13 @@ EXPERIMENTS = (
     "mmpih_rl_paper",
     "pih_rl_x10",
     "mmpih_rl_x10",
+    "pih_rl_held",
+    "mmpih_rl_held",
 )
 RL_SWEEPS = tuple(s for s in EXPERIMENTS if "_rl" in s)
 """The PPO sweeps of :data:`EXPERIMENTS` (``*_rl``, ``*_rl_proxy``, ``*_rl_paper``,
-``*_rl_x10``), read by the baselines stage (and all but ``*_rl_paper`` by validation)."""
+``*_rl_x10``, ``*_rl_held``), read by the baselines stage (and all but ``*_rl_paper`` by
+validation)."""
 HAS_RL = importlib.util.find_spec("stable_baselines3") is not None
 """Whether the rl extra is installed (``make install RL=1``): the tiny pipeline's PPO stages
 run only then (``make test`` without it leaves PPO out of the tiny results; CI installs it)."""

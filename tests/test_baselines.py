@@ -435,6 +435,23 @@ def test_the_pivot_names_a_cells_seeds_where_they_differ_from_the_robust_dmps(re
     assert "seed" not in "".join(pivot(table)["robust"])
 
 
+def test_ppo_acting_less_often_is_named_by_its_rate():
+    from mcexp.analysis.baselines import METHODS, method_label
+
+    def config(**rl):
+        return {"rl": {"budget": 1.0, **rl}, "policy": {"dt": 0.01}, "cost": {"terminal": "tip"}}
+
+    assert method_label("ppo", None, config()) == "ppo ×1"  # before rl.hold existed
+    assert method_label("ppo", None, config(hold=1)) == "ppo ×1"
+    assert (
+        method_label("ppo", None, config(hold=10)) == "ppo ×1 (10 Hz)"
+        and "ppo ×1 (10 Hz)" in METHODS
+    )
+    assert method_label("ppo", None, config(hold=4, budget=10)) == "ppo ×10 (25 Hz)"
+    paper = {**config(hold=10), "cost": {"terminal": "pose"}}
+    assert method_label("ppo", None, paper) == "ppo ×1 (10 Hz) (paper Φ)"
+
+
 def test_ppo_trained_in_the_proxy_world_is_its_own_row_paired_with_the_robust_dmp(
     source, results, tmp_path
 ):

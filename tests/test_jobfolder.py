@@ -234,7 +234,7 @@ def _age(job: Path, old: Path) -> dict:
     """A copy of ``job`` as an older version wrote it: metrics without ``schema_version``
     and the keys added later, a curve without ``best_total`` and ``simulated``, a config
     without ``eval.mu``, ``world`` and ``uncertainty.frame``, and no nominal rollout or
-    frames.  Returns the metrics it keeps."""
+    frames (and ``rl.hold``).  Returns the metrics it keeps."""
     import json
     import shutil
 
@@ -251,7 +251,7 @@ def _age(job: Path, old: Path) -> dict:
     curve = pd.read_csv(old / "curve.csv").drop(columns=["best_total", "simulated"])
     curve.to_csv(old / "curve.csv", index=False)
     cfg = yaml.safe_load((old / "config.yaml").read_text())
-    del cfg["eval"]["mu"], cfg["world"], cfg["uncertainty"]["frame"]
+    del cfg["eval"]["mu"], cfg["world"], cfg["uncertainty"]["frame"], cfg["rl"]["hold"]
     (old / "config.yaml").write_text(yaml.safe_dump(cfg))
     for name in ("nominal.npz", "frames.npz", "trials_proxy.csv"):
         (old / name).unlink()
@@ -289,6 +289,7 @@ def test_an_older_folder_reads_as_the_current_format(job, tmp_path):
     cfg = read_config(old)
     assert cfg.eval.mu is None and cfg.world.name == "sim"
     assert cfg.uncertainty.frame == "entrance"
+    assert cfg.rl.hold == 1  # every action held for one policy.dt, as before the key existed
     result = JobResult.read(old)
     assert result.nominal is None and result.frames is None and result.proxy_trials is None
     for reader in (read_nominal, read_frames):

@@ -410,11 +410,11 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's; the R = 15 diagnostic
-    # is make study's, outside the pipeline; the light and held PPO settings' sweeps are read
-    # by mcexp compare alone, outside the pipeline too)
+    # is make study's, outside the pipeline; the light PPO setting's sweeps are read by mcexp
+    # compare alone, outside the pipeline too)
     from conftest import RL_SWEEPS
 
-    unread = ("_uncalibrated", "_uncalibrated_r15", "_baselines", "_rl_light", "_rl_held")
+    unread = ("_uncalibrated", "_uncalibrated_r15", "_baselines", "_rl_light")
     read = [s for s in SWEEPS if s not in RL_SWEEPS and not s.endswith(unread)]
     assert all(_jobs(tiny_results, s) for s in read), read
     reported = sum(_jobs(tiny_results, s) for s in read)

@@ -5,8 +5,9 @@ A method's job of a training seed is tested on the 20 held-out trials of ``(eval
 seed)``, whatever the method: the straight insertion, the spiral search, the base DMP, the
 robust DMP (the reference, PI-BB), the robust DMP with domain randomisation, a
 reinforcement-learning policy (``ppo ×1``, ``ppo ×10``: ``rl.budget``, its physics-step
-budget as a multiple of a robust DMP job's; ``ppo_dr ×1`` trained in the proxy world, as
-``robust_dr``) and the robust DMP trained by CMA-ES.  So every
+budget as a multiple of a robust DMP job's; ``ppo ×1 (10 Hz)`` acting at 10 Hz, each action
+held for ``rl.hold=10`` of the policy's 10 ms intervals; ``ppo_dr ×1`` trained in the proxy
+world, as ``robust_dr``) and the robust DMP trained by CMA-ES.  So every
 method is paired with the robust DMP trial by trial, seed by seed: the pairs are checked by
 the trials' hole offsets (a pair whose offsets differ is refused, one line naming the trial),
 and pooled over the seeds both have (3 × 20 trials on a full Table I row).
@@ -74,6 +75,7 @@ METHODS = (
     "robust (paper Φ)",
     "robust_dr",
     "ppo ×1",
+    "ppo ×1 (10 Hz)",
     "ppo ×10",
     "ppo_dr ×1",
     "ppo ×1 (paper Φ)",
@@ -107,14 +109,18 @@ were all trained so) rather than the tips' (``cost=tip``, the default)."""
 
 def method_label(method: str, optimizer: str | None, config) -> str:
     """How the table names a job's method: ``ppo ×B`` by ``rl.budget`` (``ppo_dr ×B``
-    where it trained in the proxy world), ``<method> (CMA-ES)`` for a DMP trained by CMA-ES,
-    the method's name otherwise; a trained method whose cost was the paper's literal one
-    carries :data:`PAPER_COST`."""
+    where it trained in the proxy world; ``ppo ×B (F Hz)`` where it acted at F Hz, an action
+    held for ``rl.hold`` > 1 of the policy's ``policy.dt`` intervals), ``<method> (CMA-ES)``
+    for a DMP trained by CMA-ES, the method's name otherwise; a trained method whose cost was
+    the paper's literal one carries :data:`PAPER_COST`."""
     trained = method not in ("straight", "spiral")
     suffix = PAPER_COST if trained and _terminal(config) == "pose" else ""
     if method == "ppo":
-        budget = config.get("rl", {}).get("budget")
+        rl = config.get("rl", {})
+        budget, hold = rl.get("budget"), int(rl.get("hold", 1))  # 1 before the key existed
         name = "ppo_dr" if str(config.get("world", {}).get("name", "sim")) == "proxy" else "ppo"
+        if hold != 1:
+            suffix = f" ({1 / (float(config['policy']['dt']) * hold):.6g} Hz)" + suffix
         return (f"{name} ×{float(budget):g}" if budget is not None else name) + suffix
     if optimizer == "cmaes":
         return f"{method} (CMA-ES){suffix}"

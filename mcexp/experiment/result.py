@@ -324,7 +324,8 @@ def upgrade(
       any other key it lacks is None.  It must name its ``task`` and ``method`` and count
       its ``success`` of ``trials``;
     - ``config.yaml``: ``eval.mu`` None where it lacks it, ``world.name`` ``sim`` where it
-      has no world, and ``uncertainty.frame`` the metrics' frame where it lacks it;
+      has no world, ``uncertainty.frame`` the metrics' frame where it lacks it, and
+      ``rl.hold`` 1 (every action for one ``policy.dt``) where it lacks it;
     - ``curve.csv``: ``best_total`` the best mean policy so far where it lacks it, and
       ``simulated`` (each update's rollouts) ``(popsize + 1) · S`` where it lacks it.
 
@@ -386,4 +387,6 @@ def _upgraded_config(config: dict, metrics: dict) -> dict:
         config["world"] = {"name": "sim"}
     if isinstance(config.get("uncertainty"), dict):
         config["uncertainty"].setdefault("frame", metrics.get("frame") or LEGACY_FRAME)
+    if isinstance(config.get("rl"), dict):
+        config["rl"].setdefault("hold", 1)
     return config

@@ -18,6 +18,7 @@ COLOURS = {
     "robust_dr, PI-BB": "#66a61e",
     "base, PI-BB": "0.55",
     "ppo ×1": "#7570b3",
+    "ppo ×1 (10 Hz)": "0.1",
     "ppo ×10": "#e7298a",
 }
 """A colour per curve (``validation.csv``'s ``curve``); others take matplotlib's cycle."""
