@@ -1,0 +1,9 @@
+- task.chamfer_ratio=0.256
+- method=ppo
+- seed=1
+- +task=pih
+- study=baselines
+- rl.hold=10
+- rl.n_envs=32
+- rl.n_steps=64
+- rl.gamma=0.951
