@@ -636,6 +636,40 @@ stages:
     outs:
       - results/mmpih_rl_held:
           cache: false
+  # An ablation of the held setting, run after its test trials were seen and choosing nothing:
+  # rl.hold=10 alone (the defaults' 8 environments of 256 steps and discount per step, 0.995
+  # per 100 ms), at the DMP's budget on every Table I row with seeds 0, 1 and 2, outside the
+  # book's pipeline: does the held setting's change against the defaults (ahead on mmpih,
+  # behind on pih) go with the hold, or with the 32 environments and the discount per second?
+  # (mcexp compare results/pih_rl_held results/pih_rl_hold10, and against results/pih_rl.)
+  pih_rl_hold10:
+    cmd: >-
+      python -m mcexp +task=pih method=ppo study=baselines rl.hold=10 -m
+      task.chamfer_ratio=0.385,0.256,0.128 seed=0,1,2 hydra.sweep.dir=results/pih_rl_hold10
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/pih_rl_hold10:
+          cache: false
+  mmpih_rl_hold10:
+    cmd: >-
+      python -m mcexp +task=mmpih method=ppo study=baselines rl.hold=10 -m
+      task.chamfer_ratio=0.192,0.128 seed=0,1,2 hydra.sweep.dir=results/mmpih_rl_hold10
+    deps:
+      - mcexp/__init__.py
+      - mcexp/__main__.py
+      - mcexp/core
+      - mcexp/sim
+      - mcexp/experiment
+      - conf
+    outs:
+      - results/mmpih_rl_hold10:
+          cache: false
   # Rollouts to convergence: every Table I and CMA-ES job's learning curve over rollouts, and
   # what each stopping rule would have spent and kept (mcexp convergence).
   convergence:

@@ -49,6 +49,8 @@ SWEEPS = {
     "mmpih_rl_light": 6,
     "pih_rl_held": 9,
     "mmpih_rl_held": 6,
+    "pih_rl_hold10": 9,
+    "mmpih_rl_hold10": 6,
 }
 
 
@@ -410,11 +412,11 @@ def test_tiny_paper_draws_every_figure(tiny_results, tiny_report):
             assert (figs / f"{name}{suffix}").stat().st_size > 1000, name
     # a learning curve per job of the sweeps the report reads (the uncalibrated ones it reads
     # for their strategy alone; the baselines are the baselines table's; the R = 15 diagnostic
-    # is make study's, outside the pipeline; the light PPO setting's sweeps are read by mcexp
-    # compare alone, outside the pipeline too)
+    # is make study's, outside the pipeline; the light PPO setting's and the hold ablation's
+    # sweeps are read by mcexp compare alone, outside the pipeline too)
     from conftest import RL_SWEEPS
 
-    unread = ("_uncalibrated", "_uncalibrated_r15", "_baselines", "_rl_light")
+    unread = ("_uncalibrated", "_uncalibrated_r15", "_baselines", "_rl_light", "_rl_hold10")
     read = [s for s in SWEEPS if s not in RL_SWEEPS and not s.endswith(unread)]
     assert all(_jobs(tiny_results, s) for s in read), read
     reported = sum(_jobs(tiny_results, s) for s in read)
