@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.192
+- method=ppo
+- seed=1
+- +task=mmpih
+- study=baselines
+- rl.hold=10

@@ -1,0 +1,189 @@
+hydra:
+  run:
+    dir: outputs/${task.name}/${jobdir:${hydra.job.override_dirname}}
+  sweep:
+    dir: results/mmpih_rl_hold10
+    subdir: ${jobdir:${hydra.job.override_dirname}}
+  launcher:
+    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
+    n_jobs: -1
+    backend: loky
+    prefer: processes
+    require: null
+    verbose: 0
+    timeout: null
+    pre_dispatch: 2*n_jobs
+    batch_size: auto
+    temp_folder: null
+    max_nbytes: null
+    mmap_mode: r
+  sweeper:
+    _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
+    max_batch_size: null
+    params:
+      task.chamfer_ratio: 0.192,0.128
+      method: base,robust
+      seed: 0,1,2
+  help:
+    app_name: ${hydra.job.name}
+    header: '${hydra.help.app_name} is powered by Hydra.
+
+      '
+    footer: 'Powered by Hydra (https://hydra.cc)
+
+      Use --hydra-help to view Hydra specific help
+
+      '
+    template: '${hydra.help.header}
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (group=option)
+
+
+      $APP_CONFIG_GROUPS
+
+
+      == Config ==
+
+      Override anything in the config (foo.bar=value)
+
+
+      $CONFIG
+
+
+      ${hydra.help.footer}
+
+      '
+  hydra_help:
+    template: 'Hydra (${hydra.runtime.version})
+
+      See https://hydra.cc for more info.
+
+
+      == Flags ==
+
+      $FLAGS_HELP
+
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (For example, append hydra/job_logging=disabled
+      to command line)
+
+
+      $HYDRA_CONFIG_GROUPS
+
+
+      Use ''--cfg hydra'' to Show the Hydra config.
+
+      '
+    hydra_help: ???
+  hydra_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][HYDRA] %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+    root:
+      level: INFO
+      handlers:
+      - console
+    loggers:
+      logging_example:
+        level: DEBUG
+    disable_existing_loggers: false
+  job_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+      file:
+        class: logging.FileHandler
+        formatter: simple
+        filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+    root:
+      level: INFO
+      handlers:
+      - console
+      - file
+    disable_existing_loggers: false
+  env: {}
+  mode: MULTIRUN
+  searchpath: []
+  callbacks:
+    sweep_report:
+      _target_: mcexp.experiment.sweeplog.SweepReport
+  output_subdir: .hydra
+  overrides:
+    hydra:
+    - hydra.sweep.dir=results/mmpih_rl_hold10
+    - hydra.mode=MULTIRUN
+    task:
+    - task.chamfer_ratio=0.128
+    - method=ppo
+    - seed=2
+    - +task=mmpih
+    - study=baselines
+    - rl.hold=10
+  job:
+    name: app
+    chdir: false
+    override_dirname: method=ppo,rl.hold=10,seed=2,study=baselines,task.chamfer_ratio=0.128
+    id: app_5
+    num: 5
+    config_name: config
+    env_set: {}
+    env_copy: []
+    config:
+      override_dirname:
+        kv_sep: '='
+        item_sep: ','
+        exclude_keys:
+        - task
+  runtime:
+    version: 1.3.8
+    version_base: '1.3'
+    cwd: /work/main
+    config_sources:
+    - path: hydra.conf
+      schema: pkg
+      provider: hydra
+    - path: /work/main/conf
+      schema: file
+      provider: main
+    - path: ''
+      schema: structured
+      provider: schema
+    output_dir: /work/main/results/mmpih_rl_hold10/method=ppo,rl.hold=10,seed=2,study=baselines,task.chamfer_ratio=0.128
+    choices:
+      task: mmpih
+      world: sim
+      eval: default
+      uncertainty: camera
+      cost: tip
+      policy: dmp
+      budget: fixed
+      optimizer: pibb
+      method: ppo
+      physics: calibrated
+      method_optimizer_budget: ppo_pibb_fixed
+      hydra/env: default
+      hydra/callbacks: null
+      hydra/job_logging: default
+      hydra/hydra_logging: default
+      hydra/hydra_help: default
+      hydra/help: default
+      hydra/sweeper: basic
+      hydra/launcher: local_cores
+      hydra/output: default
+  verbose: false

@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.256
+- method=ppo
+- seed=0
+- +task=pih
+- study=baselines
+- rl.hold=10

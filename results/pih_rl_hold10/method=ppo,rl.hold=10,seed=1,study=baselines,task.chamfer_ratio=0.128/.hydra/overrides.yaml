@@ -1,0 +1,6 @@
+- task.chamfer_ratio=0.128
+- method=ppo
+- seed=1
+- +task=pih
+- study=baselines
+- rl.hold=10
