@@ -465,7 +465,7 @@ def validate(cfg: DictConfig) -> SceneParams:
         cfg.policy.dt,
         f"a whole multiple of physics.timestep={scene.timestep}",
     )
-    _need(*hold_check(cfg.rl, round(duration / dt)))
+    _need(*hold_check(cfg.rl.hold, round(duration / dt)))
     _check_optimizer(cfg, n_weights)
     pose_uncertainty(cfg)
     world = world_ranges(cfg)

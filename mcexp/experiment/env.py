@@ -109,6 +109,7 @@ from mcexp.experiment.envbatch import (
     observations,
     running_costs,
 )
+from mcexp.experiment.rlconfig import hold_check
 from mcexp.sim.rollout import Simulator, Trajectories
 from mcexp.sim.scene import build_scene
 from mcexp.sim.success import judge
@@ -138,14 +139,13 @@ _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 def _hold(hold, intervals: int) -> int:
     """``hold`` checked to be a whole number of ``policy.dt`` intervals dividing the policy's
-    ``intervals`` (a one-line ``ValueError`` naming the accepted ones otherwise)."""
-    divisors = [d for d in range(1, intervals + 1) if intervals % d == 0]
-    if not (isinstance(hold, int | np.integer) and hold in divisors):
-        raise ValueError(
-            f"hold={hold!r}: must be a divisor of the policy's {intervals} steps, one of "
-            f"{', '.join(map(str, divisors))}"
-        )
-    return int(hold)
+    ``intervals`` (:func:`~mcexp.experiment.rlconfig.hold_check`; a one-line ``ValueError``
+    naming the accepted ones otherwise)."""
+    hold = int(hold) if isinstance(hold, np.integer) else hold
+    ok, key, value, accepted = hold_check(hold, intervals, "hold")
+    if not ok:
+        raise ValueError(f"{key}={value!r}: must be {accepted}")
+    return hold
 
 
 def compose(task: str, overrides: Sequence[str] = ()) -> DictConfig:

@@ -72,8 +72,11 @@ def rl_checks(r) -> list[tuple[bool, str, object, str]]:
     ]
 
 
-def hold_check(r, intervals: int) -> tuple[bool, str, object, str]:
-    """``rl.hold``'s check (as :func:`rl_checks`', after them): a divisor of the policy's
-    ``intervals`` steps (``policy.duration / policy.dt``)."""
-    why = f"a divisor of the policy's {intervals} steps (policy.duration / policy.dt)"
-    return intervals % r.hold == 0, "rl.hold", r.hold, why
+def hold_check(hold, intervals: int, key: str = "rl.hold") -> tuple[bool, str, object, str]:
+    """A hold's check (``rl.hold``'s, after :func:`rl_checks`; the environment's own too): a
+    whole number dividing the policy's ``intervals`` steps (``policy.duration / policy.dt``),
+    as ``(ok, key, hold, accepted)``, the accepted ones listed."""
+    divisors = [d for d in range(1, intervals + 1) if intervals % d == 0]
+    ok = isinstance(hold, int) and not isinstance(hold, bool) and hold in divisors
+    why = f"a divisor of the policy's {intervals} steps, one of {', '.join(map(str, divisors))}"
+    return ok, key, hold, why
